@@ -1,0 +1,3 @@
+from mavframes.cli import main
+
+main()

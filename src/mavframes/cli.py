@@ -1,0 +1,11 @@
+"""The ``mavframes`` command line (typer)."""
+
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(no_args_is_help=True, add_completion=False)
+
+
+def main() -> None:
+    app()

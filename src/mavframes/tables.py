@@ -1,0 +1,143 @@
+"""The tables that flow through mavframes: ingest -> align -> derive -> sinks.
+
+One :class:`Aligned` and one :class:`Derived` per vehicle (system id, component id), one row per
+attitude sample. Columns are NumPy arrays with N rows; vectors are ``(N, 3)`` in the frame their
+name gives; everything is SI (m, m/s, rad, s) unless the name carries a unit. NaN marks a value
+that is undefined, and :class:`Undefined` flags in ``undefined`` say why.
+
+This module holds data definitions only; it imports neither pymavlink nor rerun.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+
+class Undefined(enum.IntFlag):
+    """Why a derived value of a row is NaN. Several may hold at once."""
+
+    NO_ATTITUDE = 1 << 0  # no attitude (row exists for another reason)
+    GIMBAL_LOCK = 1 << 1  # |pitch| = 90 deg: roll and yaw Euler angles undefined
+    NO_VELOCITY = 1 << 2  # no ground velocity message at all
+    STALE_VELOCITY = 1 << 3  # ground velocity older than the staleness limit
+    LOW_GROUNDSPEED = 1 << 4  # course and crab (horizontal), gamma (3D) undefined
+    NO_WIND = 1 << 5  # no wind source: wind, air velocity, V_a, alpha, beta undefined
+    STALE_WIND = 1 << 6  # wind older than the staleness limit
+    LOW_AIRSPEED = 1 << 7  # V_a below the threshold: alpha, beta, gamma_a undefined
+    NO_AIRSPEED_REPORT = 1 << 8  # the autopilot reported no airspeed (or it is stale)
+    NOT_AIRCRAFT = 1 << 9  # the vehicle does not fly (rover, boat, submarine): no air data
+    NO_POSITION = 1 << 10  # no position message (or stale)
+    NO_AOA_SSA = 1 << 11  # the autopilot sent no AOA_SSA (or it is stale)
+    WIND_APPROXIMATE = 1 << 12  # wind from the heading approximation (not NaN: a caveat)
+
+    @classmethod
+    def describe(cls, mask: int) -> str:
+        """``"LOW_AIRSPEED|NO_WIND"`` for a mask; ``""`` for 0."""
+        return "|".join(f.name for f in cls if f.value & int(mask) and f.name)
+
+
+#: Codes of ``wind_source`` columns (int8) and the names the export writes for them.
+WIND_SOURCES: tuple[str, ...] = ("none", "WIND", "WIND_COV", "estimate", "heading_approx")
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Who a table belongs to, from the HEARTBEAT (type and autopilot as MAVLink enum values)."""
+
+    sysid: int
+    compid: int
+    mav_type: int | None = None  # MAV_TYPE, None until a HEARTBEAT is seen
+    autopilot: int | None = None  # MAV_AUTOPILOT
+    type_name: str = "UNKNOWN"  # e.g. "FIXED_WING"
+    autopilot_name: str = "UNKNOWN"  # e.g. "ARDUPILOTMEGA"
+    flies: bool = True  # False for rovers, boats, submarines (air data is not derived)
+
+    @property
+    def key(self) -> str:
+        """Entity-path-safe name: ``"sys1_comp1"``."""
+        return f"sys{self.sysid}_comp{self.compid}"
+
+
+@dataclass
+class Aligned:
+    """Inputs resampled at the attitude samples of one vehicle (one row per ATTITUDE)."""
+
+    vehicle: Vehicle
+    t_unix_s: F64  # (N,) tlog / receive wall clock [s since 1970]
+    t_boot_s: F64  # (N,) autopilot boot clock [s]; NaN where unknown
+    segment: NDArray[np.int32]  # (N,) increments at a reboot or a wall-clock jump back
+    roll: F64  # (N,) phi [rad]
+    pitch: F64  # (N,) theta [rad]
+    yaw: F64  # (N,) psi [rad], (-pi, pi]
+    omega_body: F64  # (N, 3) body rates p, q, r [rad/s]
+    q_wxyz: F64  # (N, 4) ATTITUDE_QUATERNION (body -> NED) aligned; NaN where absent
+    position_ned: F64  # (N, 3) [m] relative to the local origin (or the first fix)
+    v_ground_ned: F64  # (N, 3) [m/s]
+    wind_ned: F64  # (N, 3) [m/s] toward; NaN where no source
+    wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES
+    airspeed_reported: F64  # (N,) VFR_HUD.airspeed [m/s] (EAS/CAS as the autopilot sends it)
+    groundspeed_reported: F64  # (N,) VFR_HUD.groundspeed [m/s]
+    heading_reported: F64  # (N,) VFR_HUD.heading [rad]
+    aoa_autopilot: F64  # (N,) AOA_SSA.AOA [rad]
+    ssa_autopilot: F64  # (N,) AOA_SSA.SSA [rad]
+    press_abs_pa: F64  # (N,) SCALED_PRESSURE.press_abs [Pa]
+    temperature_k: F64  # (N,) SCALED_PRESSURE.temperature [K]
+    alt_amsl_m: F64  # (N,) GLOBAL_POSITION_INT.alt [m above mean sea level]
+    undefined: NDArray[np.uint32]  # (N,) Undefined flags known at alignment time
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # e.g. SIMSTATE truth columns
+
+    def __len__(self) -> int:
+        return int(self.t_unix_s.shape[0])
+
+
+@dataclass
+class Derived:
+    """Every chapter-2 quantity of one vehicle, one row per attitude sample (SI, radians)."""
+
+    aligned: Aligned
+    R_body_from_ned: F64  # (N, 3, 3)
+    v_ground_body: F64  # (N, 3) (u, v, w)
+    wind_body: F64  # (N, 3) (u_w, v_w, w_w)
+    v_air_body: F64  # (N, 3) (u_r, v_r, w_r)
+    v_air_ned: F64  # (N, 3) V_g - V_w in NED
+    groundspeed: F64  # (N,) |V_g| (3D) [m/s]
+    airspeed: F64  # (N,) |V_g - V_w| [m/s]
+    alpha: F64  # (N,)
+    beta: F64  # (N,)
+    course: F64  # (N,) chi, (-pi, pi]
+    crab: F64  # (N,) chi_c = chi - psi, (-pi, pi]
+    flight_path: F64  # (N,) gamma
+    air_flight_path: F64  # (N,) gamma_a of V_a in NED
+    air_flight_path_wings_level: F64  # (N,) theta - alpha
+    wind_speed: F64  # (N,) horizontal [m/s]
+    wind_from_deg: F64  # (N,) meteorological, [0, 360)
+    undefined: NDArray[np.uint32]  # (N,) Undefined flags
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # later columns (TAS, checks)
+
+    @property
+    def vehicle(self) -> Vehicle:
+        return self.aligned.vehicle
+
+    def __len__(self) -> int:
+        return len(self.aligned)
+
+
+def take_rows(table: Aligned | Derived, index: np.ndarray | slice) -> Aligned | Derived:
+    """The same table restricted to some rows (every array column indexed along axis 0)."""
+    kwargs = {}
+    for f in fields(table):
+        v = getattr(table, f.name)
+        if isinstance(v, np.ndarray):
+            kwargs[f.name] = v[index]
+        elif isinstance(v, (Aligned, Derived)):
+            kwargs[f.name] = take_rows(v, index)
+        elif isinstance(v, dict):
+            kwargs[f.name] = {k: a[index] for k, a in v.items()}
+        else:
+            kwargs[f.name] = v
+    return type(table)(**kwargs)

@@ -1,0 +1,47 @@
+"""Shared test fixtures.
+
+The real telemetry logs live outside the project, in ``../shared/data/tlogs`` (read-only, never
+copied in). Outside CI a test that needs them is skipped when they are missing; in CI (the ``CI``
+environment variable set) it fails loudly instead.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+SHARED_TLOGS = Path(os.environ.get("MAVFRAMES_SHARED_TLOGS", PROJECT_ROOT.parent / "shared" / "data" / "tlogs"))
+
+
+def shared_tlog_names() -> list[str]:
+    """Names of the shared logs (empty when the folder is missing)."""
+    if not SHARED_TLOGS.is_dir():
+        return []
+    return sorted(p.name for p in SHARED_TLOGS.glob("*.tlog"))
+
+
+@pytest.fixture(scope="session")
+def tlog_dir() -> Path:
+    """The folder of real logs; fails in CI and skips elsewhere when it is missing."""
+    if not SHARED_TLOGS.is_dir() or not any(SHARED_TLOGS.glob("*.tlog")):
+        msg = f"real telemetry logs not found at {SHARED_TLOGS}"
+        if os.environ.get("CI"):
+            pytest.fail(msg + " (CI must provide ../shared/data/tlogs)")
+        pytest.skip(msg)
+    return SHARED_TLOGS
+
+
+@pytest.fixture(scope="session")
+def shared_tlog(tlog_dir: Path):
+    """Callable giving the path of one shared log by name (fails loudly if that one is missing)."""
+
+    def get(name: str) -> Path:
+        p = tlog_dir / name
+        if not p.is_file():
+            pytest.fail(f"expected real log {p} is missing")
+        return p
+
+    return get

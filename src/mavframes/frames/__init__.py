@@ -26,6 +26,14 @@ from mavframes.frames.airdata import (
     speed,
 )
 from mavframes.frames.angles import wrap_2pi, wrap_180_deg, wrap_360_deg, wrap_pi
+from mavframes.frames.atmosphere import (
+    cas_from_tas,
+    density,
+    eas_from_tas,
+    isa,
+    tas_from_cas,
+    tas_from_eas,
+)
 from mavframes.frames.kinematics import inertial_derivative
 from mavframes.frames.rotations import (
     GIMBAL_LOCK_COS,
@@ -59,6 +67,12 @@ __all__ = [
     "air_data",
     "angle_of_attack",
     "body_to_ned",
+    "cas_from_tas",
+    "density",
+    "eas_from_tas",
+    "isa",
+    "tas_from_cas",
+    "tas_from_eas",
     "course",
     "crab_angle",
     "euler_from_quat",

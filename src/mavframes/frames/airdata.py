@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mavframes.frames.angles import safe_asin, wrap_pi
+from mavframes.frames.angles import atan2_half_open, safe_asin, wrap_pi
 
 #: Default airspeed [m/s] below which alpha, beta and gamma_a are NaN: above the ~3 m/s of pitot
 #: noise seen on a bench, below the stall speed of any fixed wing.
@@ -49,7 +49,9 @@ def body_to_ned(R_body_from_ned: ArrayLike, vec_body: ArrayLike) -> NDArray[np.f
 
 def speed(vec: ArrayLike) -> NDArray[np.float64]:
     """Euclidean norm over the last axis (a speed from a velocity)."""
-    return np.linalg.norm(_f(vec), axis=-1)
+    v = _f(vec)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt(x * x + y * y + z * z)
 
 
 def angle_of_attack(v_air_body: ArrayLike) -> NDArray[np.float64]:
@@ -71,23 +73,31 @@ def sideslip_atan2(v_air_body: ArrayLike) -> NDArray[np.float64]:
     return np.arctan2(v[..., 1], np.hypot(v[..., 0], v[..., 2]))
 
 
-def course(v_ground_ned: ArrayLike, min_groundspeed: float = MIN_GROUNDSPEED_MPS):
-    """Course chi = atan2(v_e, v_n) [rad] in (-pi, pi]; NaN below ``min_groundspeed`` horizontally."""
+def course(
+    v_ground_ned: ArrayLike, min_groundspeed: float = MIN_GROUNDSPEED_MPS
+) -> NDArray[np.float64]:
+    """Course chi = atan2(v_e, v_n) [rad], (-pi, pi]; NaN below ``min_groundspeed`` horizontally."""
     v = _f(v_ground_ned)
+    vn, ve = v[..., 0], v[..., 1]
     with np.errstate(invalid="ignore"):
-        ok = np.hypot(v[..., 0], v[..., 1]) >= min_groundspeed
-        return np.where(ok, wrap_pi(np.arctan2(v[..., 1], v[..., 0])), np.nan)
+        ok = vn * vn + ve * ve >= min_groundspeed * min_groundspeed
+    return np.where(ok, atan2_half_open(ve, vn), np.nan)
 
 
-def flight_path_angle(v_ned: ArrayLike, min_speed: float = MIN_GROUNDSPEED_MPS):
+def flight_path_angle(
+    v_ned: ArrayLike, min_speed: float = MIN_GROUNDSPEED_MPS
+) -> NDArray[np.float64]:
     """Flight-path angle ``-asin(v_d / |v|)`` [rad], climb positive; NaN below ``min_speed``.
 
     With the ground velocity this is gamma; with the air velocity in NED it is gamma_a.
     """
     v = _f(v_ned)
-    s = speed(v)
+    return _flight_path(v[..., 2], speed(v), min_speed)
+
+
+def _flight_path(v_d: NDArray[np.float64], s: NDArray[np.float64], min_speed: float):
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(s >= min_speed, -safe_asin(v[..., 2] / s), np.nan)
+        return np.where(s >= min_speed, -safe_asin(v_d / s), np.nan)
 
 
 def crab_angle(course_rad: ArrayLike, heading: ArrayLike) -> NDArray[np.float64]:
@@ -122,16 +132,14 @@ def air_data(
     ``V_a^n``. alpha, beta and gamma_a are NaN where ``V_a < min_airspeed`` or any input is NaN.
     """
     R = _f(R_body_from_ned)
-    vg_ned = _f(v_ground_ned)
     w_ned = _f(wind_ned)
-    va_ned = vg_ned - w_ned
-    vg_b = ned_to_body(R, vg_ned)
+    va_ned = _f(v_ground_ned) - w_ned
+    va_b = ned_to_body(R, va_ned)
     w_b = ned_to_body(R, w_ned)
-    va_b = vg_b - w_b
-    va = speed(va_b)
-    with np.errstate(invalid="ignore"):
+    va = speed(va_b)  # a rotation keeps lengths: this is also |va_ned|
+    with np.errstate(invalid="ignore", divide="ignore"):
         fast = va >= min_airspeed
-    alpha = np.where(fast, angle_of_attack(va_b), np.nan)
-    beta = np.where(fast, sideslip(va_b), np.nan)
-    gamma_a = flight_path_angle(va_ned, min_speed=min_airspeed)
-    return AirData(vg_b, w_b, va_b, va_ned, va, alpha, beta, gamma_a)
+        alpha = np.where(fast, np.arctan2(va_b[..., 2], va_b[..., 0]), np.nan)
+        beta = np.where(fast, safe_asin(va_b[..., 1] / va), np.nan)
+    gamma_a = _flight_path(va_ned[..., 2], va, min_airspeed)
+    return AirData(va_b + w_b, w_b, va_b, va_ned, va, alpha, beta, gamma_a)

@@ -39,6 +39,12 @@ def wrap_360_deg(angle_deg: ArrayLike) -> NDArray[np.float64]:
     return np.where(a >= 360.0, 0.0, a)
 
 
+def atan2_half_open(y: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
+    """``arctan2`` mapped to (-pi, pi]: the one value it can give outside, -pi, becomes +pi."""
+    a = np.arctan2(y, x)
+    return np.where(a == -np.pi, np.pi, a)
+
+
 def safe_asin(x: ArrayLike) -> NDArray[np.float64]:
-    """``arcsin`` with its argument clipped to [-1, 1] (rounding can push |x| past 1); NaN stays NaN."""
+    """``arcsin`` with the argument clipped to [-1, 1] (rounding can overshoot); NaN stays NaN."""
     return np.arcsin(np.clip(np.asarray(x, dtype=np.float64), -1.0, 1.0))

@@ -35,10 +35,13 @@ def _f(x: ArrayLike) -> NDArray[np.float64]:
 
 
 def _matrix(rows: list[list[NDArray[np.float64]]]) -> NDArray[np.float64]:
-    """Stack nine broadcastable arrays into a ``(..., 3, 3)`` matrix."""
-    flat = np.broadcast_arrays(*[e for row in rows for e in row])
-    out = np.stack(flat, axis=-1)
-    return out.reshape(out.shape[:-1] + (3, 3))
+    """Assemble nine broadcastable arrays into a ``(..., 3, 3)`` matrix."""
+    shape = np.broadcast_shapes(*[np.shape(e) for row in rows for e in row])
+    out = np.empty(shape + (3, 3))
+    for i, row in enumerate(rows):
+        for j, e in enumerate(row):
+            out[..., i, j] = e
+    return out
 
 
 def rot_v1_from_ned(psi: ArrayLike) -> NDArray[np.float64]:
@@ -63,7 +66,7 @@ def rot_body_from_v2(phi: ArrayLike) -> NDArray[np.float64]:
 
 
 def rot_body_from_ned(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> NDArray[np.float64]:
-    """R_v^b(phi, theta, psi) in closed form; equals ``R_body_from_v2 @ R_v2_from_v1 @ R_v1_from_ned``.
+    """R_v^b(phi, theta, psi), closed form: ``R_body_from_v2 @ R_v2_from_v1 @ R_v1_from_ned``.
 
     Parameters are roll, pitch, yaw [rad]; returns ``(..., 3, 3)`` taking NED components to body
     components (x out the nose, y out the right wing, z out the belly).
@@ -139,20 +142,44 @@ def quat_from_rot_body_from_ned(R_body_from_ned: ArrayLike) -> NDArray[np.float6
         # k == 0: w largest
         s0 = 2.0 * np.sqrt(np.maximum(1.0 + trace, 0.0))
         q0 = np.stack(
-            [0.25 * s0, (M[..., 2, 1] - M[..., 1, 2]) / s0,
-             (M[..., 0, 2] - M[..., 2, 0]) / s0, (M[..., 1, 0] - M[..., 0, 1]) / s0], axis=-1)
+            [
+                0.25 * s0,
+                (M[..., 2, 1] - M[..., 1, 2]) / s0,
+                (M[..., 0, 2] - M[..., 2, 0]) / s0,
+                (M[..., 1, 0] - M[..., 0, 1]) / s0,
+            ],
+            axis=-1,
+        )
         s1 = 2.0 * np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 0.0))
         q1 = np.stack(
-            [(M[..., 2, 1] - M[..., 1, 2]) / s1, 0.25 * s1,
-             (M[..., 0, 1] + M[..., 1, 0]) / s1, (M[..., 0, 2] + M[..., 2, 0]) / s1], axis=-1)
+            [
+                (M[..., 2, 1] - M[..., 1, 2]) / s1,
+                0.25 * s1,
+                (M[..., 0, 1] + M[..., 1, 0]) / s1,
+                (M[..., 0, 2] + M[..., 2, 0]) / s1,
+            ],
+            axis=-1,
+        )
         s2 = 2.0 * np.sqrt(np.maximum(1.0 - m00 + m11 - m22, 0.0))
         q2 = np.stack(
-            [(M[..., 0, 2] - M[..., 2, 0]) / s2, (M[..., 0, 1] + M[..., 1, 0]) / s2,
-             0.25 * s2, (M[..., 1, 2] + M[..., 2, 1]) / s2], axis=-1)
+            [
+                (M[..., 0, 2] - M[..., 2, 0]) / s2,
+                (M[..., 0, 1] + M[..., 1, 0]) / s2,
+                0.25 * s2,
+                (M[..., 1, 2] + M[..., 2, 1]) / s2,
+            ],
+            axis=-1,
+        )
         s3 = 2.0 * np.sqrt(np.maximum(1.0 - m00 - m11 + m22, 0.0))
         q3 = np.stack(
-            [(M[..., 1, 0] - M[..., 0, 1]) / s3, (M[..., 0, 2] + M[..., 2, 0]) / s3,
-             (M[..., 1, 2] + M[..., 2, 1]) / s3, 0.25 * s3], axis=-1)
+            [
+                (M[..., 1, 0] - M[..., 0, 1]) / s3,
+                (M[..., 0, 2] + M[..., 2, 0]) / s3,
+                (M[..., 1, 2] + M[..., 2, 1]) / s3,
+                0.25 * s3,
+            ],
+            axis=-1,
+        )
     kk = k[..., None]
     q = np.where(kk == 0, q0, np.where(kk == 1, q1, np.where(kk == 2, q2, q3)))
     return _canonical(q)

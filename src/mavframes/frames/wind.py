@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mavframes.frames.angles import safe_asin, wrap_360_deg, wrap_pi
+from mavframes.frames.angles import safe_asin, wrap_pi
 
 #: Horizontal wind below this speed [m/s] has no direction: ``from_deg`` is NaN there.
 CALM_WIND_MPS = 0.1
@@ -46,9 +46,12 @@ def meteo_from_wind_ned(
     The direction is NaN where the horizontal speed is below :data:`CALM_WIND_MPS`.
     """
     w = _f(wind_ned)
-    speed = np.hypot(w[..., 0], w[..., 1])
-    from_deg = wrap_360_deg(np.rad2deg(np.arctan2(-w[..., 1], -w[..., 0])))
+    wn, we = w[..., 0], w[..., 1]
+    speed = np.sqrt(wn * wn + we * we)
+    # "from" is the toward direction turned by 180 deg: atan2(we, wn) in [-180, 180] + 180.
+    from_deg = np.rad2deg(np.arctan2(we, wn)) + 180.0
     with np.errstate(invalid="ignore"):
+        from_deg = np.where(from_deg >= 360.0, from_deg - 360.0, from_deg)
         from_deg = np.where(speed >= CALM_WIND_MPS, from_deg, np.nan)
     return speed, from_deg
 
@@ -56,7 +59,7 @@ def meteo_from_wind_ned(
 def v_air_ned_along_heading(
     airspeed: ArrayLike, heading: ArrayLike, air_flight_path: ArrayLike
 ) -> NDArray[np.float64]:
-    """The textbook's air velocity in NED, ``V_a (cos psi cos gamma_a, sin psi cos gamma_a, -sin gamma_a)``.
+    """Air velocity in NED of the textbook: V_a (cpsi cga, spsi cga, -sga) with ga = gamma_a.
 
     This assumes the horizontal air velocity points along the heading psi (sideslip and the
     sideways tilt of the air velocity in a banked turn neglected), as Beard & McLain do for the
@@ -98,8 +101,8 @@ def solve_wind_triangle(
     ``|V_g u - V_w| = V_a`` gives ``V_g = u.V_w + sqrt((u.V_w)^2 - |V_w|^2 + V_a^2)``; then
     ``gamma_a = asin((V_g sin gamma + w_d) / V_a)`` and the air velocity's horizontal direction
     gives psi (the heading, under the same along-heading assumption as
-    :func:`v_air_ned_along_heading`). NaN where no triangle closes (the wind outruns the
-    airspeed along that course).
+    :func:`v_air_ned_along_heading`). NaN where no triangle closes with a non-negative ground
+    speed (the wind outruns the airspeed along that course).
     """
     va, chi, gam = _f(airspeed), _f(course), _f(flight_path)
     w = _f(wind_ned)
@@ -110,7 +113,8 @@ def solve_wind_triangle(
     u_dot_w = np.sum(u * w, axis=-1)
     disc = u_dot_w**2 - np.sum(w * w, axis=-1) + va**2
     with np.errstate(invalid="ignore", divide="ignore"):
-        vg = np.where(disc >= 0, u_dot_w + np.sqrt(np.where(disc >= 0, disc, np.nan)), np.nan)
+        vg = u_dot_w + np.sqrt(np.where(disc >= 0, disc, np.nan))
+        vg = np.where(vg >= 0, vg, np.nan)  # a triangle flown backwards along the course is none
         va_ned = vg[..., None] * u - w
         gamma_a = safe_asin((vg * np.sin(gam) + w[..., 2]) / va)
         psi = wrap_pi(np.arctan2(va_ned[..., 1], va_ned[..., 0]))

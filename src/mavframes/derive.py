@@ -1,0 +1,157 @@
+"""Aligned inputs -> every chapter-2 quantity (:class:`~mavframes.tables.Derived`).
+
+Calls only :mod:`mavframes.frames`; knows nothing of MAVLink or Rerun. Work is vectorised over
+rows and split into chunks that run on a small thread pool (NumPy releases the GIL), so a long
+log uses every core and the temporaries stay in cache.
+
+Choices stated once:
+
+* The attitude matrix comes from ATTITUDE_QUATERNION where that message is present (valid at
+  pitch +-90 deg), else from ATTITUDE's Euler angles. At gimbal lock the roll and yaw columns
+  are NaN (flag ``GIMBAL_LOCK``) and so is the crab angle, which needs a heading.
+* The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed); the autopilot's own
+  reported airspeed is shown beside it, and converted to TAS in ``extra["airspeed_tas"]``.
+* A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
+  and the wind are still derived.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from mavframes import frames
+from mavframes.tables import Aligned, Derived, Undefined
+
+#: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
+#: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
+#: calibrated / indicated airspeed. Others: CAS, as the MAVLink definition suggests.
+AIRSPEED_KIND_BY_AUTOPILOT = {3: "EAS", 12: "CAS"}  # 3 ARDUPILOTMEGA, 12 PX4
+DEFAULT_AIRSPEED_KIND = "CAS"
+
+
+@dataclass(frozen=True)
+class DeriveConfig:
+    """Thresholds and execution settings of :func:`derive`."""
+
+    min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
+    min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
+    airspeed_kind: str = "auto"  # auto (from the autopilot type), EAS, CAS or TAS
+    chunk_rows: int = 65536
+    workers: int = max(1, min(4, os.cpu_count() or 1))
+
+
+def map_chunks(
+    fn: Callable[[slice], dict[str, np.ndarray]], n: int, chunk_rows: int, workers: int
+) -> dict[str, np.ndarray]:
+    """Run ``fn`` on row slices of ``[0, n)`` and assemble its columns (in a thread pool)."""
+    slices = [slice(i, min(i + chunk_rows, n)) for i in range(0, n, chunk_rows)] or [slice(0, 0)]
+    first = fn(slices[0])
+    if len(slices) == 1:
+        return first
+    out = {k: np.empty((n,) + v.shape[1:], dtype=v.dtype) for k, v in first.items()}
+    for k, v in first.items():
+        out[k][slices[0]] = v
+
+    def run(s: slice) -> None:
+        for k, v in fn(s).items():
+            out[k][s] = v
+
+    if workers > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(run, slices[1:]))
+    else:
+        for s in slices[1:]:
+            run(s)
+    return out
+
+
+def airspeed_kind(aligned: Aligned, config: DeriveConfig) -> str:
+    """EAS, CAS or TAS: what this vehicle's VFR_HUD.airspeed is."""
+    if config.airspeed_kind != "auto":
+        return config.airspeed_kind
+    return AIRSPEED_KIND_BY_AUTOPILOT.get(aligned.vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
+
+
+def true_airspeed(aligned: Aligned, kind: str) -> np.ndarray:
+    """The reported airspeed as TAS [m/s]: density from SCALED_PRESSURE, else ISA at altitude."""
+    p, t = aligned.press_abs_pa, aligned.temperature_k
+    p_isa, t_isa, _ = frames.isa(aligned.alt_amsl_m)
+    measured = np.isfinite(p) & np.isfinite(t)
+    p, t = np.where(measured, p, p_isa), np.where(measured, t, t_isa)
+    rep = aligned.airspeed_reported
+    if kind == "TAS":
+        return rep.copy()
+    if kind == "EAS":
+        return frames.tas_from_eas(rep, frames.density(p, t))
+    return frames.tas_from_cas(rep, p, t)
+
+
+def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
+    """Every derived column of rows ``s`` (pure: reads ``a``, returns new arrays)."""
+    q = a.q_wxyz[s]
+    R = frames.rot_body_from_ned(a.roll[s], a.pitch[s], a.yaw[s])
+    has_q = np.isfinite(q).all(axis=-1)
+    if has_q.any():
+        R[has_q] = frames.rot_body_from_ned_from_quat(q[has_q])
+    v_g, wind = a.v_ground_ned[s], a.wind_ned[s]
+    ad = frames.air_data(R, v_g, wind, cfg.min_airspeed_mps)
+    chi = frames.course(v_g, cfg.min_groundspeed_mps)
+    locked = np.abs(np.cos(a.pitch[s])) < frames.GIMBAL_LOCK_COS
+    yaw = np.where(locked, np.nan, a.yaw[s])
+    wind_speed, wind_from = frames.meteo_from_wind_ned(wind)
+    return {
+        "R_body_from_ned": R,
+        "v_ground_body": ad.v_ground_body,
+        "wind_body": ad.wind_body,
+        "v_air_body": ad.v_air_body,
+        "v_air_ned": ad.v_air_ned,
+        "groundspeed": frames.speed(v_g),
+        "airspeed": ad.airspeed,
+        "alpha": ad.alpha,
+        "beta": ad.beta,
+        "course": chi,
+        "crab": frames.crab_angle(chi, yaw),
+        "flight_path": frames.flight_path_angle(v_g, cfg.min_groundspeed_mps),
+        "air_flight_path": ad.air_flight_path,
+        "air_flight_path_wings_level": a.pitch[s] - ad.alpha,
+        "wind_speed": wind_speed,
+        "wind_from_deg": wind_from,
+        "locked": locked,
+    }
+
+
+AIR_COLUMNS = (
+    "v_air_body",
+    "v_air_ned",
+    "airspeed",
+    "alpha",
+    "beta",
+    "air_flight_path",
+    "air_flight_path_wings_level",
+)
+
+
+def derive(aligned: Aligned, config: DeriveConfig | None = None) -> Derived:
+    """Derive every chapter-2 quantity of one vehicle (see the module docstring)."""
+    cfg = config or DeriveConfig()
+    n = len(aligned)
+    cols = map_chunks(lambda s: _rows(aligned, cfg, s), n, cfg.chunk_rows, cfg.workers)
+    undefined = aligned.undefined.copy()
+    locked = cols.pop("locked")
+    undefined[locked] |= np.uint32(Undefined.GIMBAL_LOCK)
+    with np.errstate(invalid="ignore"):
+        slow = cols["airspeed"] < cfg.min_airspeed_mps
+        v_g = aligned.v_ground_ned
+        still = v_g[:, 0] ** 2 + v_g[:, 1] ** 2 < cfg.min_groundspeed_mps**2
+    undefined[slow] |= np.uint32(Undefined.LOW_AIRSPEED)
+    undefined[still] |= np.uint32(Undefined.LOW_GROUNDSPEED)
+    if not aligned.vehicle.flies:
+        for k in AIR_COLUMNS:
+            cols[k][:] = np.nan
+    extra = {"airspeed_tas": true_airspeed(aligned, airspeed_kind(aligned, cfg))}
+    return Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)

@@ -1,0 +1,370 @@
+"""Per-vehicle time alignment: SI message columns -> one :class:`~mavframes.tables.Aligned` table.
+
+Rows are the vehicle's ATTITUDE samples. Every other quantity is resampled at those rows:
+
+* on the autopilot's **boot clock** when both the attitude and the source message carry it
+  (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, SCALED_PRESSURE, AOA_SSA, ...), else on the tlog /
+  receive **wall clock** (VFR_HUD, WIND, SIMSTATE have no timestamp of their own);
+* replay interpolates linearly between the two neighbours (non-causal) when both lie within the
+  staleness limit, else holds the one neighbour that does; the live path holds the latest value
+  (causal, :func:`sample_latest`);
+* beyond the staleness limit (default :data:`STALE_S`) the aligned value is NaN;
+* a reboot (the attitude's boot clock jumps back) or a wall clock that runs backwards starts a new
+  **segment**; messages are assigned to segments in file order and never aligned across one.
+
+Vehicles are split by (system id, component id); a sender whose HEARTBEAT says it is a ground
+station is ignored, and so is any sender without attitude messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from mavframes import frames
+from mavframes.ingest.columns import Columns, local_ned_from_geodetic
+from mavframes.tables import WIND_SOURCES, Aligned, Undefined, Vehicle
+
+#: Default staleness limit [s]: an input older than this at an attitude sample is NaN there.
+STALE_S = 1.0
+#: A wall clock running backwards by more than this [s] starts a new segment.
+WALL_CLOCK_JUMP_S = 1.0
+
+MAV_TYPE_GCS = 6
+#: MAV_TYPE values of vehicles that do not fly, so air data is not derived for them.
+NON_FLYING_TYPES = frozenset(
+    {
+        5,  # ANTENNA_TRACKER
+        6,  # GCS
+        10,  # GROUND_ROVER
+        11,  # SURFACE_BOAT
+        12,  # SUBMARINE
+        18,  # ONBOARD_CONTROLLER
+        26,  # GIMBAL
+        27,  # ADSB
+        30,  # CAMERA
+        31,  # CHARGING_STATION
+        32,  # FLARM
+        33,  # SERVO
+        34,  # ODID
+        37,  # BATTERY
+        42,  # WINCH
+    }
+)
+
+#: Wind sources in the order ``auto`` prefers them.
+AUTOPILOT_WIND_MESSAGES = ("WIND", "WIND_COV")
+
+
+def sample_interp(
+    t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, stale_s: float
+) -> np.ndarray:
+    """Replay resampling: linear between neighbours within ``stale_s``, else hold, else NaN.
+
+    ``t_src`` must be sorted ascending; ``values`` is ``(n,)`` or ``(n, k)``. A destination time
+    whose neighbours on both sides are within ``stale_s`` is interpolated; one with a single
+    neighbour that near takes that neighbour's value; one with neither is NaN.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n, m = len(t_src), len(t_dst)
+    out = np.full((m,) + values.shape[1:], np.nan)
+    if n == 0 or m == 0:
+        return out
+    j = np.searchsorted(t_src, t_dst, side="right")
+    left, right = np.clip(j - 1, 0, n - 1), np.clip(j, 0, n - 1)
+    with np.errstate(invalid="ignore"):
+        ok_l = (j >= 1) & (t_dst - t_src[left] <= stale_s)
+        ok_r = (j < n) & (t_src[right] - t_dst <= stale_s)
+    both = ok_l & ok_r
+    span = t_src[right] - t_src[left]
+    w = np.zeros(m)
+    np.divide(t_dst - t_src[left], span, out=w, where=both & (span > 0))
+    w = w.reshape((m,) + (1,) * (values.ndim - 1))
+    vl, vr = values[left], values[right]
+    # An exact hit takes the sample itself, so a NaN neighbour does not poison it.
+    interp = np.where(w == 0.0, vl, vl * (1.0 - w) + vr * w)
+    out[both] = interp[both]
+    only_l, only_r = ok_l & ~ok_r, ok_r & ~ok_l
+    out[only_l] = values[left[only_l]]
+    out[only_r] = values[right[only_r]]
+    return out
+
+
+def sample_latest(
+    t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, stale_s: float
+) -> np.ndarray:
+    """Live resampling: the latest sample received (the last one), NaN when ``|age| > stale_s``.
+
+    The age may be slightly negative on the boot clock (a message stamped just after the attitude
+    it arrived before); it counts as fresh while its magnitude is within ``stale_s``.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    out = np.full((len(t_dst),) + values.shape[1:], np.nan)
+    if len(t_src) == 0:
+        return out
+    with np.errstate(invalid="ignore"):
+        fresh = np.abs(t_dst - t_src[-1]) <= stale_s
+    out[fresh] = values[-1]
+    return out
+
+
+def _unwrap_sample(sampler, t_src, angle, t_dst, stale_s):
+    """Resample an angle [rad] continuously across +-pi, then wrap back to (-pi, pi]."""
+    return frames.wrap_pi(sampler(t_src, np.unwrap(angle), t_dst, stale_s))
+
+
+def _order(cols: Columns) -> np.ndarray:
+    """File / receive order of rows: byte offset, receive counter, else the wall clock."""
+    for k in ("offset", "seq"):
+        if k in cols:
+            return np.asarray(cols[k], dtype=np.float64)
+    return np.asarray(cols["t_unix_s"], dtype=np.float64)
+
+
+def attitude_segments(t_boot_s: np.ndarray, t_unix_s: np.ndarray) -> np.ndarray:
+    """Segment number per attitude row: +1 at a reboot or a wall clock running backwards."""
+    with np.errstate(invalid="ignore"):
+        reboot = np.diff(t_boot_s) < 0
+        wall_back = np.diff(t_unix_s) < -WALL_CLOCK_JUMP_S
+    return np.concatenate([[0], np.cumsum(reboot | wall_back)]).astype(np.int32)
+
+
+def _take(cols: Columns, mask: np.ndarray) -> Columns:
+    return {k: v[mask] for k, v in cols.items()}
+
+
+def _vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Vehicle:
+    if heartbeat is None or len(heartbeat["type"]) == 0:
+        return Vehicle(sysid, compid)
+    types, counts = np.unique(heartbeat["type"], return_counts=True)
+    mav_type = int(types[np.argmax(counts)])
+    aps, counts = np.unique(heartbeat["autopilot"], return_counts=True)
+    autopilot = int(aps[np.argmax(counts)])
+    type_name, ap_name = names(mav_type, autopilot)
+    return Vehicle(
+        sysid,
+        compid,
+        mav_type,
+        autopilot,
+        type_name,
+        ap_name,
+        flies=mav_type not in NON_FLYING_TYPES,
+    )
+
+
+class _Resampler:
+    """Resamples one vehicle's source columns at its attitude rows, segment by segment."""
+
+    def __init__(self, att: Columns, segment: np.ndarray, stale_s: float, live: bool):
+        self.att, self.segment, self.stale_s = att, segment, stale_s
+        self.order = _order(att)
+        self.sampler = sample_latest if live else sample_interp
+        self.n = len(segment)
+
+    def __call__(self, src: Columns | None, key: str, angle: bool = False) -> np.ndarray | None:
+        """``src[key]`` at every attitude row; None when the source has no rows at all."""
+        if src is None or len(src["t_unix_s"]) == 0 or key not in src:
+            return None
+        values = np.asarray(src[key], dtype=np.float64)
+        out = np.full((self.n,) + values.shape[1:], np.nan)
+        # Segment of each source row: that of the last attitude row before it in file order.
+        idx = np.searchsorted(self.order, _order(src), side="right") - 1
+        src_seg = self.segment[np.clip(idx, 0, self.n - 1)]
+        for seg in np.unique(self.segment):
+            rows = self.segment == seg
+            sel = src_seg == seg
+            if not sel.any():
+                continue
+            t_boot_src = np.asarray(src["t_boot_s"])[sel]
+            t_boot_dst = self.att["t_boot_s"][rows]
+            if np.isfinite(t_boot_src).all() and np.isfinite(t_boot_dst).all():
+                t_src, t_dst = t_boot_src, t_boot_dst
+            else:
+                t_src, t_dst = np.asarray(src["t_unix_s"])[sel], self.att["t_unix_s"][rows]
+            v = values[sel]
+            if self.sampler is not sample_latest:
+                o = np.argsort(t_src, kind="stable")
+                t_src, v = t_src[o], v[o]
+            if angle:
+                out[rows] = _unwrap_sample(self.sampler, t_src, v, t_dst, self.stale_s)
+            else:
+                out[rows] = self.sampler(t_src, v, t_dst, self.stale_s)
+        return out
+
+
+def _nan(n: int, *shape: int) -> np.ndarray:
+    return np.full((n,) + shape, np.nan)
+
+
+def _first(*candidates: np.ndarray | None) -> np.ndarray | None:
+    """Row by row, the first candidate that is finite (candidates may be None)."""
+    out = None
+    for c in candidates:
+        if c is None:
+            continue
+        if out is None:
+            out = c.copy()
+            continue
+        missing = ~np.isfinite(out).all(axis=-1) if out.ndim > 1 else ~np.isfinite(out)
+        out[missing] = c[missing]
+    return out
+
+
+def align_vehicle(
+    vehicle: Vehicle,
+    msgs: Mapping[str, Columns],
+    stale_s: float = STALE_S,
+    wind_source: str = "auto",
+    live: bool = False,
+    origin: tuple[float, float, float] | None = None,
+) -> Aligned:
+    """Align one vehicle's SI message columns (already restricted to that vehicle).
+
+    ``wind_source`` is ``auto`` (WIND, else WIND_COV, row by row), ``WIND``, ``WIND_COV`` or
+    ``none`` (the estimator fills the wind later for ``estimate``). ``origin`` (lat, lon, alt)
+    fixes the local frame when LOCAL_POSITION_NED is absent; by default the first fix.
+    """
+    att = msgs["ATTITUDE"]
+    n = len(att["t_unix_s"])
+    segment = attitude_segments(att["t_boot_s"], att["t_unix_s"])
+    rs = _Resampler(att, segment, stale_s, live)
+    undefined = np.zeros(n, dtype=np.uint32)
+
+    def flag(value: np.ndarray | None, absent: Undefined, stale: Undefined) -> None:
+        if value is None:
+            undefined[:] |= np.uint32(absent)
+            return
+        bad = ~np.isfinite(value).all(axis=-1) if value.ndim > 1 else ~np.isfinite(value)
+        undefined[bad] |= np.uint32(stale)
+
+    get = msgs.get
+    lpn, gpi = get("LOCAL_POSITION_NED"), get("GLOBAL_POSITION_INT")
+    v_ground = _first(rs(lpn, "v_ground_ned"), rs(gpi, "v_ground_ned"))
+    flag(v_ground, Undefined.NO_VELOCITY, Undefined.STALE_VELOCITY)
+
+    position = rs(lpn, "position_ned")
+    if position is None and gpi is not None and len(gpi["t_unix_s"]):
+        fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
+        if fixed.any():
+            k = int(np.argmax(fixed))
+            o = origin or (gpi["lat_deg"][k], gpi["lon_deg"][k], gpi["alt_amsl_m"][k])
+            g = dict(gpi)
+            g["position_ned"] = local_ned_from_geodetic(
+                gpi["lat_deg"], gpi["lon_deg"], gpi["alt_amsl_m"], o
+            )
+            g["position_ned"][~fixed] = np.nan
+            position = rs(g, "position_ned")
+    flag(position, Undefined.NO_POSITION, Undefined.NO_POSITION)
+
+    wind = _nan(n, 3)
+    source = np.zeros(n, dtype=np.int8)
+    wanted = AUTOPILOT_WIND_MESSAGES if wind_source == "auto" else (wind_source,)
+    any_wind_msg = False
+    for name in wanted:
+        if name not in AUTOPILOT_WIND_MESSAGES:
+            continue
+        w = rs(get(name), "wind_ned")
+        if w is None:
+            continue
+        any_wind_msg = True
+        take = ~np.isfinite(wind).all(axis=-1) & np.isfinite(w).all(axis=-1)
+        wind[take] = w[take]
+        source[take] = WIND_SOURCES.index(name)
+    no_wind = source == 0
+    undefined[no_wind] |= np.uint32(Undefined.STALE_WIND if any_wind_msg else Undefined.NO_WIND)
+
+    hud = get("VFR_HUD")
+    airspeed_rep = rs(hud, "airspeed_mps")
+    flag(airspeed_rep, Undefined.NO_AIRSPEED_REPORT, Undefined.NO_AIRSPEED_REPORT)
+    aoa_msg = get("AOA_SSA")
+    aoa, ssa = rs(aoa_msg, "aoa"), rs(aoa_msg, "ssa")
+    flag(aoa, Undefined.NO_AOA_SSA, Undefined.NO_AOA_SSA)
+    sp = get("SCALED_PRESSURE")
+    if not vehicle.flies:
+        undefined |= np.uint32(Undefined.NOT_AIRCRAFT)
+
+    q = rs(get("ATTITUDE_QUATERNION"), "q_wxyz")
+    extra: dict[str, np.ndarray] = {}
+    sim = get("SIMSTATE")
+    if sim is not None and len(sim["t_unix_s"]):
+        for k in ("roll", "pitch", "yaw"):
+            extra[f"sim_{k}"] = rs(sim, k, angle=True)
+    gps = get("GPS_RAW_INT")
+    if gps is not None and len(gps["t_unix_s"]):
+        extra["gps_groundspeed_mps"] = rs(gps, "groundspeed_mps")
+        extra["gps_course"] = rs(gps, "course", angle=True)
+
+    def or_nan(a: np.ndarray | None, *shape: int) -> np.ndarray:
+        return a if a is not None else _nan(n, *shape)
+
+    return Aligned(
+        vehicle=vehicle,
+        t_unix_s=np.asarray(att["t_unix_s"], dtype=np.float64),
+        t_boot_s=np.asarray(att["t_boot_s"], dtype=np.float64),
+        segment=segment,
+        roll=np.asarray(att["roll"], dtype=np.float64),
+        pitch=np.asarray(att["pitch"], dtype=np.float64),
+        yaw=np.asarray(att["yaw"], dtype=np.float64),
+        omega_body=np.asarray(att["omega_body"], dtype=np.float64),
+        q_wxyz=_normalised_quat(or_nan(q, 4)),
+        position_ned=or_nan(position, 3),
+        v_ground_ned=or_nan(v_ground, 3),
+        wind_ned=wind,
+        wind_source=source,
+        airspeed_reported=or_nan(airspeed_rep),
+        groundspeed_reported=or_nan(rs(hud, "groundspeed_mps")),
+        heading_reported=or_nan(rs(hud, "heading", angle=True)),
+        aoa_autopilot=or_nan(aoa),
+        ssa_autopilot=or_nan(ssa),
+        press_abs_pa=or_nan(rs(sp, "press_abs_pa")),
+        temperature_k=or_nan(rs(sp, "temperature_k")),
+        alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
+        undefined=undefined,
+        extra=extra,
+    )
+
+
+def _normalised_quat(q: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def split_vehicles(messages: Mapping[str, Columns]) -> dict[tuple[int, int], dict[str, Columns]]:
+    """Group every message type's rows by (sysid, compid) of the senders that send ATTITUDE.
+
+    Senders that declare themselves ground stations in their HEARTBEAT are left out.
+    """
+    att = messages.get("ATTITUDE")
+    if att is None or len(att["t_unix_s"]) == 0:
+        return {}
+    keys = np.unique(np.stack([att["sysid"], att["compid"]], axis=-1), axis=0)
+    out: dict[tuple[int, int], dict[str, Columns]] = {}
+    for sysid, compid in keys.tolist():
+        per: dict[str, Columns] = {}
+        for name, cols in messages.items():
+            mask = (cols["sysid"] == sysid) & (cols["compid"] == compid)
+            if mask.any():
+                per[name] = _take(cols, mask)
+        beat = per.get("HEARTBEAT")
+        if beat is not None and np.all(beat["type"] == MAV_TYPE_GCS):
+            continue
+        out[(sysid, compid)] = per
+    return out
+
+
+def align(
+    messages: Mapping[str, Columns],
+    names=lambda mav_type, autopilot: ("UNKNOWN", "UNKNOWN"),
+    stale_s: float = STALE_S,
+    wind_source: str = "auto",
+) -> list[Aligned]:
+    """Replay alignment of a whole log's SI columns: one :class:`Aligned` per vehicle.
+
+    ``names(mav_type, autopilot)`` gives display names for the HEARTBEAT enums.
+    """
+    out = []
+    for (sysid, compid), per in split_vehicles(messages).items():
+        vehicle = _vehicle_of(sysid, compid, per.get("HEARTBEAT"), names)
+        out.append(align_vehicle(vehicle, per, stale_s=stale_s, wind_source=wind_source))
+    return out

@@ -1,0 +1,224 @@
+"""MAVLink fields -> SI columns: the one place where wire units and sentinels are converted.
+
+Input is the raw columns of one message type (as the tlog decoder gives them, or one live
+message turned into 1-row columns by :func:`raw_from_message`): field name -> array, plus
+``t_unix_s`` (the tlog / receive wall clock), ``sysid`` and ``compid``. Output is a dict of
+SI columns named by frame and unit (see :mod:`mavframes.tables`): ``t_unix_s``, ``t_boot_s``
+(NaN where the message has no boot clock), and the message's quantities. Unknown-value
+sentinels (65535 for an unknown heading, course or speed; 0x7FFF... for WIND_COV's NaN) become
+NaN. See CONVENTIONS.md for every field's sense.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from mavframes import frames
+
+Columns = dict[str, np.ndarray]
+
+UINT16_UNKNOWN = 65535
+#: ``time_usec`` fields carry either time since boot or UNIX time; MAVLink's rule of thumb is
+#: that values beyond this (about 31.7 years in microseconds) are UNIX epoch times.
+UNIX_USEC_THRESHOLD = 10**15
+EARTH_RADIUS_M = 6_378_137.0
+
+
+def _f(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64)
+
+
+def _stack(raw: Mapping[str, np.ndarray], names: tuple[str, ...], scale: float = 1.0) -> np.ndarray:
+    return np.stack([_f(raw[n]) * scale for n in names], axis=-1)
+
+
+def _boot_ms(raw: Mapping[str, np.ndarray]) -> np.ndarray:
+    return _f(raw["time_boot_ms"]) * 1e-3
+
+
+def _boot_usec(raw: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Boot seconds from a ``time_usec`` field; NaN where the value is a UNIX time instead."""
+    usec = np.asarray(raw["time_usec"], dtype=np.uint64)
+    return np.where(usec < UNIX_USEC_THRESHOLD, usec.astype(np.float64) * 1e-6, np.nan)
+
+
+def _sentinel(a: np.ndarray, scale: float, unknown: int = UINT16_UNKNOWN) -> np.ndarray:
+    a = np.asarray(a)
+    return np.where(a == unknown, np.nan, _f(a) * scale)
+
+
+def _heartbeat(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {k: np.asarray(raw[k]) for k in ("type", "autopilot", "base_mode", "system_status")}
+
+
+def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_ms(raw),
+        "roll": _f(raw["roll"]),
+        "pitch": _f(raw["pitch"]),
+        "yaw": _f(raw["yaw"]),
+        "omega_body": _stack(raw, ("rollspeed", "pitchspeed", "yawspeed")),
+    }
+
+
+def _attitude_quaternion(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_ms(raw),
+        "q_wxyz": _stack(raw, ("q1", "q2", "q3", "q4")),
+        "omega_body": _stack(raw, ("rollspeed", "pitchspeed", "yawspeed")),
+    }
+
+
+def _vfr_hud(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "airspeed_mps": _f(raw["airspeed"]),
+        "groundspeed_mps": _f(raw["groundspeed"]),
+        "heading": np.deg2rad(_f(raw["heading"])),
+        "alt_m": _f(raw["alt"]),
+        "climb_mps": _f(raw["climb"]),
+    }
+
+
+def _global_position_int(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_ms(raw),
+        "lat_deg": _f(raw["lat"]) * 1e-7,
+        "lon_deg": _f(raw["lon"]) * 1e-7,
+        "alt_amsl_m": _f(raw["alt"]) * 1e-3,
+        "alt_rel_m": _f(raw["relative_alt"]) * 1e-3,
+        "v_ground_ned": _stack(raw, ("vx", "vy", "vz"), 1e-2),
+        "heading": np.deg2rad(_sentinel(raw["hdg"], 1e-2)),
+    }
+
+
+def _local_position_ned(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_ms(raw),
+        "position_ned": _stack(raw, ("x", "y", "z")),
+        "v_ground_ned": _stack(raw, ("vx", "vy", "vz")),
+    }
+
+
+def _gps_raw_int(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_usec(raw),
+        "groundspeed_mps": _sentinel(raw["vel"], 1e-2),
+        "course": np.deg2rad(_sentinel(raw["cog"], 1e-2)),
+        "fix_type": np.asarray(raw["fix_type"]),
+    }
+
+
+def _wind(raw: Mapping[str, np.ndarray]) -> Columns:
+    # WIND.direction: where the wind comes FROM (ArduPilot sends -180..180); speed_z: down.
+    return {"wind_ned": frames.wind_ned_from_meteo(raw["speed"], raw["direction"], raw["speed_z"])}
+
+
+def _wind_cov(raw: Mapping[str, np.ndarray]) -> Columns:
+    # WIND_COV.wind_x/y/z: NED, toward which the air moves; NaN when unknown.
+    return {
+        "t_boot_s": _boot_usec(raw),
+        "wind_ned": _stack(raw, ("wind_x", "wind_y", "wind_z")),
+        "var_horiz": _f(raw["var_horiz"]),
+        "var_vert": _f(raw["var_vert"]),
+    }
+
+
+def _aoa_ssa(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_usec(raw),
+        "aoa": np.deg2rad(_f(raw["AOA"])),
+        "ssa": np.deg2rad(_f(raw["SSA"])),
+    }
+
+
+def _scaled_pressure(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {
+        "t_boot_s": _boot_ms(raw),
+        "press_abs_pa": _f(raw["press_abs"]) * 100.0,
+        "temperature_k": _f(raw["temperature"]) * 1e-2 + 273.15,
+        "press_diff_pa": _f(raw["press_diff"]) * 100.0,
+    }
+
+
+def _system_time(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {"t_boot_s": _boot_ms(raw), "time_unix_s": _f(raw["time_unix_usec"]) * 1e-6}
+
+
+def _airspeed(raw: Mapping[str, np.ndarray]) -> Columns:
+    return {"airspeed_mps": _f(raw["airspeed"])}
+
+
+def _simstate(raw: Mapping[str, np.ndarray]) -> Columns:
+    # ardupilotmega SIMSTATE: the simulator's true attitude [rad] and position [degE7].
+    return {
+        "roll": _f(raw["roll"]),
+        "pitch": _f(raw["pitch"]),
+        "yaw": _f(raw["yaw"]),
+        "lat_deg": _f(raw["lat"]) * 1e-7,
+        "lon_deg": _f(raw["lng"]) * 1e-7,
+    }
+
+
+CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
+    "HEARTBEAT": _heartbeat,
+    "ATTITUDE": _attitude,
+    "ATTITUDE_QUATERNION": _attitude_quaternion,
+    "VFR_HUD": _vfr_hud,
+    "GLOBAL_POSITION_INT": _global_position_int,
+    "LOCAL_POSITION_NED": _local_position_ned,
+    "GPS_RAW_INT": _gps_raw_int,
+    "WIND": _wind,
+    "WIND_COV": _wind_cov,
+    "AOA_SSA": _aoa_ssa,
+    "SCALED_PRESSURE": _scaled_pressure,
+    "SYSTEM_TIME": _system_time,
+    "AIRSPEED": _airspeed,
+    "SIMSTATE": _simstate,
+}
+
+
+def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:
+    """SI columns of one message type; the identity columns are passed through.
+
+    ``t_unix_s``, ``sysid``, ``compid`` (and ``offset``, the record's byte offset, or ``seq``, a
+    receive counter, when present) are kept; ``t_boot_s`` is always present (NaN where the
+    message has no boot clock).
+    """
+    out: Columns = {k: np.asarray(raw[k]) for k in ("t_unix_s", "sysid", "compid") if k in raw}
+    for k in ("offset", "seq"):
+        if k in raw:
+            out[k] = np.asarray(raw[k])
+    n = len(out["t_unix_s"])
+    out["t_boot_s"] = np.full(n, np.nan)
+    out.update(CONVERTERS[msg_type](raw))
+    return out
+
+
+def raw_from_message(msg: Any, t_unix_s: float, seq: int) -> dict[str, np.ndarray]:
+    """1-row raw columns of a live pymavlink message (same names as the tlog decoder's)."""
+    raw: dict[str, np.ndarray] = {
+        "t_unix_s": np.array([t_unix_s]),
+        "sysid": np.array([msg.get_srcSystem()], dtype=np.uint8),
+        "compid": np.array([msg.get_srcComponent()], dtype=np.uint8),
+        "seq": np.array([seq], dtype=np.int64),
+    }
+    for name in msg.get_fieldnames():
+        raw[name] = np.array([getattr(msg, name)])
+    return raw
+
+
+def local_ned_from_geodetic(
+    lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray, origin: tuple[float, float, float]
+) -> np.ndarray:
+    """Flat-earth NED position [m] of lat/lon/alt relative to ``origin`` (lat, lon, alt).
+
+    Tangent-plane approximation on the WGS-84 equatorial radius: good to centimetres over the
+    few kilometres of a small-UAV flight.
+    """
+    lat0, lon0, alt0 = origin
+    north = np.deg2rad(_f(lat_deg) - lat0) * EARTH_RADIUS_M
+    east = np.deg2rad(_f(lon_deg) - lon0) * EARTH_RADIUS_M * np.cos(np.deg2rad(lat0))
+    return np.stack([north, east, -(_f(alt_m) - alt0)], axis=-1)

@@ -13,7 +13,9 @@ from pathlib import Path
 import pytest
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-SHARED_TLOGS = Path(os.environ.get("MAVFRAMES_SHARED_TLOGS", PROJECT_ROOT.parent / "shared" / "data" / "tlogs"))
+SHARED_TLOGS = Path(
+    os.environ.get("MAVFRAMES_SHARED_TLOGS", PROJECT_ROOT.parent / "shared" / "data" / "tlogs")
+)
 
 
 def shared_tlog_names() -> list[str]:

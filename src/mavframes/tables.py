@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
 
+
 class Undefined(enum.IntFlag):
     """Why a derived value of a row is NaN. Several may hold at once."""
 

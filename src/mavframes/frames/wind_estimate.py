@@ -39,14 +39,23 @@ windowed normal equations come from running sums and close in closed form
   gives the same numbers one sample at a time) or centred ``[t - window_s/2, t + window_s/2]``
   (replay). For a wind that changes linearly in time the causal estimate is the wind at the
   window's mean sample time, so it lags by about ``window_s / 2``; the centred one does not.
-  Samples with a NaN input, or an airspeed below ``min_airspeed``, are left out of the sums;
-  a window with fewer than ``min_samples`` samples gives NaN, :data:`MODE_NONE`.
+  Samples with a NaN input (yaw too, so a gimbal-locked attitude), or an airspeed below
+  ``min_airspeed``, are left out of the sums; a window with fewer than ``min_samples``
+  samples gives NaN, :data:`MODE_NONE`.
 
 Quality figures per sample: the heading spread of the air-velocity direction in the window
 (the width [deg] of the evenly filled arc of headings that has the same mean resultant length:
 0 for a constant heading, 360 for headings evenly around the circle, about 300 for one and a
-half turns), the RMS of the horizontal fit residual ``|v_g - w - k V d|`` [m/s], the number of
-samples and the fitted ``k``.
+half turns), the RMS of the fit residual ``|v_g - w - k V d|`` [m/s] (horizontal, or 3D with
+``fit_vertical``), the number of samples and the fitted ``k``.
+
+Measured on the test flights (60 s causal window, horizontal wind known by construction, 0.2
+m/s of noise on the kinematic one): after one full turn at 30 deg of bank the RMS error is
+0.08 m/s (kinematic, 20 m/s, alpha 4-4.6 deg) and 0.24 m/s (JSBSim c172x, 40 m/s, alpha
+2.5-4 deg) with ``alpha=0``, 0.03 and 0.07 m/s with a fixed ``alpha`` of 3 deg; part-turn
+windows just past the 180 deg threshold reach 0.7 m/s on JSBSim with ``alpha=0`` (0.17 with 3
+deg). A wind veering 10 deg/min is followed with a lag of 30 s (``window_s / 2``) causally and
+none centred.
 
 Everything is vectorised over samples (cumulative sums; no Python loop over samples) except the
 online form, which is O(1) per sample.
@@ -134,25 +143,28 @@ def _attitude(
     return rot_body_from_ned(roll, pitch, yaw)
 
 
+def _air_direction_body(alpha: ArrayLike, beta: ArrayLike) -> NDArray[np.float64]:
+    """Unit air-velocity direction in body axes, ``(cos a cos b, sin b, sin a cos b)``."""
+    return rot_body_from_wind(alpha, beta)[..., :, 0]
+
+
 def _sample_stats(
     v_ground_ned: NDArray[np.float64],
     airspeed_mps: NDArray[np.float64],
     R_body_from_ned: NDArray[np.float64],
-    alpha: ArrayLike,
-    beta: ArrayLike,
+    d_body: NDArray[np.float64],
     airspeed_scale_prior: float,
     min_airspeed: float,
 ) -> NDArray[np.float64]:
     """Per-sample terms ``(N, _K)`` of the window sums; rows of invalid samples are 0."""
     n = v_ground_ned.shape[0]
-    d_body = rot_body_from_wind(alpha, beta)[..., :, 0]  # (cos a cos b, sin b, sin a cos b)
     d_ned = body_to_ned(R_body_from_ned, np.broadcast_to(d_body, (n, 3)))
     a = airspeed_mps[:, None] * d_ned
     v = v_ground_ned
     _, _, psi = euler_from_rot_body_from_ned(R_body_from_ned)
     w_h = wind_ned_from_heading_approx(v, psi, airspeed_scale_prior * airspeed_mps)
     chi_d = np.arctan2(d_ned[:, 1], d_ned[:, 0])
-    s = np.empty((n, _K))
+    s = np.empty((n, _K), order="F")  # column writes and the cumsum run contiguous
     s[:, _N] = 1.0
     s[:, _AN:_AD + 1] = a
     s[:, _AAH] = a[:, 0] ** 2 + a[:, 1] ** 2
@@ -307,8 +319,8 @@ def estimate_wind(
     Raises
     ------
     ValueError
-        Shapes that do not match, a missing attitude, or times that are not finite and
-        non-decreasing.
+        Shapes that do not match, a missing or doubly given attitude, or times that are not
+        finite and non-decreasing.
     """
     t = _f(t_s)
     v = _f(v_ground_ned)
@@ -320,19 +332,28 @@ def estimate_wind(
             f"shapes do not match: t_s {t.shape}, v_ground_ned {v.shape} (N, 3), "
             f"airspeed_mps {va.shape} (N,), R_body_from_ned {R.shape} (N, 3, 3)"
         )
+    for name, x in (("alpha", alpha), ("beta", beta)):
+        if np.ndim(x) not in (0, 1) or (np.ndim(x) == 1 and np.shape(x) != (n,)):
+            raise ValueError(f"{name} must be a float or an (N,) array, got shape {np.shape(x)}")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
         raise ValueError("t_s must be finite and non-decreasing (split the log at clock jumps)")
-    stats = _sample_stats(v, va, R, alpha, beta, airspeed_scale_prior, min_airspeed)
-    cum = np.zeros((n + 1, _K))
+    stats = _sample_stats(
+        v, va, R, _air_direction_body(alpha, beta), airspeed_scale_prior, min_airspeed
+    )
+    cum = np.zeros((n + 1, _K), order="F")
     np.cumsum(stats, axis=0, out=cum[1:])
+    del stats
     if centred:
         lo = np.searchsorted(t, t - 0.5 * window_s, side="left")
         hi = np.searchsorted(t, t + 0.5 * window_s, side="right")
     else:
         lo = np.searchsorted(t, t - window_s, side="right")
         hi = np.arange(1, n + 1)
+    sums = cum[hi]
+    sums -= cum[lo]
+    del cum
     return _solve(
-        cum[hi] - cum[lo],
+        sums,
         fit_vertical=fit_vertical,
         min_heading_spread_deg=min_heading_spread_deg,
         min_samples=min_samples,
@@ -375,6 +396,8 @@ class OnlineWindEstimator:
             airspeed_scale_prior=airspeed_scale_prior,
             airspeed_scale_bounds=airspeed_scale_bounds,
         )
+        self._d_key: tuple[float, float] | None = None
+        self._d_body = np.empty(3)
         self.reset()
 
     def reset(self) -> None:
@@ -403,12 +426,14 @@ class OnlineWindEstimator:
         if t < self._t_last:
             self.reset()
         self._t_last = t
+        key = (float(alpha), float(beta))
+        if key != self._d_key:
+            self._d_key, self._d_body = key, _air_direction_body(alpha, beta)
         row = _sample_stats(
             _f(v_ground_ned).reshape(1, 3),
             _f(airspeed_mps).reshape(1),
             _f(R_body_from_ned).reshape(1, 3, 3),
-            alpha,
-            beta,
+            self._d_body,
             self.airspeed_scale_prior,
             self.min_airspeed,
         )[0]

@@ -1,0 +1,1 @@
+"""Test support: flights whose truth is known independently of mavframes (JSBSim)."""

@@ -13,10 +13,17 @@ Choices stated once:
   reported airspeed is shown beside it, and converted to TAS in ``extra["airspeed_tas"]``.
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
+* The wind estimate (:mod:`mavframes.frames.wind_estimate`) runs whenever a flying vehicle
+  reports an airspeed: it fills the rows without an autopilot wind (``wind_source`` auto) or
+  every row (``estimate``), and always goes to ``extra`` for the cross-check. It is fed the
+  reported airspeed converted to TAS and a fixed trim angle of attack, never the autopilot's own
+  wind or AOA_SSA, so that it stays an independent witness. Replay centres its window; live is
+  causal.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -25,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.tables import Aligned, Derived, Undefined
+from mavframes.frames import wind_estimate as we
+from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined
 
 #: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
 #: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
@@ -41,6 +49,12 @@ class DeriveConfig:
     min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
     airspeed_kind: str = "auto"  # auto (from the autopilot type), EAS, CAS or TAS
+    wind_source: str = "auto"  # auto | WIND | WIND_COV | estimate | none
+    estimate_window_s: float = 60.0
+    estimate_trim_alpha_deg: float = 3.0
+    estimate_min_heading_spread_deg: float = 180.0
+    estimate_hold_s: float = 300.0
+    estimate_centred: bool = True  # replay; the live path estimates causally
     chunk_rows: int = 65536
     workers: int = max(1, min(4, os.cpu_count() or 1))
 
@@ -136,9 +150,96 @@ AIR_COLUMNS = (
 )
 
 
-def derive(aligned: Aligned, config: DeriveConfig | None = None) -> Derived:
-    """Derive every chapter-2 quantity of one vehicle (see the module docstring)."""
+def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> we.WindEstimate:
+    """Batch wind estimate of one vehicle, segment by segment (the clock restarts at a reboot)."""
+    n = len(aligned)
+    t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
+    parts = []
+    for seg in np.unique(aligned.segment):
+        rows = np.flatnonzero(aligned.segment == seg)
+        tt = t[rows]
+        order = rows[np.argsort(tt, kind="stable")] if np.any(np.diff(tt) < 0) else rows
+        est = we.estimate_wind(
+            t[order],
+            aligned.v_ground_ned[order],
+            tas[order],
+            roll=aligned.roll[order],
+            pitch=aligned.pitch[order],
+            yaw=aligned.yaw[order],
+            alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
+            window_s=cfg.estimate_window_s,
+            centred=cfg.estimate_centred,
+            min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
+            min_airspeed=cfg.min_airspeed_mps,
+            hold_s=cfg.estimate_hold_s,
+        )
+        parts.append((order, est))
+    fields = [f.name for f in dataclasses.fields(we.WindEstimate)]
+    out = {}
+    for name in fields:
+        first = getattr(parts[0][1], name) if parts else np.zeros(0)
+        arr = np.empty((n,) + first.shape[1:], dtype=first.dtype)
+        for order, est in parts:
+            arr[order] = getattr(est, name)
+        out[name] = arr
+    return we.WindEstimate(**out)
+
+
+def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
+    """The live path's causal estimator with the same settings as :func:`estimate_wind`."""
+    return we.OnlineWindEstimator(
+        window_s=cfg.estimate_window_s,
+        min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
+        min_airspeed=cfg.min_airspeed_mps,
+        hold_s=cfg.estimate_hold_s,
+    )
+
+
+def _with_estimate(aligned: Aligned, est: we.WindEstimate, cfg: DeriveConfig) -> Aligned:
+    """The aligned table with the estimate filling the rows the chosen wind source leaves empty."""
+    if cfg.wind_source == "estimate":
+        fill = np.ones(len(aligned), bool)
+    elif cfg.wind_source == "auto":
+        fill = aligned.wind_source == 0
+    else:
+        return aligned
+    fill &= est.mode != we.MODE_NONE
+    if not fill.any():
+        return aligned
+    wind, source = aligned.wind_ned.copy(), aligned.wind_source.copy()
+    undefined = aligned.undefined.copy()
+    wind[fill] = est.wind_ned[fill]
+    approx = est.mode == we.MODE_HEADING_APPROX
+    source[fill & ~approx] = WIND_SOURCES.index("estimate")
+    source[fill & approx] = WIND_SOURCES.index("heading_approx")
+    undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
+    undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
+    return dataclasses.replace(aligned, wind_ned=wind, wind_source=source, undefined=undefined)
+
+
+def derive(
+    aligned: Aligned,
+    config: DeriveConfig | None = None,
+    wind_estimate: we.WindEstimate | None = None,
+) -> Derived:
+    """Derive every chapter-2 quantity of one vehicle (see the module docstring).
+
+    ``wind_estimate`` (one row per row of ``aligned``) is used instead of a batch estimate when
+    given: the live path passes its causal, online one.
+    """
     cfg = config or DeriveConfig()
+    tas = true_airspeed(aligned, airspeed_kind(aligned, cfg))
+    extra: dict[str, np.ndarray] = {"airspeed_tas": tas}
+    if aligned.vehicle.flies and np.isfinite(tas).any():
+        est = wind_estimate if wind_estimate is not None else estimate_wind(aligned, tas, cfg)
+        aligned = _with_estimate(aligned, est, cfg)
+        extra.update(
+            wind_estimate_ned=est.wind_ned,
+            wind_estimate_mode=est.mode,
+            wind_estimate_heading_spread_deg=est.heading_spread_deg,
+            wind_estimate_residual_mps=est.residual_mps,
+            wind_estimate_airspeed_scale=est.airspeed_scale,
+        )
     n = len(aligned)
     cols = map_chunks(lambda s: _rows(aligned, cfg, s), n, cfg.chunk_rows, cfg.workers)
     undefined = aligned.undefined.copy()
@@ -153,5 +254,4 @@ def derive(aligned: Aligned, config: DeriveConfig | None = None) -> Derived:
     if not aligned.vehicle.flies:
         for k in AIR_COLUMNS:
             cols[k][:] = np.nan
-    extra = {"airspeed_tas": true_airspeed(aligned, airspeed_kind(aligned, cfg))}
     return Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)

@@ -15,6 +15,7 @@ from mavframes import frames
 from mavframes.frames.wind_estimate import (
     MODE_FIT,
     MODE_HEADING_APPROX,
+    MODE_HELD_SCALE,
     MODE_NONE,
     WIND_ESTIMATE_MODES,
     OnlineWindEstimator,
@@ -443,3 +444,53 @@ def test_airspeed_residual_by_hand():
     assert airspeed_residual([20.0, 5.0, 0.0], [0.0, 5.0, 0.0], 20.0) == pytest.approx(0.0)
     assert airspeed_residual([3.0, 4.0, 0.0], [0.0, 0.0, 0.0], 4.0) == pytest.approx(1.0)
     assert np.isnan(airspeed_residual([np.nan, 0.0, 0.0], [0.0, 0.0, 0.0], 4.0))
+
+
+def test_the_fitted_scale_is_held_where_the_window_is_not_well_posed():
+    # The measured airspeed reads 1/1.1 of the truth: the plain heading approximation (prior
+    # k = 1) is ~2 m/s off; once a turn has fitted k, the straight rows near it use that k.
+    f = kinematic_flight(noise_mps=0.1, seed=2, duration_s=120.0, straight_s=40.0, k_true=1.1)
+    t, v, va, R = f["t"], f["v_ground"], f["airspeed"], f["R"]
+    kw = dict(alpha=0.07, window_s=30.0, centred=True)
+    plain = estimate_wind(t, v, va, R, **kw)
+    held = estimate_wind(t, v, va, R, hold_s=20.0, **kw)
+    fit = plain.mode == MODE_FIT
+    assert (plain.mode == MODE_HEADING_APPROX).any() and fit.any()
+    np.testing.assert_array_equal(held.wind_ned[fit], plain.wind_ned[fit])
+    now_held = held.mode == MODE_HELD_SCALE
+    first_fit = np.flatnonzero(fit)[0]
+    # Only heading-approximation rows within 20 s of a fit, with that fit's k.
+    assert now_held.any() and np.all(plain.mode[now_held] == MODE_HEADING_APPROX)
+    assert np.all(t[first_fit] - t[now_held] <= 20.0 + 1e-9)
+    assert np.all(held.airspeed_scale[now_held] == plain.airspeed_scale[first_fit])
+    assert abs(plain.airspeed_scale[first_fit] - 1.1) < 0.02
+    far = (plain.mode == MODE_HEADING_APPROX) & (t[first_fit] - t > 20.0)
+    assert far.any() and np.all(held.mode[far] == MODE_HEADING_APPROX)
+    # The held-scale wind is the window mean of the frames core's heading approximation with k
+    # (to 1 mm/s: the sums take sqrt(k^2 V^2 - v_d^2) as k sqrt(V^2 - v_d^2), and v_d is noise).
+    i = np.flatnonzero(now_held)[len(np.flatnonzero(now_held)) // 2]
+    win = np.abs(t - t[i]) <= 15.0
+    _, _, psi = frames.euler_from_rot_body_from_ned(R[win])
+    k = held.airspeed_scale[i]
+    w_h = frames.wind_ned_from_heading_approx(v[win], psi, k * va[win])
+    np.testing.assert_allclose(held.wind_ned[i], w_h.mean(axis=0), atol=1e-3)
+    r = w_h[:, :2] - w_h[:, :2].mean(axis=0)
+    assert held.residual_mps[i] == pytest.approx(np.sqrt(np.mean(np.sum(r**2, axis=1))), abs=1e-3)
+    # And it is far closer to the truth than the unscaled approximation it replaces.
+    err_held = np.linalg.norm(held.wind_ned[now_held, :2] - f["wind"][now_held, :2], axis=1)
+    err_appr = np.linalg.norm(plain.wind_ned[now_held, :2] - f["wind"][now_held, :2], axis=1)
+    assert err_held.mean() < 0.3 and err_appr.mean() > 1.0
+
+
+def test_online_hold_matches_the_batch_causal_hold():
+    f = kinematic_flight(noise_mps=0.2, seed=4, duration_s=100.0, straight_s=10.0)
+    t, v, va, R = f["t"].copy(), f["v_ground"], f["airspeed"], f["R"]
+    t[t >= 60.0] += 40.0  # after the gap the window restarts: not well posed, the fit is held
+    kw = dict(window_s=25.0, hold_s=45.0)
+    batch = estimate_wind(t, v, va, R, alpha=0.04, **kw)
+    assert (batch.mode == MODE_HELD_SCALE).any()
+    online = _feed(OnlineWindEstimator(**kw), t, v, va, R, alpha=0.04)
+    np.testing.assert_array_equal(online["mode"], batch.mode)
+    for name in ("wind_ned", "airspeed_scale", "residual_mps"):
+        np.testing.assert_allclose(online[name], getattr(batch, name), atol=1e-7, rtol=0,
+                                   equal_nan=True, err_msg=name)

@@ -35,6 +35,12 @@ windowed normal equations come from running sums and close in closed form
   :func:`mavframes.frames.wind_ned_from_heading_approx` with ``k = airspeed_scale_prior``,
   flagged :data:`MODE_HEADING_APPROX`. A fitted ``k`` outside ``airspeed_scale_bounds`` is taken
   as a failed fit and falls back the same way.
+* A window that is not well posed after one that was (a straight leg after a turn) need not
+  forget what the turn taught: the airspeed scale ``k`` changes slowly (a pitot's calibration,
+  the EAS/TAS ratio), the wind may not. With ``hold_s > 0`` the ``k`` of the nearest
+  well-posed fit no more than ``hold_s`` away (causal: the last one; centred: the nearest
+  either side) is held, and the wind comes from the heading approximation scaled by it, which
+  follows a changing wind: :data:`MODE_HELD_SCALE`. Only the sideslip is then assumed (zero).
 * The window is in time: causal ``(t - window_s, t]`` (usable live; :class:`OnlineWindEstimator`
   gives the same numbers one sample at a time) or centred ``[t - window_s/2, t + window_s/2]``
   (replay). For a wind that changes linearly in time the causal estimate is the wind at the
@@ -78,12 +84,14 @@ from mavframes.frames.wind import wind_ned_from_heading_approx
 MODE_NONE = 0  # too few valid samples in the window: everything NaN
 MODE_FIT = 1  # least-squares fit of wind and airspeed scale
 MODE_HEADING_APPROX = 2  # heading spread too small (or k out of bounds): heading approximation
-WIND_ESTIMATE_MODES: tuple[str, ...] = ("none", "fit", "heading_approx")
+MODE_HELD_SCALE = 3  # not well posed, k held from a fit within hold_s: scaled heading approx.
+WIND_ESTIMATE_MODES: tuple[str, ...] = ("none", "fit", "heading_approx", "held_scale")
 
 # Columns of the per-sample statistics whose window sums make the normal equations.
 _N, _AN, _AE, _AD, _AAH, _AAD, _VN, _VE, _VD, _AVH, _AVD, _VVH, _VVD = range(13)
-_COS, _SIN, _HAN, _HAE, _HAA = range(13, 18)
-_K = 18
+# b: the horizontal air velocity along the heading for k = 1 (the heading approximation's).
+_COS, _SIN, _BN, _BE, _VB, _BB = range(13, 19)
+_K = 19
 
 # Inverse of sinc on [0, pi], tabulated against sqrt(1 - sinc(x)), which is close to linear
 # in x (x ~ sqrt(6) u near 0), so linear interpolation is accurate to well under 0.1 deg.
@@ -166,19 +174,24 @@ def _sample_stats(
     chi_d = np.arctan2(d_ned[:, 1], d_ned[:, 0])
     s = np.empty((n, _K), order="F")  # column writes and the cumsum run contiguous
     s[:, _N] = 1.0
-    s[:, _AN:_AD + 1] = a
+    s[:, _AN : _AD + 1] = a
     s[:, _AAH] = a[:, 0] ** 2 + a[:, 1] ** 2
     s[:, _AAD] = a[:, 2] ** 2
-    s[:, _VN:_VD + 1] = v
+    s[:, _VN : _VD + 1] = v
     s[:, _AVH] = a[:, 0] * v[:, 0] + a[:, 1] * v[:, 1]
     s[:, _AVD] = a[:, 2] * v[:, 2]
     s[:, _VVH] = v[:, 0] ** 2 + v[:, 1] ** 2
     s[:, _VVD] = v[:, 2] ** 2
     s[:, _COS] = np.cos(chi_d)
     s[:, _SIN] = np.sin(chi_d)
-    s[:, _HAN] = w_h[:, 0]
-    s[:, _HAE] = w_h[:, 1]
-    s[:, _HAA] = w_h[:, 0] ** 2 + w_h[:, 1] ** 2
+    # w_h = v - k0 b, so b = (v - w_h) / k0: the heading approximation's air velocity per unit k
+    # (its sqrt(V^2 - v_d^2) is taken as linear in k, exact without vertical speed and within
+    # 0.1 % at 2 m/s of climb).
+    b = (v[:, :2] - w_h[:, :2]) / airspeed_scale_prior
+    s[:, _BN] = b[:, 0]
+    s[:, _BE] = b[:, 1]
+    s[:, _VB] = v[:, 0] * b[:, 0] + v[:, 1] * b[:, 1]
+    s[:, _BB] = b[:, 0] ** 2 + b[:, 1] ** 2
     with np.errstate(invalid="ignore"):
         valid = np.all(np.isfinite(s), axis=1) & (airspeed_mps >= min_airspeed)
     s[~valid] = 0.0
@@ -220,28 +233,20 @@ def _solve(
             c_av = c_av + S[:, _AVD] - S[:, _AD] * S[:, _VD] / nf
             c_vv = c_vv + S[:, _VVD] - S[:, _VD] ** 2 / nf
         k = c_av / c_aa
-        w_fit = (S[:, _VN:_VD + 1] - k[:, None] * S[:, _AN:_AD + 1]) / nf[:, None]
+        w_fit = (S[:, _VN : _VD + 1] - k[:, None] * S[:, _AN : _AD + 1]) / nf[:, None]
         if not fit_vertical:
             w_fit[:, 2] = 0.0
         # Residual sum of squares at the solution, from the same sums (k = c_av / c_aa).
         ss_fit = c_vv - k * c_av
         res_fit = np.sqrt(np.maximum(ss_fit, 0.0) / nf)
 
-        w_app = np.stack(
-            [S[:, _HAN] / nf, S[:, _HAE] / nf, np.zeros_like(nf)], axis=-1
-        )
-        ss_app = S[:, _HAA] - nf * (w_app[:, 0] ** 2 + w_app[:, 1] ** 2)
-        res_app = np.sqrt(np.maximum(ss_app, 0.0) / nf)
+        w_app, res_app = _scaled_approx(S, np.full(len(S), airspeed_scale_prior))
 
         spread = heading_spread_deg(np.hypot(S[:, _COS], S[:, _SIN]) / nf)
         enough = n >= max(int(min_samples), 1)
         k_lo, k_hi = airspeed_scale_bounds
         fit_ok = (
-            enough
-            & (spread >= min_heading_spread_deg)
-            & (c_aa > 0)
-            & (k >= k_lo)
-            & (k <= k_hi)
+            enough & (spread >= min_heading_spread_deg) & (c_aa > 0) & (k >= k_lo) & (k <= k_hi)
         )
     mode = np.where(fit_ok, MODE_FIT, np.where(enough, MODE_HEADING_APPROX, MODE_NONE))
     mode = mode.astype(np.int8)
@@ -256,6 +261,55 @@ def _solve(
         n_samples=n,
         mode=mode,
     )
+
+
+def _scaled_approx(
+    S: NDArray[np.float64], k: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Window mean of the heading approximation with airspeed scale ``k``, and its RMS residual.
+
+    ``w = mean(v_h - k b)``; the residual is the RMS of ``|v_h - k b - w|`` over the window.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nf = np.where(S[:, _N] > 0, S[:, _N], np.nan)
+        wn = (S[:, _VN] - k * S[:, _BN]) / nf
+        we = (S[:, _VE] - k * S[:, _BE]) / nf
+        ss = S[:, _VVH] - 2 * k * S[:, _VB] + k * k * S[:, _BB] - nf * (wn * wn + we * we)
+        res = np.sqrt(np.maximum(ss, 0.0) / nf)
+    return np.stack([wn, we, np.zeros_like(wn)], axis=-1), res
+
+
+def _hold(
+    est: WindEstimate,
+    sums: NDArray[np.float64],
+    t: NDArray[np.float64],
+    hold_s: float,
+    centred: bool,
+) -> WindEstimate:
+    """Heading-approximation rows rescaled by the ``k`` of the nearest fit within ``hold_s``."""
+    if hold_s <= 0:
+        return est
+    fit = est.mode == MODE_FIT
+    if not fit.any():
+        return est
+    n = len(t)
+    idx = np.arange(n)
+    prev = np.maximum.accumulate(np.where(fit, idx, -1))
+    nxt = np.minimum.accumulate(np.where(fit, idx, n)[::-1])[::-1]
+    with np.errstate(invalid="ignore"):
+        age_prev = np.where(prev >= 0, t - t[np.maximum(prev, 0)], np.inf)
+        age_next = np.where(nxt < n, t[np.minimum(nxt, n - 1)] - t, np.inf) if centred else np.inf
+    src = np.where(age_next < age_prev, nxt, prev)
+    age = np.minimum(age_prev, age_next)
+    take = (est.mode == MODE_HEADING_APPROX) & (age <= hold_s)
+    if not take.any():
+        return est
+    wind, scale = est.wind_ned.copy(), est.airspeed_scale.copy()
+    residual, mode = est.residual_mps.copy(), est.mode.copy()
+    scale[take] = est.airspeed_scale[src[take]]
+    wind[take], residual[take] = _scaled_approx(sums[take], scale[take])
+    mode[take] = MODE_HELD_SCALE
+    return WindEstimate(wind, scale, est.heading_spread_deg, residual, est.n_samples, mode)
 
 
 def estimate_wind(
@@ -277,6 +331,7 @@ def estimate_wind(
     min_airspeed: float = MIN_AIRSPEED_MPS,
     airspeed_scale_prior: float = 1.0,
     airspeed_scale_bounds: tuple[float, float] = (0.5, 2.0),
+    hold_s: float = 0.0,
 ) -> WindEstimate:
     """Sliding-window wind and airspeed-scale estimate at every sample (see the module doc).
 
@@ -310,6 +365,9 @@ def estimate_wind(
         ``k`` of the heading-approximation fallback.
     airspeed_scale_bounds : (float, float)
         A fitted ``k`` outside these is rejected (fallback to the heading approximation).
+    hold_s : float
+        Where a window is not well posed, hold the airspeed scale of the nearest well-posed fit
+        up to this far away [s] (0: never; the prior scale is used there).
 
     Returns
     -------
@@ -352,7 +410,7 @@ def estimate_wind(
     sums = cum[hi]
     sums -= cum[lo]
     del cum
-    return _solve(
+    est = _solve(
         sums,
         fit_vertical=fit_vertical,
         min_heading_spread_deg=min_heading_spread_deg,
@@ -360,6 +418,7 @@ def estimate_wind(
         airspeed_scale_prior=airspeed_scale_prior,
         airspeed_scale_bounds=airspeed_scale_bounds,
     )
+    return _hold(est, sums, t, hold_s, centred)
 
 
 class OnlineWindEstimator:
@@ -385,8 +444,10 @@ class OnlineWindEstimator:
         min_airspeed: float = MIN_AIRSPEED_MPS,
         airspeed_scale_prior: float = 1.0,
         airspeed_scale_bounds: tuple[float, float] = (0.5, 2.0),
+        hold_s: float = 0.0,
     ) -> None:
         self.window_s = float(window_s)
+        self.hold_s = float(hold_s)
         self.min_airspeed = float(min_airspeed)
         self.airspeed_scale_prior = float(airspeed_scale_prior)
         self._solve_kw = dict(
@@ -406,6 +467,7 @@ class OnlineWindEstimator:
         self._total = np.zeros(_K)
         self._removed = 0
         self._t_last = -np.inf
+        self._last_fit: tuple[float, WindEstimate] | None = None
 
     def update(
         self,
@@ -446,7 +508,20 @@ class OnlineWindEstimator:
         if self._removed >= self.RESYNC_EVERY:
             self._total = np.sum([r for _, r in self._window], axis=0)
             self._removed = 0
-        return _solve(self._total[None, :].copy(), **self._solve_kw)
+        sums = self._total[None, :].copy()
+        est = _solve(sums, **self._solve_kw)
+        if est.mode[0] == MODE_FIT:
+            self._last_fit = (t, est)
+        elif (
+            est.mode[0] == MODE_HEADING_APPROX
+            and self._last_fit is not None
+            and t - self._last_fit[0] <= self.hold_s
+        ):
+            k = self._last_fit[1].airspeed_scale.copy()
+            wind, residual = _scaled_approx(sums, k)
+            mode = np.array([MODE_HELD_SCALE], dtype=np.int8)
+            est = WindEstimate(wind, k, est.heading_spread_deg, residual, est.n_samples, mode)
+        return est
 
 
 def airspeed_residual(

@@ -221,9 +221,11 @@ def align_vehicle(
 ) -> Aligned:
     """Align one vehicle's SI message columns (already restricted to that vehicle).
 
-    ``wind_source`` is ``auto`` (WIND, else WIND_COV, row by row), ``WIND``, ``WIND_COV`` or
-    ``none`` (the estimator fills the wind later for ``estimate``). ``origin`` (lat, lon, alt)
-    fixes the local frame when LOCAL_POSITION_NED is absent; by default the first fix.
+    ``wind_source`` is ``auto`` (WIND, else WIND_COV, row by row), ``WIND``, ``WIND_COV``,
+    ``estimate`` or ``none``; for the last two the wind is left NaN here (derive fills in the
+    estimate). The autopilot's wind is kept in ``extra["wind_autopilot_ned"]`` either way.
+    ``origin`` (lat, lon, alt) fixes the local frame when LOCAL_POSITION_NED is absent; by
+    default the first fix.
     """
     att = msgs["ATTITUDE"]
     n = len(att["t_unix_s"])
@@ -257,22 +259,27 @@ def align_vehicle(
             position = rs(g, "position_ned")
     flag(position, Undefined.NO_POSITION, Undefined.NO_POSITION)
 
-    wind = _nan(n, 3)
-    source = np.zeros(n, dtype=np.int8)
-    wanted = AUTOPILOT_WIND_MESSAGES if wind_source == "auto" else (wind_source,)
+    # The autopilot's wind, row by row from the preferred message that is fresh (auto order
+    # unless one message is asked for); kept in extra even when the estimate is chosen, for the
+    # cross-check.
+    ap_wind = _nan(n, 3)
+    ap_source = np.zeros(n, dtype=np.int8)
+    wanted = (wind_source,) if wind_source in AUTOPILOT_WIND_MESSAGES else AUTOPILOT_WIND_MESSAGES
     any_wind_msg = False
     for name in wanted:
-        if name not in AUTOPILOT_WIND_MESSAGES:
-            continue
         w = rs(get(name), "wind_ned")
         if w is None:
             continue
         any_wind_msg = True
-        take = ~np.isfinite(wind).all(axis=-1) & np.isfinite(w).all(axis=-1)
-        wind[take] = w[take]
-        source[take] = WIND_SOURCES.index(name)
+        take = (ap_source == 0) & np.isfinite(w).all(axis=-1)
+        ap_wind[take] = w[take]
+        ap_source[take] = WIND_SOURCES.index(name)
+    use_messages = wind_source == "auto" or wind_source in AUTOPILOT_WIND_MESSAGES
+    wind = ap_wind.copy() if use_messages else _nan(n, 3)
+    source = ap_source.copy() if use_messages else np.zeros(n, dtype=np.int8)
     no_wind = source == 0
-    undefined[no_wind] |= np.uint32(Undefined.STALE_WIND if any_wind_msg else Undefined.NO_WIND)
+    stale = Undefined.STALE_WIND if any_wind_msg and use_messages else Undefined.NO_WIND
+    undefined[no_wind] |= np.uint32(stale)
 
     hud = get("VFR_HUD")
     airspeed_rep = rs(hud, "airspeed_mps")
@@ -285,7 +292,10 @@ def align_vehicle(
         undefined |= np.uint32(Undefined.NOT_AIRCRAFT)
 
     q = rs(get("ATTITUDE_QUATERNION"), "q_wxyz")
-    extra: dict[str, np.ndarray] = {}
+    extra: dict[str, np.ndarray] = {
+        "wind_autopilot_ned": ap_wind,
+        "wind_autopilot_source": ap_source,
+    }
     sim = get("SIMSTATE")
     if sim is not None and len(sim["t_unix_s"]):
         for k in ("roll", "pitch", "yaw"):

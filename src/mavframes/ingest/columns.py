@@ -112,8 +112,18 @@ def _gps_raw_int(raw: Mapping[str, np.ndarray]) -> Columns:
 
 
 def _wind(raw: Mapping[str, np.ndarray]) -> Columns:
-    # WIND.direction: where the wind comes FROM (ArduPilot sends -180..180); speed_z: down.
-    return {"wind_ned": frames.wind_ned_from_meteo(raw["speed"], raw["direction"], raw["speed_z"])}
+    """WIND (ardupilotmega): direction the wind comes FROM [deg], speed, speed_z [m/s].
+
+    ArduPilot fills it as ``degrees(atan2(-wind.y, -wind.x))`` (so -180..180),
+    ``wind.length()`` and ``wind.z`` (GCS_MAVLink_Plane.cpp ``send_wind``): ``speed`` is the
+    3D length and ``speed_z`` the NED down component, although the message definition calls
+    ``speed`` the speed "in ground plane". The horizontal speed is therefore
+    ``sqrt(speed^2 - speed_z^2)``, which is the same number whenever ``speed_z`` is 0 (ArduPilot's
+    EKF estimates only a horizontal wind).
+    """
+    speed, down = _f(raw["speed"]), _f(raw["speed_z"])
+    horizontal = np.sqrt(np.maximum(speed * speed - down * down, 0.0))
+    return {"wind_ned": frames.wind_ned_from_meteo(horizontal, raw["direction"], down)}
 
 
 def _wind_cov(raw: Mapping[str, np.ndarray]) -> Columns:

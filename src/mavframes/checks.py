@@ -1,0 +1,146 @@
+"""Cross-checks of the derived quantities against the autopilot's own, and the flags they raise.
+
+Pure NumPy over a :class:`~mavframes.tables.Derived` table. Residual columns (per row) go into
+``Derived.extra``; flags are time spans during which a condition held for at least a hold time:
+
+* ``DEAD_PITOT``: the reported airspeed reads near zero while the ground speed is high;
+* ``TRIANGLE_OPEN``: the wind triangle does not close, ``| |V_g - V_w| - TAS |`` beyond a limit;
+* ``WIND_REVERSED``: the autopilot's wind points about 180 deg from the estimated wind (the
+  from/toward convention bug);
+* ``STALE``: an input the row needs (velocity, wind, attitude) is stale or missing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mavframes import frames
+from mavframes.tables import Derived, Undefined
+
+
+@dataclass(frozen=True)
+class CheckConfig:
+    """Thresholds of the flags (speeds m/s, angles deg, times s)."""
+
+    dead_pitot_airspeed_mps: float = 3.0
+    dead_pitot_groundspeed_mps: float = 10.0
+    triangle_residual_mps: float = 4.0
+    reversed_angle_deg: float = 150.0
+    reversed_min_wind_mps: float = 2.0
+    hold_s: float = 5.0
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A span of rows during which a check failed."""
+
+    kind: str
+    sysid: int
+    compid: int
+    start_row: int
+    stop_row: int  # exclusive
+    t_start_s: float  # on the table's timeline (boot clock where known, else wall clock)
+    t_stop_s: float
+    detail: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_stop_s - self.t_start_s
+
+
+def timeline_s(d: Derived) -> np.ndarray:
+    """Seconds for spans: the boot clock where every row has it, else the wall clock."""
+    t = d.aligned.t_boot_s
+    return t if np.isfinite(t).all() else d.aligned.t_unix_s
+
+
+def spans(condition: np.ndarray, t_s: np.ndarray, hold_s: float) -> list[tuple[int, int]]:
+    """Runs of True in ``condition`` lasting at least ``hold_s`` (rows ``[start, stop)``)."""
+    c = np.concatenate([[False], np.asarray(condition, bool), [False]])
+    edges = np.flatnonzero(np.diff(c.astype(np.int8)))
+    starts, stops = edges[::2], edges[1::2]
+    if len(starts) == 0:
+        return []
+    dur = t_s[stops - 1] - t_s[starts]
+    keep = dur >= hold_s
+    return list(zip(starts[keep].tolist(), stops[keep].tolist(), strict=True))
+
+
+def _flags(kind: str, d: Derived, cond: np.ndarray, hold_s: float, detail) -> list[Flag]:
+    t = timeline_s(d)
+    v = d.vehicle
+    return [
+        Flag(kind, v.sysid, v.compid, a, b, float(t[a]), float(t[b - 1]), detail(slice(a, b)))
+        for a, b in spans(cond, t, hold_s)
+    ]
+
+
+def residuals(d: Derived) -> dict[str, np.ndarray]:
+    """Per-row residuals: derived minus the autopilot's own (radians, m/s)."""
+    a = d.aligned
+    out = {
+        "alpha_minus_aoa": frames.wrap_pi(d.alpha - a.aoa_autopilot),
+        "beta_minus_ssa": frames.wrap_pi(d.beta - a.ssa_autopilot),
+    }
+    if "airspeed_tas" in d.extra:
+        out["airspeed_residual"] = d.airspeed - d.extra["airspeed_tas"]
+    return out
+
+
+def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
+    """Every flag of one vehicle's table, in time order."""
+    cfg = config or CheckConfig()
+    a = d.aligned
+    flags: list[Flag] = []
+    with np.errstate(invalid="ignore"):
+        if d.vehicle.flies:
+            dead = (a.airspeed_reported < cfg.dead_pitot_airspeed_mps) & (
+                d.groundspeed > cfg.dead_pitot_groundspeed_mps
+            )
+            flags += _flags(
+                "DEAD_PITOT",
+                d,
+                dead,
+                cfg.hold_s,
+                lambda s: f"airspeed reads {np.nanmax(a.airspeed_reported[s]):.1f} m/s at most "
+                f"while ground speed is {np.nanmedian(d.groundspeed[s]):.1f} m/s",
+            )
+            if "airspeed_tas" in d.extra:
+                res = d.airspeed - d.extra["airspeed_tas"]
+                open_ = np.abs(res) > cfg.triangle_residual_mps
+                flags += _flags(
+                    "TRIANGLE_OPEN",
+                    d,
+                    open_,
+                    cfg.hold_s,
+                    lambda s: f"|V_g - V_w| - TAS is {np.nanmedian(res[s]):+.1f} m/s (median)",
+                )
+        if "wind_estimate_ned" in d.extra:
+            w_est = d.extra["wind_estimate_ned"][:, :2]
+            w_ap = a.wind_ned[:, :2]
+            dot = np.sum(w_est * w_ap, axis=-1)
+            norm = np.linalg.norm(w_est, axis=-1) * np.linalg.norm(w_ap, axis=-1)
+            angle = np.rad2deg(np.arccos(np.clip(dot / norm, -1.0, 1.0)))
+            strong = (np.linalg.norm(w_est, axis=-1) > cfg.reversed_min_wind_mps) & (
+                np.linalg.norm(w_ap, axis=-1) > cfg.reversed_min_wind_mps
+            )
+            reversed_ = strong & (angle > cfg.reversed_angle_deg)
+            flags += _flags(
+                "WIND_REVERSED",
+                d,
+                reversed_,
+                cfg.hold_s,
+                lambda s: f"autopilot wind {np.nanmedian(angle[s]):.0f} deg from the estimate",
+            )
+    needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
+    stale = (d.undefined & np.uint32(needed)) != 0
+    flags += _flags(
+        "STALE",
+        d,
+        stale,
+        cfg.hold_s,
+        lambda s: Undefined.describe(int(np.bitwise_or.reduce(d.undefined[s]) & needed)),
+    )
+    return sorted(flags, key=lambda f: f.t_start_s)

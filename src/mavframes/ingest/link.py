@@ -1,0 +1,593 @@
+"""A live MAVLink link that behaves like a ground station.
+
+:class:`Link` opens a UDP, TCP or serial connection (see
+:mod:`mavframes.ingest.link_connection` for the accepted strings), and while
+:meth:`Link.messages` runs it
+
+* sends a GCS ``HEARTBEAT`` (``MAV_TYPE_GCS``, ``MAV_AUTOPILOT_INVALID``) at ``heartbeat_hz``
+  from ``source_system``/``source_component`` (255/190, Mission Planner's ids, by default),
+  starting as soon as there is a peer to send to (``udpin``: the first datagram's sender;
+  ``tcpin``: a connected client; otherwise at once);
+* asks every autopilot whose ``HEARTBEAT`` it sees for the configured message rates, both with
+  ArduPilot's ``REQUEST_DATA_STREAM`` and with ``MAV_CMD_SET_MESSAGE_INTERVAL``
+  (:mod:`mavframes.ingest.link_requests`); again after every reconnect or silence (the autopilot
+  may have rebooted), and again every ``request_retry_s`` while none of the requested messages
+  arrives (a request lost on the way);
+* reopens a dropped TCP connection or unplugged serial port with exponential back-off
+  (``reconnect_initial_s`` doubling up to ``reconnect_max_s``) and never gives up;
+* records every gap in :attr:`Link.gaps`: ``"disconnect"`` (the transport is down) or
+  ``"silence"`` (it is up but nothing arrived for more than ``silence_gap_s``; the only kind a
+  UDP link has), and logs it through :mod:`logging` (warning at the start, info at the end);
+* yields ``(t_recv_unix_s, msg)``: the wall-clock receive time [s since the Unix epoch] of the
+  read that brought the frame, and the pymavlink message object (HEARTBEAT included). Frames that
+  fail to parse (pymavlink ``BAD_DATA``) are counted in :attr:`Link.stats`, never yielded.
+
+``passive=True`` sends nothing at all, ever (to listen beside another ground station).
+
+Frames of MAVLink 1 and 2 are both parsed, always; ``mavlink2`` chooses what the link sends.
+The link parses with its own parser from ``pymavlink.dialects.v20.<dialect>`` and never changes
+pymavlink's process-wide dialect or MAVLink version.
+
+Waiting is ``select`` on the transport and a wake-up pipe, with a timeout up to the next due
+heartbeat, retry or silence check: no polling, and Ctrl-C (``KeyboardInterrupt``) interrupts the
+wait at once and propagates to the caller (the link stays open until :meth:`Link.close`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import select
+import threading
+import time
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+from mavframes.ingest.dialect import load_dialect
+from mavframes.ingest.link_connection import (
+    ConnectionSpec,
+    ConnectionStringError,
+    parse_connection,
+)
+from mavframes.ingest.link_requests import (
+    ARDUPILOT_STREAM_GROUP,
+    DEFAULT_STREAM_RATES_HZ,
+    normalise_rates,
+    plan_requests,
+    request_messages,
+)
+from mavframes.ingest.link_transport import LinkDown, Transport, open_transport
+
+__all__ = [
+    "ARDUPILOT_STREAM_GROUP",
+    "DEFAULT_STREAM_RATES_HZ",
+    "ConnectionSpec",
+    "ConnectionStringError",
+    "Gap",
+    "Link",
+    "LinkConfig",
+    "LinkStats",
+    "parse_connection",
+]
+
+log = logging.getLogger(__name__)
+
+GapKind = Literal["disconnect", "silence"]
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """How to open a link and how to behave on it. Checked on construction (``ValueError``).
+
+    Times are seconds, rates Hz. ``stream_rates_hz`` maps message names (any case) to the rate to
+    ask for; 0 means "do not ask"; it is stored upper-cased and read-only.
+    """
+
+    connection: str
+    baud: int = 57600
+    dialect: str = "ardupilotmega"
+    mavlink2: bool = True
+    passive: bool = False
+    source_system: int = 255
+    source_component: int = 190
+    stream_rates_hz: Mapping[str, float] = field(default_factory=lambda: DEFAULT_STREAM_RATES_HZ)
+    heartbeat_hz: float = 1.0
+    reconnect_initial_s: float = 0.5
+    reconnect_max_s: float = 10.0
+    silence_gap_s: float = 3.0
+    request_retry_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        spec = self.spec  # raises ConnectionStringError
+        if not (isinstance(self.source_system, int) and 1 <= self.source_system <= 255):
+            raise ValueError(f"source_system must be 1..255, got {self.source_system!r}")
+        if not (isinstance(self.source_component, int) and 0 <= self.source_component <= 255):
+            raise ValueError(f"source_component must be 0..255, got {self.source_component!r}")
+        for name in (
+            "heartbeat_hz",
+            "reconnect_initial_s",
+            "reconnect_max_s",
+            "silence_gap_s",
+            "request_retry_s",
+        ):
+            _positive(name, getattr(self, name))
+        if self.reconnect_max_s < self.reconnect_initial_s:
+            raise ValueError(
+                f"reconnect_max_s ({self.reconnect_max_s}) is below reconnect_initial_s "
+                f"({self.reconnect_initial_s})"
+            )
+        if self.passive and spec.kind == "udpout":
+            raise ValueError(
+                "a passive udpout link receives nothing (the peer only answers a sender); "
+                "listen with udpin instead"
+            )
+        rates = normalise_rates(self.stream_rates_hz, load_dialect(self.dialect))
+        object.__setattr__(self, "stream_rates_hz", rates)
+
+    @property
+    def spec(self) -> ConnectionSpec:
+        """The checked :attr:`connection`."""
+        return parse_connection(self.connection, self.baud)
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A stretch without data. Times are Unix seconds; ``end_unix_s`` is None while it lasts.
+
+    ``"disconnect"``: from the drop (or the first failed open) until the transport is back.
+    ``"silence"``: from the last message received until the next one. Gaps never overlap.
+    A gap still open when the link closes ends at the close.
+    """
+
+    start_unix_s: float
+    end_unix_s: float | None
+    reason: str
+    kind: GapKind
+
+    @property
+    def duration_s(self) -> float | None:
+        """Length [s], or None while the gap lasts."""
+        return None if self.end_unix_s is None else self.end_unix_s - self.start_unix_s
+
+
+@dataclass
+class LinkStats:
+    """Counters since the link was made.
+
+    ``received``: messages yielded (HEARTBEAT included); ``bad_frames``: pymavlink ``BAD_DATA``
+    results (a frame failing its CRC or length check, or a run of bytes between frames) and
+    ``bad_bytes`` their length; ``requests_sent``: REQUEST_DATA_STREAM + SET_MESSAGE_INTERVAL
+    messages sent; ``reconnects``: times the transport came back after a drop.
+    """
+
+    received: int = 0
+    bad_frames: int = 0
+    bad_bytes: int = 0
+    bytes_received: int = 0
+    bytes_sent: int = 0
+    heartbeats_sent: int = 0
+    requests_sent: int = 0
+    reconnects: int = 0
+
+
+@dataclass
+class _Target:
+    """An autopilot that has been asked for messages."""
+
+    requested_mono_s: float
+    data_seen: bool = False
+
+
+class _Writer:
+    """The ``file`` of the pymavlink parser: its ``send`` writes here."""
+
+    def __init__(self, link: Link) -> None:
+        self._link = link
+
+    def write(self, buf: bytes) -> None:
+        self._link._write_bytes(buf)
+
+
+class Link:
+    """A ground-station MAVLink link (context manager: ``with Link(cfg) as link: ...``).
+
+    Attributes
+    ----------
+    config : LinkConfig
+    spec : ConnectionSpec
+    gaps : list of Gap
+        Every gap so far, oldest first; the last one may still be open.
+    stats : LinkStats
+    """
+
+    def __init__(self, config: LinkConfig) -> None:
+        self.config = config
+        self.spec = config.spec
+        self.dialect = load_dialect(config.dialect)
+        self._plan = plan_requests(config.stream_rates_hz, self.dialect)
+        self.gaps: list[Gap] = []
+        self.stats = LinkStats()
+        d = self.dialect
+        self._not_autopilot_types = frozenset(
+            (d.MAV_TYPE_GCS, d.MAV_TYPE_GIMBAL, d.MAV_TYPE_ADSB, d.MAV_TYPE_ONBOARD_CONTROLLER)
+        )
+        self._hb_period_s = 1.0 / config.heartbeat_hz
+        self._force_mavlink1 = not config.mavlink2
+        self._transport: Transport | None = None
+        self._mav: Any = None
+        self._lock = threading.Lock()
+        self._closed = False
+        self._shut = False
+        self._running = False
+        self._executing = False
+        self._ever_attached = False
+        self._gap_index: int | None = None
+        self._next_open_mono_s = 0.0
+        self._backoff_s = config.reconnect_initial_s
+        self._next_hb_mono_s = 0.0
+        self._last_rx_mono_s = time.monotonic()
+        self._last_rx_unix_s = time.time()
+        self._targets: dict[tuple[int, int], _Target] = {}
+        self._awaiting = 0
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
+
+    # -- public -----------------------------------------------------------------------------
+
+    def open(self) -> bool:
+        """Try to open the transport now; False (and a retry later) if it cannot be opened."""
+        if self._closed:
+            raise RuntimeError("the link is closed")
+        if self._transport is not None:
+            return True
+        return self._try_open(time.monotonic())
+
+    @property
+    def is_open(self) -> bool:
+        """True while the transport is open (a ``udpin``/``tcpin`` link may not have a peer yet)."""
+        return self._transport is not None
+
+    @property
+    def connected(self) -> bool:
+        """True while the transport is open and has a peer to send to (see ``Transport``)."""
+        return self._transport is not None and self._transport.attached
+
+    @property
+    def autopilots(self) -> tuple[tuple[int, int], ...]:
+        """``(system id, component id)`` of the autopilots asked for messages on this connection."""
+        return tuple(self._targets)
+
+    def messages(self, duration_s: float | None = None) -> Iterator[tuple[float, Any]]:
+        """Receive: yield ``(t_recv_unix_s, msg)`` until :meth:`close`, or ``duration_s`` [s].
+
+        Heartbeats, stream requests, reconnects and gap checks run while the iterator is being
+        consumed. Ends (without closing the link) at the deadline; raises ``KeyboardInterrupt``
+        as soon as it is delivered. Only one iterator may run at a time.
+        """
+        if duration_s is not None and not (
+            isinstance(duration_s, (int, float)) and duration_s >= 0 and not math.isnan(duration_s)
+        ):
+            raise ValueError(f"duration_s must be None or >= 0, got {duration_s!r}")
+        deadline = None if duration_s is None else time.monotonic() + float(duration_s)
+        return self._loop(deadline)
+
+    def close(self) -> None:
+        """Stop: end :meth:`messages`, close the transport; safe from any thread, idempotent."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            executing = self._executing
+        if executing:
+            try:
+                os.write(self._wake_w, b"x")  # the receive loop shuts down itself
+            except OSError:
+                pass
+        else:
+            self._shutdown()
+
+    def __enter__(self) -> Link:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- the receive loop -------------------------------------------------------------------
+
+    def _loop(self, deadline: float | None) -> Iterator[tuple[float, Any]]:
+        with self._lock:
+            if self._running:
+                raise RuntimeError("messages() is already running on this link")
+            if self._closed:
+                return
+            self._running = True
+            self._executing = True
+        try:
+            while not self._closed:
+                now = time.monotonic()
+                if deadline is not None and now >= deadline:
+                    return
+                timeout = self._service(now)
+                if deadline is not None:
+                    timeout = min(timeout, deadline - now)
+                transport = self._transport
+                rlist = [self._wake_r]
+                fd = -1
+                if transport is not None:
+                    fd = transport.fileno()
+                    rlist.append(fd)
+                ready, _, _ = select.select(rlist, [], [], max(0.0, timeout))
+                if self._closed:
+                    return
+                if self._wake_r in ready:
+                    self._drain_wake()
+                if fd < 0 or fd not in ready:
+                    continue
+                t_recv, batch = self._read_batch(transport)
+                now = time.monotonic()
+                for msg in batch:
+                    if self._on_message(msg, t_recv, now):
+                        self._executing = False
+                        yield t_recv, msg
+                        self._executing = True
+                        if self._closed:
+                            return
+        finally:
+            self._executing = False
+            self._running = False
+            if self._closed:
+                self._shutdown()
+
+    def _service(self, now: float) -> float:
+        """Run what is due (open, heartbeat, request retry, silence); seconds until the next."""
+        cfg = self.config
+        if self._transport is None:
+            if now >= self._next_open_mono_s:
+                self._try_open(now)
+            if self._transport is None:
+                return self._next_open_mono_s - now
+        transport = self._transport
+        due = now + 1.0
+        if not cfg.passive and transport.attached:
+            if now >= self._next_hb_mono_s:
+                self._send_heartbeat()
+                nxt = self._next_hb_mono_s + self._hb_period_s
+                self._next_hb_mono_s = nxt if nxt > now else now + self._hb_period_s
+            due = min(due, self._next_hb_mono_s)
+            if self._awaiting:
+                for key, target in list(self._targets.items()):
+                    if target.data_seen:
+                        continue
+                    if now >= target.requested_mono_s + cfg.request_retry_s:
+                        target.requested_mono_s = now
+                        self._send_requests(key)
+                    due = min(due, target.requested_mono_s + cfg.request_retry_s)
+        if self._transport is None:  # a send found the link down
+            return max(0.0, self._next_open_mono_s - now)
+        if self._gap_index is None:
+            silence_due = self._last_rx_mono_s + cfg.silence_gap_s
+            if now >= silence_due:
+                self._start_gap(
+                    "silence",
+                    f"no message for more than {cfg.silence_gap_s:g} s",
+                    self._last_rx_unix_s,
+                )
+            else:
+                due = min(due, silence_due)
+        return max(0.0, due - now)
+
+    def _read_batch(self, transport: Transport) -> tuple[float, list[Any]]:
+        was_attached = transport.attached
+        try:
+            data = transport.read()
+        except LinkDown as e:
+            self._drop(str(e))
+            return 0.0, []
+        t_recv = time.time()
+        if transport.attached != was_attached:
+            if transport.attached:
+                self._on_attached()
+            else:
+                self._on_detached()
+        if not data:
+            return t_recv, []
+        self.stats.bytes_received += len(data)
+        return t_recv, self._mav.parse_buffer(data) or []
+
+    def _on_message(self, msg: Any, t_recv: float, now: float) -> bool:
+        """Book-keeping for one parsed frame; True if it is to be yielded."""
+        mtype = msg.get_type()
+        if mtype == "BAD_DATA":
+            self.stats.bad_frames += 1
+            self.stats.bad_bytes += len(msg.data)
+            log.debug("%s: bad frame skipped (%s)", self.spec, msg.reason)
+            return False
+        self.stats.received += 1
+        self._last_rx_mono_s = now
+        self._last_rx_unix_s = t_recv
+        msg._timestamp = t_recv  # as pymavlink's own connections stamp their messages
+        if self._gap_index is not None and self.gaps[self._gap_index].kind == "silence":
+            self._end_gap(t_recv)
+            self._forget_autopilots()  # it may have rebooted: ask again on its next HEARTBEAT
+        if mtype == "HEARTBEAT":
+            self._on_heartbeat(msg, now)
+        elif self._awaiting and mtype in self._plan.names:
+            target = self._targets.get((msg.get_srcSystem(), msg.get_srcComponent()))
+            if target is not None and not target.data_seen:
+                target.data_seen = True
+                self._awaiting -= 1
+        return True
+
+    def _on_heartbeat(self, msg: Any, now: float) -> None:
+        key = (msg.get_srcSystem(), msg.get_srcComponent())
+        if key in self._targets or not self._is_autopilot(msg):
+            return
+        self._targets[key] = _Target(requested_mono_s=now)
+        self._awaiting += 1
+        if not self.config.passive:
+            self._send_requests(key)
+
+    def _is_autopilot(self, msg: Any) -> bool:
+        d = self.dialect
+        return (
+            msg.type not in self._not_autopilot_types
+            and msg.autopilot != d.MAV_AUTOPILOT_INVALID
+            and msg.get_srcComponent() != d.MAV_COMP_ID_GIMBAL
+        )
+
+    # -- sending ----------------------------------------------------------------------------
+
+    def _send(self, msg: Any) -> bool:
+        if self.config.passive or self._transport is None or not self._transport.attached:
+            return False
+        try:
+            self._mav.send(msg, force_mavlink1=self._force_mavlink1)
+        except LinkDown as e:
+            self._drop(str(e))
+            return False
+        return True
+
+    def _write_bytes(self, buf: bytes) -> None:
+        if self.config.passive or self._transport is None:  # never a byte when passive
+            return
+        self._transport.write(buf)
+        self.stats.bytes_sent += len(buf)
+
+    def _send_heartbeat(self) -> None:
+        d = self.dialect
+        msg = self._mav.heartbeat_encode(
+            d.MAV_TYPE_GCS, d.MAV_AUTOPILOT_INVALID, 0, 0, d.MAV_STATE_ACTIVE
+        )
+        if self._send(msg):
+            self.stats.heartbeats_sent += 1
+
+    def _send_requests(self, key: tuple[int, int]) -> None:
+        sent = 0
+        for msg in request_messages(self._mav, self._plan, key[0], key[1]):
+            if not self._send(msg):
+                break
+            sent += 1
+        self.stats.requests_sent += sent
+        if sent:
+            log.info(
+                "%s: asked autopilot %d/%d for %d message rates (%d stream groups)",
+                self.spec,
+                key[0],
+                key[1],
+                len(self._plan.intervals),
+                len(self._plan.groups),
+            )
+
+    # -- transport state --------------------------------------------------------------------
+
+    def _try_open(self, now: float) -> bool:
+        cfg = self.config
+        try:
+            transport = open_transport(self.spec, cfg.source_system, cfg.source_component)
+        except OSError as e:
+            reason = f"cannot open {self.spec}: {e}".replace("\n", " ")
+            if self._gap_index is None:
+                self._start_gap("disconnect", reason, time.time())
+            log.debug("%s: open failed, retry in %.3g s", self.spec, self._backoff_s)
+            self._schedule_reopen(now)
+            return False
+        self._transport = transport
+        if self._gap_index is not None and self.gaps[self._gap_index].kind == "disconnect":
+            self._end_gap(time.time())  # open again (udpin/tcpin: listening, perhaps no peer yet)
+        self._new_parser()
+        self._backoff_s = cfg.reconnect_initial_s
+        self._last_rx_mono_s = now
+        self._last_rx_unix_s = time.time()
+        if transport.attached:
+            self._on_attached()
+        return True
+
+    def _schedule_reopen(self, now: float) -> None:
+        self._next_open_mono_s = now + self._backoff_s
+        self._backoff_s = min(self._backoff_s * 2.0, self.config.reconnect_max_s)
+
+    def _new_parser(self) -> None:
+        cfg = self.config
+        self._mav = self.dialect.MAVLink(
+            _Writer(self), srcSystem=cfg.source_system, srcComponent=cfg.source_component
+        )
+        self._mav.robust_parsing = True  # bad frames become BAD_DATA instead of exceptions
+
+    def _on_attached(self) -> None:
+        t = time.time()
+        if self._gap_index is not None and self.gaps[self._gap_index].kind == "disconnect":
+            self._end_gap(t)
+        if self._ever_attached:
+            self.stats.reconnects += 1
+            log.info("%s: reconnected", self.spec)
+        self._ever_attached = True
+        self._new_parser()
+        self._forget_autopilots()
+        self._next_hb_mono_s = time.monotonic()
+        self._last_rx_mono_s = time.monotonic()
+        self._last_rx_unix_s = t
+
+    def _on_detached(self) -> None:
+        self._start_gap("disconnect", "TCP client disconnected", time.time())
+        self._forget_autopilots()
+
+    def _drop(self, reason: str) -> None:
+        if self._transport is not None:
+            self._transport.close()
+        self._transport = None
+        self._forget_autopilots()
+        self._start_gap("disconnect", reason, time.time())
+        self._backoff_s = self.config.reconnect_initial_s
+        self._schedule_reopen(time.monotonic())
+
+    def _forget_autopilots(self) -> None:
+        self._targets.clear()
+        self._awaiting = 0
+
+    def _start_gap(self, kind: GapKind, reason: str, t_start: float) -> None:
+        if self._gap_index is not None:
+            self._end_gap(max(t_start, self.gaps[self._gap_index].start_unix_s))
+        self.gaps.append(Gap(t_start, None, reason, kind))
+        self._gap_index = len(self.gaps) - 1
+        log.warning("%s: %s gap started: %s", self.spec, kind, reason)
+
+    def _end_gap(self, t_end: float) -> None:
+        assert self._gap_index is not None
+        gap = replace(self.gaps[self._gap_index], end_unix_s=t_end)
+        self.gaps[self._gap_index] = gap
+        self._gap_index = None
+        log.info(
+            "%s: %s gap ended after %.2f s (%s)", self.spec, gap.kind, gap.duration_s, gap.reason
+        )
+
+    def _drain_wake(self) -> None:
+        try:
+            while os.read(self._wake_r, 4096):
+                pass
+        except OSError:
+            pass
+
+    def _shutdown(self) -> None:
+        with self._lock:
+            if self._shut:
+                return
+            self._shut = True
+        if self._gap_index is not None:
+            self._end_gap(time.time())
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+        for fd in (self._wake_r, self._wake_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass

@@ -1,0 +1,108 @@
+"""The derived table as Parquet or CSV (pyarrow): one row per attitude sample per vehicle.
+
+Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column names why).
+``yaw_deg``, ``course_deg`` and ``wind_from_deg`` are in [0, 360); ``crab_deg`` in (-180, 180];
+``wind_*_mps`` is the NED vector the air moves toward; ``airspeed_mps`` is |V_g - V_w|;
+``wind_source`` names the message the wind came from, or ``none``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from mavframes import frames
+from mavframes.tables import WIND_SOURCES, Derived, Undefined
+
+#: The export's leading columns, in order (more may follow).
+COLUMNS: tuple[str, ...] = (
+    "time_unix_s", "time_boot_s", "sysid", "compid", "roll_deg", "pitch_deg", "yaw_deg",
+    "vn_mps", "ve_mps", "vd_mps", "groundspeed_mps", "wind_n_mps", "wind_e_mps", "wind_d_mps",
+    "wind_speed_mps", "wind_from_deg", "wind_source", "u_mps", "v_mps", "w_mps", "ur_mps",
+    "vr_mps", "wr_mps", "airspeed_mps", "airspeed_reported_mps", "alpha_deg", "beta_deg",
+    "course_deg", "crab_deg", "flight_path_deg", "air_flight_path_deg", "aoa_autopilot_deg",
+    "ssa_autopilot_deg",
+)  # fmt: skip
+
+deg = np.rad2deg
+
+
+def _columns(d: Derived) -> dict[str, np.ndarray]:
+    a = d.aligned
+    n = len(d)
+    locked = (d.undefined & np.uint32(Undefined.GIMBAL_LOCK)) != 0
+    cols: dict[str, np.ndarray] = {
+        "time_unix_s": a.t_unix_s,
+        "time_boot_s": a.t_boot_s,
+        "sysid": np.full(n, a.vehicle.sysid, np.uint8),
+        "compid": np.full(n, a.vehicle.compid, np.uint8),
+        "roll_deg": np.where(locked, np.nan, deg(a.roll)),
+        "pitch_deg": deg(a.pitch),
+        "yaw_deg": np.where(locked, np.nan, frames.wrap_360_deg(deg(a.yaw))),
+        "vn_mps": a.v_ground_ned[:, 0],
+        "ve_mps": a.v_ground_ned[:, 1],
+        "vd_mps": a.v_ground_ned[:, 2],
+        "groundspeed_mps": d.groundspeed,
+        "wind_n_mps": a.wind_ned[:, 0],
+        "wind_e_mps": a.wind_ned[:, 1],
+        "wind_d_mps": a.wind_ned[:, 2],
+        "wind_speed_mps": d.wind_speed,
+        "wind_from_deg": d.wind_from_deg,
+        "wind_source": np.asarray(WIND_SOURCES, dtype=object)[a.wind_source],
+        "u_mps": d.v_ground_body[:, 0],
+        "v_mps": d.v_ground_body[:, 1],
+        "w_mps": d.v_ground_body[:, 2],
+        "ur_mps": d.v_air_body[:, 0],
+        "vr_mps": d.v_air_body[:, 1],
+        "wr_mps": d.v_air_body[:, 2],
+        "airspeed_mps": d.airspeed,
+        "airspeed_reported_mps": a.airspeed_reported,
+        "alpha_deg": deg(d.alpha),
+        "beta_deg": deg(d.beta),
+        "course_deg": frames.wrap_360_deg(deg(d.course)),
+        "crab_deg": frames.wrap_180_deg(deg(d.crab)),
+        "flight_path_deg": deg(d.flight_path),
+        "air_flight_path_deg": deg(d.air_flight_path),
+        "aoa_autopilot_deg": deg(a.aoa_autopilot),
+        "ssa_autopilot_deg": deg(a.ssa_autopilot),
+    }
+    cols["theta_minus_alpha_deg"] = deg(d.air_flight_path_wings_level)
+    if "airspeed_tas" in d.extra:
+        cols["airspeed_tas_mps"] = d.extra["airspeed_tas"]
+    cols["undefined"] = _describe_masks(d.undefined)
+    return cols
+
+
+def _describe_masks(masks: np.ndarray) -> np.ndarray:
+    uniq, inv = np.unique(masks, return_inverse=True)
+    return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
+
+
+def to_table(derived: Sequence[Derived]) -> pa.Table:
+    """One pyarrow table of every vehicle's rows, vehicle after vehicle."""
+    parts = []
+    for d in derived:
+        cols = _columns(d)
+        parts.append(pa.table({k: pa.array(v) for k, v in cols.items()}))
+    if not parts:
+        return pa.table({k: pa.array([], type=pa.float64()) for k in COLUMNS})
+    return pa.concat_tables(parts)
+
+
+def write_table(derived: Sequence[Derived], path: str | Path) -> pa.Table:
+    """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table."""
+    path = Path(path)
+    table = to_table(derived)
+    suffix = path.suffix.lower()
+    if suffix == ".parquet":
+        pq.write_table(table, path)
+    elif suffix == ".csv":
+        pacsv.write_csv(table, path)
+    else:
+        raise ValueError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
+    return table

@@ -142,3 +142,22 @@ def take_rows(table: Aligned | Derived, index: np.ndarray | slice) -> Aligned | 
         else:
             kwargs[f.name] = v
     return type(table)(**kwargs)
+
+
+def concat_rows(tables: list[Aligned] | list[Derived]) -> Aligned | Derived:
+    """Tables of one vehicle stacked row-wise (the inverse of splitting with :func:`take_rows`)."""
+    first = tables[0]
+    kwargs = {}
+    for f in fields(first):
+        v = getattr(first, f.name)
+        parts = [getattr(t, f.name) for t in tables]
+        if isinstance(v, np.ndarray):
+            kwargs[f.name] = np.concatenate(parts, axis=0)
+        elif isinstance(v, (Aligned, Derived)):
+            kwargs[f.name] = concat_rows(parts)
+        elif isinstance(v, dict):
+            keys = [k for k in v if all(k in p for p in parts)]
+            kwargs[f.name] = {k: np.concatenate([p[k] for p in parts], axis=0) for k in keys}
+        else:
+            kwargs[f.name] = getattr(tables[-1], f.name)  # e.g. the vehicle, as last known
+    return type(first)(**kwargs)

@@ -9,7 +9,6 @@ from mavframes.ingest.align import (
     align,
     attitude_segments,
     sample_interp,
-    sample_latest,
     split_vehicles,
 )
 from mavframes.tables import WIND_SOURCES, Undefined
@@ -31,14 +30,6 @@ def test_interpolation_of_vectors_and_nan_values():
     out = sample_interp(t_src, v, np.array([0.5]), 2.0)
     assert out[0, 0] == 1.0 and out[0, 1] == 15.0 and np.isnan(out[0, 2])
     assert np.isnan(sample_interp(np.array([]), np.zeros((0, 3)), np.array([1.0]), 1.0)).all()
-
-
-def test_latest_is_causal_and_goes_stale():
-    t_src = np.array([0.0, 1.0])
-    v = np.array([1.0, 2.0])
-    out = sample_latest(t_src, v, np.array([1.2, 1.0, 0.95, 2.5]), 1.0)
-    # Always the latest received, whatever the time; NaN when older than the limit.
-    np.testing.assert_allclose(out, [2.0, 2.0, 2.0, np.nan])
 
 
 def test_segments_at_reboot_and_wall_clock_jump():

@@ -5,9 +5,10 @@ Rows are the vehicle's ATTITUDE samples. Every other quantity is resampled at th
 * on the autopilot's **boot clock** when both the attitude and the source message carry it
   (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, SCALED_PRESSURE, AOA_SSA, ...), else on the tlog /
   receive **wall clock** (VFR_HUD, WIND, SIMSTATE have no timestamp of their own);
-* replay interpolates linearly between the two neighbours (non-causal) when both lie within the
-  staleness limit, else holds the one neighbour that does; the live path holds the latest value
-  (causal, :func:`sample_latest`);
+* values are interpolated linearly between the two neighbours when both lie within the
+  staleness limit, else the one neighbour that does is held (replay: non-causal; the live path
+  runs the same function on what has arrived so far, see :mod:`mavframes.live`, so there it
+  holds the latest value);
 * beyond the staleness limit (default :data:`STALE_S`) the aligned value is NaN;
 * a reboot (the attitude's boot clock jumps back) or a wall clock that runs backwards starts a new
   **segment**; messages are assigned to segments in file order and never aligned across one.
@@ -18,6 +19,7 @@ station is ignored, and so is any sender without attitude messages.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Mapping
 
 import numpy as np
@@ -72,7 +74,7 @@ def sample_interp(
     if n == 0 or m == 0:
         return out
     j = np.searchsorted(t_src, t_dst, side="right")
-    left, right = np.clip(j - 1, 0, n - 1), np.clip(j, 0, n - 1)
+    left, right = np.maximum(j - 1, 0), np.minimum(j, n - 1)  # (np.clip is slow on small arrays)
     with np.errstate(invalid="ignore"):
         ok_l = (j >= 1) & (t_dst - t_src[left] <= stale_s)
         ok_r = (j < n) & (t_src[right] - t_dst <= stale_s)
@@ -91,27 +93,21 @@ def sample_interp(
     return out
 
 
-def sample_latest(
-    t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, stale_s: float
-) -> np.ndarray:
-    """Live resampling: the latest sample received (the last one), NaN when ``|age| > stale_s``.
-
-    The age may be slightly negative on the boot clock (a message stamped just after the attitude
-    it arrived before); it counts as fresh while its magnitude is within ``stale_s``.
-    """
-    values = np.asarray(values, dtype=np.float64)
-    out = np.full((len(t_dst),) + values.shape[1:], np.nan)
-    if len(t_src) == 0:
-        return out
-    with np.errstate(invalid="ignore"):
-        fresh = np.abs(t_dst - t_src[-1]) <= stale_s
-    out[fresh] = values[-1]
-    return out
-
-
-def _unwrap_sample(sampler, t_src, angle, t_dst, stale_s):
-    """Resample an angle [rad] continuously across +-pi, then wrap back to (-pi, pi]."""
-    return frames.wrap_pi(sampler(t_src, np.unwrap(angle), t_dst, stale_s))
+def _sample_one(t_src: np.ndarray, values: np.ndarray, t: float, stale_s: float) -> np.ndarray:
+    """:func:`sample_interp` at a single destination time, in plain floats (the live path)."""
+    ts = t_src.tolist()
+    j = bisect.bisect_right(ts, t)
+    n = len(ts)
+    ok_l = j >= 1 and t - ts[j - 1] <= stale_s
+    ok_r = j < n and ts[j] - t <= stale_s
+    if ok_l and ok_r:
+        w = (t - ts[j - 1]) / (ts[j] - ts[j - 1])
+        return values[j - 1] if w == 0.0 else values[j - 1] * (1.0 - w) + values[j] * w
+    if ok_l:
+        return values[j - 1]
+    if ok_r:
+        return values[j]
+    return np.full(values.shape[1:], np.nan)
 
 
 def _order(cols: Columns) -> np.ndarray:
@@ -156,17 +152,19 @@ def _vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Ve
 class _Resampler:
     """Resamples one vehicle's source columns at its attitude rows, segment by segment."""
 
-    def __init__(self, att: Columns, segment: np.ndarray, stale_s: float, live: bool):
+    def __init__(self, att: Columns, segment: np.ndarray, stale_s: float):
         self.att, self.segment, self.stale_s = att, segment, stale_s
         self.order = _order(att)
-        self.sampler = sample_latest if live else sample_interp
         self.n = len(segment)
+        self.one_segment = self.n == 0 or segment[0] == segment[-1]
 
     def __call__(self, src: Columns | None, key: str, angle: bool = False) -> np.ndarray | None:
         """``src[key]`` at every attitude row; None when the source has no rows at all."""
         if src is None or len(src["t_unix_s"]) == 0 or key not in src:
             return None
         values = np.asarray(src[key], dtype=np.float64)
+        if self.one_segment:  # the common case, and always so on the live path
+            return self._sample(src, values, slice(None), slice(None), angle)
         out = np.full((self.n,) + values.shape[1:], np.nan)
         # Segment of each source row: that of the last attitude row before it in file order.
         idx = np.searchsorted(self.order, _order(src), side="right") - 1
@@ -174,23 +172,30 @@ class _Resampler:
         for seg in np.unique(self.segment):
             rows = self.segment == seg
             sel = src_seg == seg
-            if not sel.any():
-                continue
-            t_boot_src = np.asarray(src["t_boot_s"])[sel]
-            t_boot_dst = self.att["t_boot_s"][rows]
-            if np.isfinite(t_boot_src).all() and np.isfinite(t_boot_dst).all():
-                t_src, t_dst = t_boot_src, t_boot_dst
-            else:
-                t_src, t_dst = np.asarray(src["t_unix_s"])[sel], self.att["t_unix_s"][rows]
-            v = values[sel]
-            if self.sampler is not sample_latest:
-                o = np.argsort(t_src, kind="stable")
-                t_src, v = t_src[o], v[o]
-            if angle:
-                out[rows] = _unwrap_sample(self.sampler, t_src, v, t_dst, self.stale_s)
-            else:
-                out[rows] = self.sampler(t_src, v, t_dst, self.stale_s)
+            if sel.any():
+                out[rows] = self._sample(src, values, sel, rows, angle)
         return out
+
+    def _sample(self, src: Columns, values: np.ndarray, sel, rows, angle: bool) -> np.ndarray:
+        """Source rows ``sel`` resampled at attitude rows ``rows``, on the shared clock."""
+        t_boot_src = np.asarray(src["t_boot_s"])[sel]
+        t_boot_dst = self.att["t_boot_s"][rows]
+        if np.isfinite(t_boot_src.sum() + t_boot_dst.sum()):  # both carry the boot clock
+            t_src, t_dst = t_boot_src, t_boot_dst
+        else:
+            t_src, t_dst = np.asarray(src["t_unix_s"])[sel], self.att["t_unix_s"][rows]
+        v = values[sel]
+        if np.any(np.diff(t_src) < 0):
+            o = np.argsort(t_src, kind="stable")
+            t_src, v = t_src[o], v[o]
+        if angle:
+            v = np.unwrap(v)
+        if self.n == 1:  # one attitude row (the live path): plain floats are much faster
+            out = _sample_one(t_src, v, float(t_dst[0]), self.stale_s)[None, ...]
+            return frames.wrap_pi(out) if angle else out
+        if angle:
+            return frames.wrap_pi(sample_interp(t_src, v, t_dst, self.stale_s))
+        return sample_interp(t_src, v, t_dst, self.stale_s)
 
 
 def _nan(n: int, *shape: int) -> np.ndarray:
@@ -216,7 +221,6 @@ def align_vehicle(
     msgs: Mapping[str, Columns],
     stale_s: float = STALE_S,
     wind_source: str = "auto",
-    live: bool = False,
     origin: tuple[float, float, float] | None = None,
 ) -> Aligned:
     """Align one vehicle's SI message columns (already restricted to that vehicle).
@@ -230,7 +234,7 @@ def align_vehicle(
     att = msgs["ATTITUDE"]
     n = len(att["t_unix_s"])
     segment = attitude_segments(att["t_boot_s"], att["t_unix_s"])
-    rs = _Resampler(att, segment, stale_s, live)
+    rs = _Resampler(att, segment, stale_s)
     undefined = np.zeros(n, dtype=np.uint32)
 
     def flag(value: np.ndarray | None, absent: Undefined, stale: Undefined) -> None:

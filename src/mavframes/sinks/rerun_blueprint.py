@@ -1,0 +1,110 @@
+"""The default layout of a mavframes recording: the 3D frames beside the plot panels.
+
+The blueprint travels inside the recording (the loggers send it with ``send_blueprint``), so
+``rerun flight.rrd`` opens on it. Its parts:
+
+* a 3D view of ``/world`` (NED, see :mod:`~mavframes.sinks.rerun_scene`) whose camera follows
+  the first vehicle's aircraft; each vehicle's trail shows its whole history up to the time
+  cursor (a per-entity visible time range on both timelines), everything else its latest value;
+* one time-series view per :data:`~mavframes.sinks.rerun_scene.PLOT_SPECS` entry, each showing
+  that plot of every vehicle, all on the shared timeline;
+* a text log of the events (wind source and undefined-flag changes) with their reasons.
+
+It depends on the vehicle keys (the trail overrides and the camera need entity paths), so the
+live logger sends it again when a vehicle first appears.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from mavframes.sinks.rerun_scene import (
+    EVENTS,
+    PLOT_SPECS,
+    PLOTS,
+    TIMELINE_BOOT,
+    TIMELINE_LOG,
+    WORLD,
+    paths,
+)
+
+
+def _whole_history() -> rrb.VisibleTimeRanges:
+    """From the start of the recording to the time cursor, on both timelines."""
+    return rrb.VisibleTimeRanges(
+        [
+            rrb.VisibleTimeRange(
+                timeline,
+                start=rrb.TimeRangeBoundary.infinite(),
+                end=rrb.TimeRangeBoundary.cursor_relative(),
+            )
+            for timeline in (TIMELINE_BOOT, TIMELINE_LOG)
+        ]
+    )
+
+
+Camera = tuple[NDArray[np.float64], NDArray[np.float64]]  # eye position, look target [m, NED]
+
+
+def scene_view(vehicle_keys: Sequence[str], camera: Camera | None = None) -> rrb.Spatial3DView:
+    """The 3D view of ``/world``: frames, aircraft, wind triangle and trails.
+
+    The orbital camera follows the first vehicle's aircraft (Rerun tracks an entity with
+    something drawn, so the mesh rather than the bare ``vehicle`` frame), starting from
+    ``camera`` (see :func:`~mavframes.sinks.rerun_scene.chase_camera`); up is -z (NED).
+    """
+    keys = list(vehicle_keys)
+    eye = None
+    if keys:
+        position, target = camera if camera is not None else (None, None)
+        eye = rrb.EyeControls3D(
+            kind=rrb.Eye3DKind.Orbital,
+            position=position,
+            look_target=target,
+            eye_up=[0.0, 0.0, -1.0],
+            tracking_entity=paths(keys[0]).aircraft,
+        )
+    return rrb.Spatial3DView(
+        name="Frames (NED)",
+        origin=WORLD,
+        contents=[f"{WORLD}/**"],
+        overrides={paths(k).trail: _whole_history() for k in keys},
+        eye_controls=eye,
+    )
+
+
+def plot_views() -> list[rrb.TimeSeriesView]:
+    """One time-series view per plot; each shows that plot of every vehicle."""
+    return [
+        rrb.TimeSeriesView(
+            name=spec.title,
+            origin=f"{PLOTS}/{spec.key}",
+            contents=[f"{PLOTS}/{spec.key}/**"],
+            plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
+        )
+        for spec in PLOT_SPECS
+    ]
+
+
+def default_blueprint(
+    vehicle_keys: Sequence[str] = (), camera: Camera | None = None
+) -> rrb.Blueprint:
+    """The layout: the 3D view (left) beside a grid of the plots and the event log (right)."""
+    plots: list[rrb.View] = [*plot_views()]
+    plots.append(rrb.TextLogView(name="Events", origin=EVENTS, contents=[f"{EVENTS}/**"]))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            scene_view(vehicle_keys, camera),
+            rrb.Grid(*plots, grid_columns=2),
+            column_shares=[5, 4],
+        ),
+        rrb.TimePanel(timeline=TIMELINE_BOOT, state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        auto_layout=False,
+        auto_views=False,
+    )

@@ -1,0 +1,257 @@
+"""Replay logger: whole Derived tables to Rerun as columns (``send_columns``), chunk by chunk.
+
+Draws exactly the scene of :mod:`~mavframes.sinks.rerun_scene` with the row values of
+:func:`~mavframes.sinks.rerun_rows.scene_rows` (the live logger draws the same from single
+rows). Every entity gets one row per attitude sample, except:
+
+* the ``vehicle`` translation (finite position), the ``v1``/``v2``/``body`` rotations (finite
+  attitude) and the ``stability``/``wind`` rotations (alpha and beta defined): elsewhere the
+  viewer keeps the last one;
+* the stability and wind triads: sent where they appear or disappear (zero length, no label);
+* the wind plots: each source's series gets its own rows plus one NaN to end its line;
+* the event log: one line where the undefined flags or the wind source change.
+
+Rows whose boot clock is unknown are sent on the ``log_time`` timeline only; rows without a
+log time are skipped.
+
+Rotations go as quaternions: ``bench/bench_rerun_sink.py`` compares rerun-sdk's conversion of
+(N, 3, 3) matrices (a per-row Python loop, two orders of magnitude slower), of (N, 4)
+quaternions, and a prebuilt Arrow quaternion column (no faster than rerun-sdk's quaternions for
+whole columns, so the archetype's own ``columns`` is used).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import rerun as rr
+from numpy.typing import NDArray
+
+from mavframes.sinks.rerun_blueprint import default_blueprint
+from mavframes.sinks.rerun_rows import (
+    ROTATING,
+    SceneRows,
+    arrow_labels,
+    event_text,
+    ns_from_s,
+    scene_rows,
+)
+from mavframes.sinks.rerun_scene import (
+    AIR_FRAMES,
+    TIMELINE_BOOT,
+    TIMELINE_LOG,
+    SceneStyle,
+    VehiclePaths,
+    arrow_colors,
+    axis_length_m,
+    chase_camera,
+    frame_label,
+    label_position,
+    log_vehicle_static,
+    log_world,
+    paths,
+    vehicle_keys,
+)
+from mavframes.tables import Derived
+
+#: Default number of rows per ``send_columns`` call.
+CHUNK_ROWS = 50_000
+
+
+class _Times:
+    """The time columns of some rows: both timelines, or log_time only."""
+
+    def __init__(self, t_boot_s: np.ndarray, t_unix_s: np.ndarray, boot: bool) -> None:
+        self.t_boot_s, self.t_unix_s, self.boot = t_boot_s, t_unix_s, boot
+        self._all = self._make(t_boot_s, t_unix_s)
+
+    def _make(self, tb: np.ndarray, tu: np.ndarray) -> list[rr.TimeColumn]:
+        cols = [rr.TimeColumn(TIMELINE_LOG, timestamp=ns_from_s(tu).astype("datetime64[ns]"))]
+        if self.boot:
+            cols.insert(
+                0, rr.TimeColumn(TIMELINE_BOOT, duration=ns_from_s(tb).astype("timedelta64[ns]"))
+            )
+        return cols
+
+    def columns(self, mask: NDArray[np.bool_] | None = None) -> list[rr.TimeColumn]:
+        """All rows' time columns, or those of the rows in ``mask``."""
+        if mask is None or mask.all():
+            return self._all
+        return self._make(self.t_boot_s[mask], self.t_unix_s[mask])
+
+
+def _send_rows(
+    rec: rr.RecordingStream,
+    p: VehiclePaths,
+    rows: SceneRows,
+    idx: NDArray[np.intp],
+    times: _Times,
+    style: SceneStyle,
+    colors: NDArray[np.uint8],
+) -> None:
+    """Send rows ``idx`` of one vehicle, all on the same timelines (``times``)."""
+    m = rows.position_ok[idx]
+    if m.any():
+        rec.send_columns(
+            p.frames["vehicle"],
+            indexes=times.columns(m),
+            columns=rr.Transform3D.columns(translation=rows.position_ned[idx][m]),
+        )
+    for k, name in enumerate(ROTATING):
+        m = (rows.air_ok if name in AIR_FRAMES else rows.attitude_ok)[idx]
+        if m.any():
+            rec.send_columns(
+                p.frames[name],
+                indexes=times.columns(m),
+                columns=rr.Transform3D.columns(quaternion=rows.quats[k][idx][m]),
+            )
+
+    changed = rows.air_changed[idx]
+    if changed.any():
+        shown = rows.air_ok[idx][changed]
+        for name in AIR_FRAMES:
+            tip = np.broadcast_to(label_position(name, style), (int(shown.sum()), 3))
+            rec.send_columns(
+                p.axes[name],
+                indexes=times.columns(changed),
+                columns=[
+                    *rr.TransformAxes3D.columns(
+                        axis_length=np.where(shown, axis_length_m(name, style), 0.0)
+                    ),
+                    *rr.Points3D.columns(
+                        positions=tip, labels=[frame_label(name)] * int(shown.sum())
+                    ).partition(shown.astype(np.int32)),
+                ],
+            )
+
+    m = rows.trail_ok[idx]
+    rec.send_columns(
+        p.trail,
+        indexes=times.columns(),
+        columns=rr.LineStrips3D.columns(strips=rows.trail_segment[idx][m]).partition(
+            m.astype(np.int32)
+        ),
+    )
+
+    ok = rows.tri_ok[idx]
+    per_row = ok.sum(axis=1).astype(np.int32)
+    tri_colors = np.broadcast_to(colors, ok.shape + (3,))[ok]
+    rec.send_columns(
+        p.triangle,
+        indexes=times.columns(),
+        columns=[
+            *rr.Arrows3D.columns(
+                vectors=rows.tri_vector[idx][ok],
+                origins=rows.tri_origin[idx][ok],
+                colors=tri_colors,
+            ).partition(per_row),
+            *rr.Points3D.columns(
+                positions=rows.tri_label_at[idx][ok],
+                labels=arrow_labels(rows.tri_speed[idx], ok),
+                colors=tri_colors,
+            ).partition(per_row),
+        ],
+    )
+
+    for key, values in rows.scalars.items():
+        rec.send_columns(
+            p.plots[key], indexes=times.columns(), columns=rr.Scalars.columns(scalars=values[idx])
+        )
+    logged = rows.source_logged[idx]
+    for key, values in rows.source_scalars.items():
+        for j, path in enumerate(p.source_plots[key]):
+            m = logged[:, j]
+            if m.any():
+                rec.send_columns(
+                    path,
+                    indexes=times.columns(m),
+                    columns=rr.Scalars.columns(scalars=values[idx][m, j]),
+                )
+
+    ev = rows.event[idx]
+    if ev.any():
+        texts = [event_text(p.key, int(u), int(w))
+                 for u, w in zip(rows.undefined[idx][ev], rows.wind_source[idx][ev], strict=True)]
+        rec.send_columns(
+            p.events,
+            indexes=times.columns(ev),
+            columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)),
+        )
+
+
+def send_scene_rows(
+    rec: rr.RecordingStream,
+    p: VehiclePaths,
+    rows: SceneRows,
+    style: SceneStyle,
+    colors: NDArray[np.uint8],
+    chunk_rows: int = CHUNK_ROWS,
+) -> int:
+    """Send the rows of one vehicle in chunks; returns how many (those with a log time).
+
+    The replay logger sends whole tables through here, the live logger its buffered rows.
+    """
+    finite_log = np.isfinite(rows.t_unix_s)
+    finite_boot = np.isfinite(rows.t_boot_s)
+    sent = 0
+    for start in range(0, len(rows), chunk_rows):
+        chunk = np.arange(start, min(start + chunk_rows, len(rows)))
+        for boot in (True, False):
+            sel = chunk[finite_log[chunk] & (finite_boot[chunk] == boot)]
+            if sel.size:
+                times = _Times(rows.t_boot_s[sel], rows.t_unix_s[sel], boot)
+                _send_rows(rec, p, rows, sel, times, style, colors)
+                sent += int(sel.size)
+    return sent
+
+
+def log_columns(
+    rec: rr.RecordingStream,
+    derived_list: Sequence[Derived],
+    chunk_rows: int = CHUNK_ROWS,
+    *,
+    style: SceneStyle | None = None,
+    send_blueprint: bool = True,
+) -> int:
+    """Log whole tables (one per vehicle) to a recording with ``send_columns``.
+
+    Parameters
+    ----------
+    rec
+        The recording (see :func:`~mavframes.sinks.rerun_open.open_recording`).
+    derived_list
+        One :class:`~mavframes.tables.Derived` per vehicle; each vehicle gets its own subtree
+        ``/world/<Vehicle.key>`` and its own series in every plot. (Several tables of one
+        vehicle, e.g. the segments of a log, are logged in turn to the same subtree.)
+    chunk_rows
+        Rows per ``send_columns`` call (10k-100k keeps each chunk a few MB).
+    style
+        Sizes of the scene; :class:`~mavframes.sinks.rerun_scene.SceneStyle` defaults if None.
+    send_blueprint
+        Also send the default layout (:func:`~mavframes.sinks.rerun_blueprint.default_blueprint`)
+        as the recording's active and default blueprint.
+
+    Returns
+    -------
+    int
+        Number of rows logged over all tables (rows without a finite log time are skipped).
+    """
+    if chunk_rows < 1:
+        raise ValueError(f"chunk_rows must be at least 1, got {chunk_rows}")
+    style = style or SceneStyle()
+    keys = vehicle_keys(derived_list)
+    log_world(rec)
+    for d in {d.vehicle.key: d for d in derived_list}.values():
+        log_vehicle_static(rec, d.vehicle, keys.index(d.vehicle.key), style)
+    if send_blueprint:
+        camera = chase_camera(derived_list[0], style) if derived_list else None
+        rec.send_blueprint(default_blueprint(keys, camera), make_active=True, make_default=True)
+
+    logged = 0
+    for d in derived_list:
+        index = keys.index(d.vehicle.key)
+        rows = scene_rows(d, style)
+        logged += send_scene_rows(rec, paths(d.vehicle), rows, style, arrow_colors(index),
+                                  chunk_rows)
+    return logged

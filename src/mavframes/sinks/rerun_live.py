@@ -1,0 +1,236 @@
+"""Live logger: Derived rows to Rerun as telemetry arrives.
+
+Draws exactly the scene of :mod:`~mavframes.sinks.rerun_scene` with the row values of
+:func:`~mavframes.sinks.rerun_rows.scene_rows`, like the replay logger; only the transport
+differs. Two modes:
+
+* ``max_delay_s=0`` (default): every row is one ``rec.log`` family at the row's own times
+  (``boot_time``, ``log_time``; never the logger's clock): the six frames of the chain, the
+  trail segment, the wind triangle and the plots, about fifteen calls; the stability/wind triads
+  and the event log only when they change. Transforms and scalars go as prebuilt Arrow batches
+  (:mod:`~mavframes.sinks.rerun_arrow`), the rest through the archetypes.
+* ``max_delay_s > 0``: rows are buffered and sent with the replay logger's
+  :func:`~mavframes.sinks.rerun_columns.send_scene_rows` once the oldest has waited that long
+  (wall clock of arrival), or on :meth:`LiveLogger.flush`. The viewer shows them up to
+  ``max_delay_s`` later, for a fraction of the CPU (``bench/bench_rerun_sink.py``).
+
+A vehicle seen for the first time gets its static styling and, unless disabled, a new default
+blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rerun as rr
+
+from mavframes.sinks.rerun_arrow import (
+    batch,
+    colors_array,
+    fixed_list_array,
+    quaternion_batch,
+    scalars_batch,
+    strips_array,
+    text_array,
+    translation_batch,
+)
+from mavframes.sinks.rerun_blueprint import Camera, default_blueprint
+from mavframes.sinks.rerun_columns import send_scene_rows
+from mavframes.sinks.rerun_rows import (
+    ROTATING,
+    RowCarry,
+    SceneRows,
+    arrow_labels,
+    event_text,
+    ns_from_s,
+    scene_rows,
+)
+from mavframes.sinks.rerun_scene import (
+    AIR_FRAMES,
+    TIMELINE_BOOT,
+    TIMELINE_LOG,
+    SceneStyle,
+    VehiclePaths,
+    arrow_colors,
+    axis_length_m,
+    chase_camera,
+    frame_label,
+    label_position,
+    log_vehicle_static,
+    log_world,
+    paths,
+)
+from mavframes.tables import Derived, concat_rows
+
+_NO_POINTS = np.empty((0, 3), dtype=np.float32)
+_STRIPS = rr.LineStrips3D.descriptor_strips()
+_VECTORS = rr.Arrows3D.descriptor_vectors()
+_ORIGINS = rr.Arrows3D.descriptor_origins()
+_ARROW_COLORS = rr.Arrows3D.descriptor_colors()
+_POSITIONS = rr.Points3D.descriptor_positions()
+_LABELS = rr.Points3D.descriptor_labels()
+_POINT_COLORS = rr.Points3D.descriptor_colors()
+
+
+@dataclass
+class _Vehicle:
+    index: int
+    paths: VehiclePaths
+    colors: np.ndarray  # (3, 3) arrow colours
+    carry: RowCarry = field(default_factory=RowCarry)
+    buffered: list[Derived] = field(default_factory=list)
+
+
+class LiveLogger:
+    """Log Derived rows to a recording as they arrive.
+
+    Parameters
+    ----------
+    rec
+        The recording (see :func:`~mavframes.sinks.rerun_open.open_recording`). Its automatic
+        ``log_time``/``log_tick`` timelines are switched off: the rows carry their own times.
+    style
+        Sizes of the scene; :class:`~mavframes.sinks.rerun_scene.SceneStyle` defaults if None.
+    send_blueprint
+        Send the default layout whenever a vehicle appears.
+    max_delay_s
+        0: log every row at once with ``rr.log``. Above 0: buffer rows and send them as columns
+        when the oldest is this many seconds old (checked at each :meth:`log`) or on
+        :meth:`flush` (call it before closing the recording).
+    """
+
+    def __init__(
+        self,
+        rec: rr.RecordingStream,
+        style: SceneStyle | None = None,
+        *,
+        send_blueprint: bool = True,
+        max_delay_s: float = 0.0,
+    ) -> None:
+        if max_delay_s < 0:
+            raise ValueError(f"max_delay_s must be >= 0, got {max_delay_s}")
+        self.rec = rec
+        self.style = style or SceneStyle()
+        self.send_blueprint = send_blueprint
+        self.max_delay_s = float(max_delay_s)
+        self.rows_logged = 0
+        self._vehicles: dict[str, _Vehicle] = {}
+        self._camera: Camera | None = None
+        self._oldest_buffered: float | None = None  # time.monotonic() of the first buffered row
+        self._air = {
+            name: (axis_length_m(name, self.style), label_position(name, self.style),
+                   frame_label(name))
+            for name in AIR_FRAMES
+        }
+        rec.set_log_time_enabled(False)
+        rec.set_log_tick_enabled(False)
+        log_world(rec)
+
+    @property
+    def vehicle_keys(self) -> list[str]:
+        """Keys of the vehicles seen so far, in order of appearance."""
+        return list(self._vehicles)
+
+    def _vehicle(self, derived: Derived) -> _Vehicle:
+        key = derived.vehicle.key
+        v = self._vehicles.get(key)
+        if v is None:
+            index = len(self._vehicles)
+            v = _Vehicle(index=index, paths=paths(key), colors=arrow_colors(index))
+            self._vehicles[key] = v
+            log_vehicle_static(self.rec, derived.vehicle, index, self.style)
+            if self.send_blueprint:
+                if self._camera is None:
+                    self._camera = chase_camera(derived, self.style)
+                self.rec.send_blueprint(
+                    default_blueprint(self.vehicle_keys, self._camera),
+                    make_active=True,
+                    make_default=True,
+                )
+        return v
+
+    def log(self, derived: Derived) -> None:
+        """Log (or buffer) every row of ``derived``, usually one: the newest attitude sample."""
+        if len(derived) == 0:
+            return
+        v = self._vehicle(derived)
+        if self.max_delay_s == 0.0:
+            rows = scene_rows(derived, self.style, v.carry)
+            v.carry = rows.carry()
+            for i in range(len(rows)):
+                self._log_row(v, rows, i)
+            return
+        v.buffered.append(derived)
+        now = time.monotonic()
+        if self._oldest_buffered is None:
+            self._oldest_buffered = now
+        elif now - self._oldest_buffered >= self.max_delay_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the buffered rows (nothing to do with ``max_delay_s=0``)."""
+        for v in self._vehicles.values():
+            if v.buffered:
+                table = v.buffered[0] if len(v.buffered) == 1 else concat_rows(v.buffered)
+                rows = scene_rows(table, self.style, v.carry)
+                v.buffered = []
+                v.carry = rows.carry()
+                self.rows_logged += send_scene_rows(self.rec, v.paths, rows, self.style, v.colors)
+        self._oldest_buffered = None
+
+    def _log_row(self, v: _Vehicle, rows: SceneRows, i: int) -> None:
+        rec, p = self.rec, v.paths
+        t_unix, t_boot = float(rows.t_unix_s[i]), float(rows.t_boot_s[i])
+        if not np.isfinite(t_unix):
+            return
+        rec.set_time(TIMELINE_LOG, timestamp=np.datetime64(int(ns_from_s(t_unix)), "ns"))
+        if np.isfinite(t_boot):
+            rec.set_time(TIMELINE_BOOT, duration=np.timedelta64(int(ns_from_s(t_boot)), "ns"))
+        else:
+            rec.disable_timeline(TIMELINE_BOOT)
+
+        if rows.position_ok[i]:
+            rec.log(p.frames["vehicle"], translation_batch(rows.position_ned[i]))
+        attitude, air = bool(rows.attitude_ok[i]), bool(rows.air_ok[i])
+        for k, name in enumerate(ROTATING):
+            if air if name in AIR_FRAMES else attitude:
+                rec.log(p.frames[name], quaternion_batch(rows.quats[k, i]))
+        if rows.air_changed[i]:
+            for name, (length, tip, label) in self._air.items():
+                rec.log(
+                    p.axes[name],
+                    rr.TransformAxes3D.from_fields(axis_length=length if air else 0.0),
+                    rr.Points3D.from_fields(
+                        positions=[tip] if air else _NO_POINTS, labels=[label] if air else []
+                    ),
+                )
+
+        segment = rows.trail_segment[i : i + 1] if rows.trail_ok[i] else rows.trail_segment[:0]
+        rec.log(p.trail, [batch(_STRIPS, strips_array(segment))])
+
+        ok = rows.tri_ok[i]
+        colors = colors_array(v.colors[ok])
+        rec.log(
+            p.triangle,
+            [
+                batch(_VECTORS, fixed_list_array(rows.tri_vector[i][ok], 3)),
+                batch(_ORIGINS, fixed_list_array(rows.tri_origin[i][ok], 3)),
+                batch(_ARROW_COLORS, colors),
+                batch(_POSITIONS, fixed_list_array(rows.tri_label_at[i][ok], 3)),
+                batch(_LABELS, text_array(arrow_labels(rows.tri_speed[i], ok))),
+                batch(_POINT_COLORS, colors),
+            ],
+        )
+
+        for plot, values in rows.scalars.items():
+            rec.log(p.plots[plot], scalars_batch(values[i]))
+        for j in np.flatnonzero(rows.source_logged[i]):
+            for plot, values in rows.source_scalars.items():
+                rec.log(p.source_plots[plot][j], scalars_batch(values[i, j]))
+
+        if rows.event[i]:
+            text = event_text(p.key, int(rows.undefined[i]), int(rows.wind_source[i]))
+            rec.log(p.events, rr.TextLog(text, level="INFO"))
+        self.rows_logged += 1

@@ -1,0 +1,347 @@
+"""Opening a recording on its sinks, and closing it so that nothing logged is lost.
+
+:func:`open_recording` turns the command-line choices into rerun-sdk sinks, several at once
+where rerun allows (``RecordingStream.set_sinks``):
+
+* ``rrd_path`` (``--rrd PATH``): a file, written headless (:class:`rerun.FileSink`);
+* ``spawn`` (``--spawn``): start the native viewer and stream to it. On Linux without a display
+  (neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` set) the viewer could not open a window: this says
+  so on stderr and records to a file instead (``rrd_path``, else a timestamped file in the
+  working directory) rather than hang;
+* ``serve`` (``--serve``): host rerun's gRPC server (:class:`rerun.GrpcServerSink`) plus the web
+  viewer, both bound to ``bind`` (127.0.0.1 by default: this machine only). rerun-sdk 0.41's
+  ``serve_web_viewer`` has no bind address and listens on every interface, so the web viewer is
+  started as the ``rerun`` executable shipped with rerun-sdk (``rerun --serve-web --bind``,
+  which only hosts the viewer's files when given our server's URL), stopped again on close;
+* ``connect_url`` (``--connect URL``): a viewer or server already running (:class:`rerun.GrpcSink`).
+
+:class:`StopOnSignals` is the context manager around the producer loop: it installs SIGINT
+and SIGTERM handlers that only *ask* the loop to stop (``guard.stop``), and on leaving (normal
+end, exception or signal) flushes the recording (blocking), disconnects it - the file gets its
+footer and every row logged before the signal - and restores the previous handlers.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from types import FrameType, TracebackType
+from typing import TextIO
+from urllib.parse import quote, urlparse
+
+import rerun as rr
+
+from mavframes.sinks.rerun_blueprint import default_blueprint
+
+#: Rerun's default ports: the gRPC server and the web viewer.
+GRPC_PORT = 9876
+WEB_PORT = 9090
+#: Seconds to wait for the flush on close, and for a started web viewer to listen.
+FLUSH_TIMEOUT_S = 60.0
+START_TIMEOUT_S = 10.0
+
+
+class SinkError(RuntimeError):
+    """A sink could not be opened (the message is one line, for the user)."""
+
+
+def has_display(environ: dict[str, str] | None = None, platform: str = sys.platform) -> bool:
+    """Whether a native viewer window could open: on Linux, DISPLAY or WAYLAND_DISPLAY is set."""
+    env = os.environ if environ is None else environ
+    if platform.startswith("linux"):
+        return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def rerun_executable() -> Path:
+    """The native ``rerun`` executable shipped with rerun-sdk (not the Python wrapper script)."""
+    import rerun_cli  # part of the rerun-sdk wheel
+
+    exe = Path(rerun_cli.__file__).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    if not exe.is_file():
+        raise SinkError(f"the rerun executable is missing from rerun-sdk (looked for {exe})")
+    return exe
+
+
+def _loopback(host: str) -> str:
+    """The address to reach a server bound to ``host`` from this machine."""
+    return "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
+
+
+def _url_host(host: str) -> str:
+    return f"[{host}]" if ":" in host else host
+
+
+def _check_free(host: str, port: int, what: str) -> None:
+    """Raise :class:`SinkError` if ``host:port`` cannot be listened on (rerun-sdk would only log
+    an error from its server thread and carry on)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise SinkError(f"cannot serve the {what} on {host}:{port}: {e.strerror}") from e
+
+
+def _check_reachable(url: str) -> None:
+    """Raise :class:`SinkError` unless something accepts TCP connections at ``url``'s host:port.
+
+    rerun-sdk would connect in the background and only fail at the final flush.
+    """
+    parsed = urlparse(url)
+    if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or parsed.port is None:
+        raise SinkError(f"not a Rerun URL: {url} (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    try:
+        with socket.create_connection((parsed.hostname, parsed.port), timeout=2.0):
+            pass
+    except OSError as e:
+        raise SinkError(f"no Rerun viewer or server at {url}: {e.strerror or e}") from e
+
+
+def _wait_listening(host: str, port: int, proc: subprocess.Popen, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            return False
+        try:
+            with socket.create_connection((_loopback(host), port), timeout=0.2):
+                return True
+        except OSError:
+            time.sleep(0.05)
+    return False
+
+
+@dataclass
+class OpenRecording:
+    """A recording and the sinks it streams to (see :func:`open_recording`)."""
+
+    rec: rr.RecordingStream
+    rrd_path: Path | None = None  # the file being written (explicit or the spawn fallback)
+    grpc_url: str | None = None  # --serve: what viewers connect to
+    web_url: str | None = None  # --serve: what a browser opens
+    viewer_url: str | None = None  # --spawn / --connect: where the data goes
+    children: list[subprocess.Popen] = field(default_factory=list)  # started here, stopped on close
+    closed: bool = False
+
+    def close(self, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
+        """Flush (blocking), disconnect every sink and stop what was started here. Idempotent.
+
+        Raises :class:`SinkError` if the flush failed (e.g. a viewer went away); the other
+        sinks are closed all the same.
+        """
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.rec.flush(timeout_sec=timeout_s)
+        except RuntimeError as e:
+            raise SinkError(f"the recording could not be flushed to every sink: {e}") from e
+        finally:
+            self.rec.disconnect()
+            for proc in self.children:
+                if proc.poll() is None:
+                    proc.terminate()
+                    try:
+                        proc.wait(timeout=5.0)
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                        proc.wait()
+
+    def __enter__(self) -> OpenRecording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _fallback_rrd(app_id: str) -> Path:
+    return Path.cwd() / f"{app_id}-{datetime.now().strftime('%Y%m%d-%H%M%S')}.rrd"
+
+
+def open_recording(
+    app_id: str,
+    rrd_path: str | Path | None = None,
+    spawn: bool = False,
+    serve: bool = False,
+    bind: str = "127.0.0.1",
+    connect_url: str | None = None,
+    *,
+    grpc_port: int = GRPC_PORT,
+    web_port: int | None = WEB_PORT,
+    spawn_port: int = GRPC_PORT,
+    recording_id: str | None = None,
+    send_blueprint: bool = False,
+    stderr: TextIO | None = None,
+) -> OpenRecording:
+    """A new recording streaming to every sink asked for.
+
+    Parameters
+    ----------
+    app_id
+        Rerun application id (recordings of one id share their blueprint in the viewer).
+    rrd_path
+        Write an ``.rrd`` file (headless).
+    spawn
+        Start the native viewer (on ``spawn_port``) and stream to it; without a display, say so
+        on ``stderr`` and record to ``rrd_path`` or ``<app_id>-<date>-<time>.rrd`` instead.
+    serve
+        Host the gRPC server on ``bind:grpc_port`` and the web viewer on ``bind:web_port``
+        (``web_port=None``: the gRPC server only).
+    bind
+        Address the servers listen on; ``"0.0.0.0"`` opens them to the network.
+    connect_url
+        Stream to a running viewer or server, e.g. ``rerun+http://127.0.0.1:9876/proxy``.
+    recording_id
+        Rerun recording id (several processes logging one recording share it); random if None.
+    send_blueprint
+        Send the default layout without vehicles at once (the loggers send it with theirs
+        anyway; this only gives a viewer the layout before the first sample).
+
+    Raises
+    ------
+    SinkError
+        No sink was asked for, or one could not be opened (a one-line reason).
+    """
+    err = sys.stderr if stderr is None else stderr
+    if not (rrd_path or spawn or serve or connect_url):
+        raise SinkError("no Rerun sink: give an .rrd path, spawn, serve or a connect URL")
+    rec = rr.RecordingStream(app_id, recording_id=recording_id)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    opened = OpenRecording(rec=rec, rrd_path=Path(rrd_path) if rrd_path else None)
+    sinks: list[rr.FileSink | rr.GrpcSink | rr.GrpcServerSink] = []
+    try:
+        if spawn:
+            if has_display():
+                try:
+                    rr.spawn(port=spawn_port, connect=False, hide_welcome_screen=True)
+                except Exception as e:  # the viewer's own error, one line
+                    raise SinkError(f"cannot start the Rerun viewer: {e}") from e
+                opened.viewer_url = f"rerun+http://127.0.0.1:{spawn_port}/proxy"
+                sinks.append(rr.GrpcSink(opened.viewer_url))
+            else:
+                if opened.rrd_path is None:
+                    opened.rrd_path = _fallback_rrd(app_id)
+                print(
+                    "mavframes: no display (DISPLAY and WAYLAND_DISPLAY are unset): not starting "
+                    f"the Rerun viewer; recording to {opened.rrd_path} instead",
+                    file=err,
+                )
+        if opened.rrd_path is not None:
+            sinks.append(rr.FileSink(str(opened.rrd_path)))
+        if connect_url:
+            _check_reachable(connect_url)
+            try:
+                sinks.append(rr.GrpcSink(connect_url))
+            except Exception as e:
+                raise SinkError(f"cannot connect to {connect_url}: {e}") from e
+            opened.viewer_url = connect_url
+        if serve:
+            _check_free(bind, grpc_port, "gRPC server")
+            if web_port is not None:
+                _check_free(bind, web_port, "web viewer")
+            try:
+                server = rr.GrpcServerSink(bind_ip=bind, port=grpc_port)
+            except Exception as e:
+                raise SinkError(f"cannot serve gRPC on {bind}:{grpc_port}: {e}") from e
+            sinks.append(server)
+            opened.grpc_url = f"rerun+http://{_url_host(_loopback(bind))}:{grpc_port}/proxy"
+        try:
+            rec.set_sinks(*sinks)
+        except Exception as e:
+            raise SinkError(f"cannot open the Rerun sinks: {e}") from e
+        if serve and web_port is not None:
+            _start_web_viewer(opened, bind, web_port)
+        if send_blueprint:
+            rec.send_blueprint(default_blueprint(()), make_active=True, make_default=True)
+    except BaseException:
+        opened.close(timeout_s=1.0)
+        raise
+    return opened
+
+
+def _start_web_viewer(opened: OpenRecording, bind: str, web_port: int) -> None:
+    """Host the web viewer's files on ``bind:web_port`` with the rerun executable."""
+    assert opened.grpc_url is not None
+    cmd = [str(rerun_executable()), "--serve-web", "--bind", bind,
+           "--web-viewer-port", str(web_port), opened.grpc_url]
+    proc = subprocess.Popen(
+        cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env={**os.environ, "RERUN_APP_ONLY": "true"},
+    )
+    opened.children.append(proc)
+    if not _wait_listening(bind, web_port, proc, START_TIMEOUT_S):
+        raise SinkError(f"the web viewer did not start on {bind}:{web_port}")
+    host = _url_host(_loopback(bind))
+    opened.web_url = f"http://{host}:{web_port}/?url={quote(opened.grpc_url, safe='')}"
+
+
+class StopOnSignals:
+    """Context manager around a producer loop: stop on SIGINT/SIGTERM, then flush and close.
+
+    ``with StopOnSignals(opened) as guard:`` installs handlers for ``signals`` (main thread
+    only; elsewhere none are installed) that set :attr:`stop` and record :attr:`signum`; the
+    loop checks ``guard.stop.is_set()`` between samples (a loop blocked in a read should use
+    a timeout). A second signal raises :class:`KeyboardInterrupt` to break out of a stuck loop.
+    On leaving, whatever the reason, ``before_close`` runs (e.g. a buffering
+    :meth:`~mavframes.sinks.rerun_live.LiveLogger.flush`), the recording is flushed (blocking)
+    and closed and the previous handlers come back.
+    """
+
+    def __init__(
+        self,
+        opened: OpenRecording,
+        signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM),
+        before_close: Callable[[], None] | None = None,
+    ) -> None:
+        self.opened = opened
+        self.signals = signals
+        self.before_close = before_close
+        self.stop = threading.Event()
+        self.signum: int | None = None
+        self._previous: dict[int, object] = {}
+
+    @property
+    def rec(self) -> rr.RecordingStream:
+        return self.opened.rec
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.stop.is_set():
+            raise KeyboardInterrupt(f"second signal {signal.Signals(signum).name}")
+        self.signum = signum
+        self.stop.set()
+
+    def __enter__(self) -> StopOnSignals:
+        if threading.current_thread() is threading.main_thread():
+            for s in self.signals:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        try:
+            if self.before_close is not None:
+                self.before_close()
+        finally:
+            try:
+                self.opened.close()
+            finally:
+                self._restore()
+
+    def _restore(self) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)  # type: ignore[arg-type]
+        self._previous.clear()

@@ -1,0 +1,257 @@
+"""What every row of the Rerun scene shows: one vectorised pass over a Derived table.
+
+Both loggers call :func:`scene_rows` (the replay logger on whole tables, the live logger on
+single rows) and only differ in how they send the result. Frames, units and the Rerun
+conventions are those of :mod:`~mavframes.sinks.rerun_scene`; in short, each frame entity's
+rotation is the quaternion ``(x, y, z, w)`` of ``R_child_from_parent^T`` (child axes in the
+parent), positions and arrows are metres in NED, plots are degrees and m/s, NaN = undefined.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mavframes import frames
+from mavframes.sinks.rerun_scene import ARROWS, SERIES_SOURCES, SceneStyle
+from mavframes.tables import WIND_SOURCES, Derived, Undefined
+
+F64 = NDArray[np.float64]
+BOOL = NDArray[np.bool_]
+
+#: The rotating frames, in the order of :attr:`SceneRows.quats`.
+ROTATING = ("v1", "v2", "body", "stability", "wind")
+
+
+def ns_from_s(t_s: ArrayLike) -> NDArray[np.int64]:
+    """Seconds to the integer nanoseconds Rerun's timelines hold (rounded; NaN must be masked)."""
+    with np.errstate(invalid="ignore"):
+        return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+def quat_xyzw_parent_from_child(R_child_from_parent: F64) -> NDArray[np.float32]:
+    """Rerun quaternion ``(..., 4)`` (x, y, z, w) of a child entity, from a passive matrix.
+
+    Parameters
+    ----------
+    R_child_from_parent : (..., 3, 3)
+        Passive rotation ``p_child = R p_parent``.
+
+    Returns
+    -------
+    (..., 4) float32
+        The quaternion of the active rotation ``R^T`` (child axes expressed in the parent),
+        which Rerun's ``Transform3D`` expects; NaN rows stay NaN.
+        :func:`mavframes.frames.quat_from_rot_body_from_ned` gives, for any passive matrix, the
+        scalar-first quaternion of its transpose: only the component order changes here.
+    """
+    return _xyzw(frames.quat_from_rot_body_from_ned(R_child_from_parent))
+
+
+def _xyzw(q_wxyz: F64) -> NDArray[np.float32]:
+    return q_wxyz[..., [1, 2, 3, 0]].astype(np.float32)
+
+
+def chain_quats_xyzw(phi: F64, theta: F64, psi: F64, alpha: F64, beta: F64) -> NDArray[np.float32]:
+    """Rerun quaternions ``(5, N, 4)`` (x, y, z, w) of v1, v2, body, stability, wind.
+
+    Each frame's parent-from-child rotation is elementary, so
+    :func:`mavframes.frames.quat_from_euler` (the quaternion of ``rot_body_from_ned(phi, theta,
+    psi)^T``) gives it with the other two angles zero:
+
+    * v1 from vehicle: ``R_v1_from_ned(psi)^T`` -> Euler (0, 0, psi);
+    * v2 from v1: ``R_v2_from_v1(theta)^T`` -> (0, theta, 0);
+    * body from v2: ``R_body_from_v2(phi)^T`` -> (phi, 0, 0);
+    * stability from body: ``R_body_from_stab(alpha)``, which is the elementary ``j`` rotation
+      ``R_v2_from_v1(alpha) = R_v2_from_v1(-alpha)^T`` -> (0, -alpha, 0);
+    * wind from stability: ``R_wind_from_stab(beta)^T``, an elementary ``k`` rotation like
+      ``R_v1_from_ned`` -> (0, 0, beta).
+    """
+    z = np.zeros_like(np.asarray(phi, dtype=np.float64))
+    q = frames.quat_from_euler(
+        np.stack([z, z, phi, z, z]),
+        np.stack([z, theta, z, -np.asarray(alpha), z]),
+        np.stack([psi, z, z, z, beta]),
+    )
+    return _xyzw(q)
+
+
+def euler_for_drawing(R_body_from_ned: F64) -> tuple[F64, F64, F64]:
+    """Roll, pitch, yaw [rad] whose frame chain reproduces ``R_body_from_ned`` exactly.
+
+    Where the Euler angles are undefined (|theta| = 90 deg) only psi -/+ phi is; the drawing
+    folds all of it into psi with phi = 0, which gives the same body frame. (The plots keep the
+    table's NaN there.)
+    """
+    R = R_body_from_ned
+    phi, theta, psi = frames.euler_from_rot_body_from_ned(R)
+    with np.errstate(invalid="ignore"):
+        locked = np.isfinite(theta) & ~np.isfinite(psi)
+    if locked.any():
+        psi = np.where(locked, np.arctan2(-R[..., 1, 0], R[..., 1, 1]), psi)
+        phi = np.where(locked, 0.0, phi)
+    return phi, theta, psi
+
+
+@dataclass(frozen=True)
+class RowCarry:
+    """What a row needs of the row before it (the live logger keeps this between calls)."""
+
+    position_ned: F64 | None = None  # (3,) trail: the previous position, if finite
+    wind_source: int | None = None  # ends the previous source's plot line
+    air_ok: bool | None = None  # stability/wind triads: shown or hidden before
+    event: tuple[int, int] | None = None  # (undefined, wind_source) of the previous row
+
+
+@dataclass
+class SceneRows:
+    """What each of N rows of one vehicle shows.
+
+    Masks say which rows an entity gets a value at; elsewhere the entity keeps its last value
+    (transforms, triad visibility) or gets an empty batch (trail segment, triangle arrows).
+    """
+
+    t_boot_s: F64  # (N,) NaN where unknown
+    t_unix_s: F64  # (N,)
+    position_ned: F64  # (N, 3) [m]
+    position_ok: BOOL  # (N,)
+    quats: NDArray[np.float32]  # (5, N, 4) xyzw of ROTATING
+    attitude_ok: BOOL  # (N,) v1, v2, body defined
+    air_ok: BOOL  # (N,) stability and wind frames defined (alpha, beta)
+    air_changed: BOOL  # (N,) air_ok differs from the row before (triads to show or hide)
+    trail_segment: F64  # (N, 2, 3) previous -> current position [m]
+    trail_ok: BOOL  # (N,)
+    tri_origin: F64  # (N, 3, 3) per row and arrow (ARROWS order) [m], vehicle frame (NED)
+    tri_vector: F64  # (N, 3, 3) [m]
+    tri_label_at: F64  # (N, 3, 3) [m]: V_a and V_g at their tips, V_w at its middle
+    tri_speed: F64  # (N, 3) [m/s] the labelled magnitudes
+    tri_ok: BOOL  # (N, 3)
+    scalars: dict[str, F64]  # PlotSpec.key -> (N, len(series)), plots not by source
+    source_scalars: dict[str, F64]  # PlotSpec.key -> (N, len(SERIES_SOURCES)), by source
+    source_logged: BOOL  # (N, len(SERIES_SOURCES)): the row goes to that source's series
+    undefined: NDArray[np.uint32]  # (N,) Undefined flags
+    wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES
+    event: BOOL  # (N,) undefined flags or wind source changed: an event line
+
+    def __len__(self) -> int:
+        return int(self.t_unix_s.shape[0])
+
+    def carry(self) -> RowCarry:
+        """The :class:`RowCarry` for the row after the last one."""
+        if len(self) == 0:
+            return RowCarry()
+        pos = self.position_ned[-1]
+        return RowCarry(
+            position_ned=pos.copy() if bool(self.position_ok[-1]) else None,
+            wind_source=int(self.wind_source[-1]),
+            air_ok=bool(self.air_ok[-1]),
+            event=(int(self.undefined[-1]), int(self.wind_source[-1])),
+        )
+
+
+def _previous(values: np.ndarray, first: object, fill: object) -> np.ndarray:
+    """``values`` shifted down one row, ``first`` (or ``fill`` if None) in row 0."""
+    head = np.full((1,) + values.shape[1:], fill if first is None else first, dtype=values.dtype)
+    return np.concatenate([head, values[:-1]], axis=0)
+
+
+def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = None) -> SceneRows:
+    """Every drawn value of a Derived table, vectorised over its N >= 1 rows.
+
+    ``carry`` is the state after the row before the first one (see :class:`RowCarry`): the live
+    logger passes it so single rows join up; None starts afresh (no trail segment into the
+    first row, which is also an event and shows or hides the air-frame triads).
+    """
+    c = carry or RowCarry()
+    d, a = derived, derived.aligned
+    R = np.asarray(d.R_body_from_ned, dtype=np.float64)
+    attitude_ok = np.isfinite(R).all(axis=(-2, -1))
+    phi, theta, psi = euler_for_drawing(R)
+    alpha, beta = np.asarray(d.alpha), np.asarray(d.beta)
+    air_ok = attitude_ok & np.isfinite(alpha) & np.isfinite(beta)
+    air_changed = air_ok != _previous(air_ok, c.air_ok, not bool(air_ok[0]))
+
+    pos = np.asarray(a.position_ned, dtype=np.float64)
+    position_ok = np.isfinite(pos).all(axis=1)
+    first = np.full(3, np.nan) if c.position_ned is None else c.position_ned
+    prev = _previous(pos, None, np.nan)
+    prev[0] = first
+    trail_ok = position_ok & np.isfinite(prev).all(axis=1)
+
+    s = float(style.triangle_m_per_mps)
+    v_air, wind, v_ground = np.asarray(d.v_air_ned), np.asarray(a.wind_ned), a.v_ground_ned
+    ok_air = np.isfinite(v_air).all(axis=1)
+    zeros = np.zeros_like(v_air)
+    tri_origin = np.stack([zeros, s * v_air, zeros], axis=1)
+    tri_vector = s * np.stack([v_air, wind, v_ground], axis=1)
+    tri_label_at = np.stack([s * v_air, s * (v_air + 0.5 * wind), s * v_ground], axis=1)
+    tri_speed = np.stack([d.airspeed, frames.speed(wind), d.groundspeed], axis=1)
+    tri_ok = np.stack(
+        [ok_air, ok_air & np.isfinite(wind).all(axis=1), np.isfinite(v_ground).all(axis=1)],
+        axis=1,
+    )
+
+    src = np.asarray(a.wind_source, dtype=np.int8)
+    codes = np.array([WIND_SOURCES.index(x) for x in SERIES_SOURCES], dtype=np.int8)
+    is_src = src[:, None] == codes[None, :]
+    was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
+    deg = np.rad2deg
+    scalars = {
+        "airspeed": np.stack([d.airspeed, a.airspeed_reported], axis=1),
+        "groundspeed": np.stack([d.groundspeed, a.groundspeed_reported], axis=1),
+        "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
+        "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
+        "flight_path": deg(np.stack(
+            [d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)),
+    }
+    source_scalars = {
+        "wind_speed": np.where(is_src, d.wind_speed[:, None], np.nan),
+        "wind_from": np.where(is_src, d.wind_from_deg[:, None], np.nan),
+    }
+
+    undefined = np.asarray(d.undefined, dtype=np.uint32)
+    key = undefined.astype(np.int64) * 16 + src
+    prev_key = None if c.event is None else c.event[0] * 16 + c.event[1]
+    event = key != _previous(key, prev_key, -1)
+    return SceneRows(
+        t_boot_s=np.asarray(a.t_boot_s, dtype=np.float64),
+        t_unix_s=np.asarray(a.t_unix_s, dtype=np.float64),
+        position_ned=pos,
+        position_ok=position_ok,
+        quats=chain_quats_xyzw(phi, theta, psi, alpha, beta),
+        attitude_ok=attitude_ok,
+        air_ok=air_ok,
+        air_changed=air_changed,
+        trail_segment=np.stack([prev, pos], axis=1),
+        trail_ok=trail_ok,
+        tri_origin=tri_origin,
+        tri_vector=tri_vector,
+        tri_label_at=tri_label_at,
+        tri_speed=tri_speed,
+        tri_ok=tri_ok,
+        scalars=scalars,
+        source_scalars=source_scalars,
+        source_logged=is_src | was_src,
+        undefined=undefined,
+        wind_source=src,
+        event=event,
+    )
+
+
+def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:
+    """``"V_a 21.3 m/s"``-style labels of the defined arrows of a row (or of rows, flattened).
+
+    ``speeds_mps`` and ``ok`` are ``(..., 3)`` in :data:`~mavframes.sinks.rerun_scene.ARROWS`
+    order; the labels come out in C order of the ``ok`` entries.
+    """
+    symbols = np.broadcast_to(np.array([sym for _, sym, _ in ARROWS]), np.shape(ok))[ok]
+    return [f"{sym} {v:.1f} m/s" for sym, v in zip(symbols.tolist(), speeds_mps[ok].tolist(),
+                                                   strict=True)]
+
+
+def event_text(vehicle_key: str, undefined: int, wind_source: int) -> str:
+    """The event line of a row whose undefined flags or wind source changed."""
+    why = Undefined.describe(int(undefined)) or "none"
+    return f"{vehicle_key}: wind source {WIND_SOURCES[int(wind_source)]}; undefined: {why}"

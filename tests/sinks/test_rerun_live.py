@@ -1,0 +1,102 @@
+"""The live logger draws the replay logger's scene, row by row (and buffered), read back."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mavframes.sinks.rerun_columns import log_columns
+from mavframes.sinks.rerun_live import LiveLogger
+from mavframes.sinks.rerun_open import open_recording
+from mavframes.sinks.rerun_scene import paths
+from mavframes.tables import take_rows
+
+
+def _same(a, b) -> bool:
+    """Cells equal, NaN equal to NaN (nested lists of numbers or strings)."""
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return a == b
+
+
+def _interleaved(flights):
+    """The rows of several tables in the order a link would deliver them (by log time)."""
+    singles = [(float(d.aligned.t_unix_s[i]), k, take_rows(d, slice(i, i + 1)))
+               for k, d in enumerate(flights) for i in range(len(d))]
+    return [row for _, _, row in sorted(singles, key=lambda s: (s[0], s[1]))]
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory, flight1, flight2, read_rrd):
+    tmp = tmp_path_factory.mktemp("live")
+    flights = [flight1[0], flight2[0]]
+    out = {}
+    opened = open_recording("mavframes-test", rrd_path=tmp / "replay.rrd")
+    log_columns(opened.rec, flights)
+    opened.close()
+    out["replay"] = read_rrd(tmp / "replay.rrd")
+    for name, delay in (("live", 0.0), ("buffered", 3600.0)):
+        opened = open_recording("mavframes-test", rrd_path=tmp / f"{name}.rrd")
+        logger = LiveLogger(opened.rec, max_delay_s=delay)
+        for k, row in enumerate(_interleaved(flights)):
+            logger.log(row)
+            if delay and k % 7 == 0:
+                logger.flush()
+        logger.flush()
+        out[name + "_rows"] = logger.rows_logged
+        opened.close()
+        out[name] = read_rrd(tmp / f"{name}.rrd")
+    return out
+
+
+@pytest.mark.parametrize("mode", ["live", "buffered"])
+def test_live_draws_exactly_the_replay_scene(recordings, mode, flight1, flight2):
+    replay, live = recordings["replay"], recordings[mode]
+    assert recordings[mode + "_rows"] == len(flight1[0]) + len(flight2[0])
+    expected = replay.temporal_components()
+    got = live.temporal_components()
+    assert set(got) == set(expected)
+    for entity, components in expected.items():
+        assert got[entity] == components, entity
+        for component in components:
+            a, b = replay.column(entity, component), live.column(entity, component)
+            assert len(a) == len(b), (entity, component)
+            np.testing.assert_array_equal(a.log_time_ns, b.log_time_ns)
+            np.testing.assert_array_equal(a.boot_time_ns, b.boot_time_ns)
+            assert _same(a.cells, b.cells), (entity, component)
+    assert set(live.static) == set(replay.static)
+    for entity, comps in replay.static.items():
+        if entity != "/__properties":  # the recording's own start time (wall clock) differs
+            assert _same(live.static[entity], comps), entity
+
+
+def test_live_rows_keep_their_own_clocks(recordings, flight1):
+    live = recordings["live"]
+    d, truth = flight1
+    body = live.column(paths(d.vehicle).frames["body"], "Transform3D:quaternion")
+    assert len(body) == len(d)
+    assert (body.boot_time_ns[truth.no_boot_rows] == -1).all()
+    np.testing.assert_allclose(body.boot_time_ns[20:] / 1e9, d.aligned.t_boot_s[20:], atol=1e-6)
+    assert live.timelines == {"boot_time", "log_time"}  # no logger wall clock, no log_tick
+
+
+def test_live_blueprint_includes_every_vehicle(recordings):
+    views = recordings["live"].views()
+    overrides = set()
+    for v in views:
+        if v["class"] == "3D":
+            for entity in v["store"]:
+                if entity.startswith(f"{v['entity']}/ViewContents/overrides/"):
+                    overrides.add(entity.split("/overrides")[1].rsplit("/visualizers", 1)[0])
+    assert {"/world/sys1_comp1/trail", "/world/sys2_comp1/trail"} <= overrides
+
+
+def test_negative_delay_is_refused():
+    import rerun as rr
+
+    with pytest.raises(ValueError, match="max_delay_s"):
+        LiveLogger(rr.RecordingStream("mavframes-test"), max_delay_s=-1.0)

@@ -7,7 +7,10 @@ Pure NumPy over a :class:`~mavframes.tables.Derived` table. Residual columns (pe
 * ``TRIANGLE_OPEN``: the wind triangle does not close, ``| |V_g - V_w| - TAS |`` beyond a limit;
 * ``WIND_REVERSED``: the autopilot's wind points about 180 deg from the estimated wind (the
   from/toward convention bug);
-* ``STALE``: an input the row needs (velocity, wind, attitude) is stale or missing.
+* ``VELOCITY_MISMATCH``: the course of the ground velocity the frames use (LOCAL_POSITION_NED
+  or GLOBAL_POSITION_INT) disagrees with the GPS's own course over ground (GPS_RAW_INT.cog): a
+  velocity sent in the wrong axes or with a wrong sign;
+* ``STALE``: an input the row needs (velocity, wind) is stale or missing.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ class CheckConfig:
     triangle_residual_mps: float = 4.0
     reversed_angle_deg: float = 150.0
     reversed_min_wind_mps: float = 2.0
+    mismatch_angle_deg: float = 45.0
+    mismatch_min_groundspeed_mps: float = 5.0
     hold_s: float = 5.0
 
 
@@ -104,8 +109,10 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 d,
                 dead,
                 cfg.hold_s,
-                lambda s: f"airspeed reads {np.nanmax(a.airspeed_reported[s]):.1f} m/s at most "
-                f"while ground speed is {np.nanmedian(d.groundspeed[s]):.1f} m/s",
+                lambda s: (
+                    f"airspeed reads {np.nanmax(a.airspeed_reported[s]):.1f} m/s at most "
+                    f"while ground speed is {np.nanmedian(d.groundspeed[s]):.1f} m/s"
+                ),
             )
             if "airspeed_tas" in d.extra:
                 res = d.airspeed - d.extra["airspeed_tas"]
@@ -134,6 +141,22 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 cfg.hold_s,
                 lambda s: f"autopilot wind {np.nanmedian(angle[s]):.0f} deg from the estimate",
             )
+    gps_course = a.extra.get("gps_course")
+    if gps_course is not None:
+        with np.errstate(invalid="ignore"):
+            diff = np.rad2deg(np.abs(frames.wrap_pi(d.course - gps_course)))
+            fast = a.extra["gps_groundspeed_mps"] > cfg.mismatch_min_groundspeed_mps
+            mismatch = fast & (diff > cfg.mismatch_angle_deg)
+        flags += _flags(
+            "VELOCITY_MISMATCH",
+            d,
+            mismatch,
+            cfg.hold_s,
+            lambda s: (
+                f"course of the ground velocity is {np.nanmedian(diff[s]):.0f} deg from"
+                " GPS_RAW_INT's course over ground (median)"
+            ),
+        )
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

@@ -14,6 +14,7 @@ from typing import Any, get_type_hints
 
 from mavframes import frames
 from mavframes.ingest.link_requests import DEFAULT_STREAM_RATES_HZ
+from mavframes.sinks.style import SceneStyle
 
 
 class ConfigError(ValueError):
@@ -71,17 +72,12 @@ class DeriveSection:
 
 
 @dataclass(frozen=True)
-class ViewSection:
-    """How the Rerun scene looks."""
+class ViewSection(SceneStyle):
+    """How the Rerun scene looks (sizes [m], colours RGB), and how live rows are sent to it."""
 
-    aircraft_scale: float = 1.0
-    triad_length_m: float = 4.0
-    arrow_m_per_mps: float = 0.5
-    trail_seconds: float = 0.0  # 0: the whole path
-    color_air: tuple[int, int, int] = (60, 140, 255)
-    color_wind: tuple[int, int, int] = (60, 200, 90)
-    color_ground: tuple[int, int, int] = (250, 160, 40)
-    color_path: tuple[int, int, int] = (200, 200, 200)
+    #: 0: one log call per sample as it arrives; > 0: live rows are sent in batches at most this
+    #: old [s] (a fraction of the CPU, that much later in the viewer).
+    live_batch_s: float = 0.0
 
 
 @dataclass(frozen=True)

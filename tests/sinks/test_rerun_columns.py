@@ -234,7 +234,7 @@ def test_static_styling_logged_once(replay):
     assert len(mesh["Mesh3D:vertex_positions"]) > 30
     names1 = rec.static[p1.plots["airspeed"]]["SeriesLines:names"]
     names2 = rec.static[p2.plots["airspeed"]]["SeriesLines:names"]
-    assert names1 == ["sys1_comp1 V_a", "sys1_comp1 V_a VFR_HUD"]
+    assert names1 == ["sys1_comp1 V_a", "sys1_comp1 V_a VFR_HUD", "sys1_comp1 TAS from VFR_HUD"]
     assert names2[0] == "sys2_comp1 V_a"
     colors1 = rec.static[p1.plots["airspeed"]]["SeriesLines:colors"]
     colors2 = rec.static[p2.plots["airspeed"]]["SeriesLines:colors"]
@@ -253,7 +253,7 @@ def test_blueprint_travels_in_the_recording(replay):
     scene = [v for v in by_class["3D"] if v["origin"] == "/world"]
     assert scene and scene[0]["contents"] == ["/world/**"]
     plots = {v["origin"] for v in by_class["TimeSeries"]}
-    assert {f"/plots/{s.key}" for s in PLOT_SPECS} <= plots
+    assert {f"/plots/{s.key}" for s in PLOT_SPECS if s.view is None} <= plots
     store = scene[0]["store"]
     view = scene[0]["entity"]
     for key in ("sys1_comp1", "sys2_comp1"):  # each trail shows its history up to the cursor

@@ -47,6 +47,20 @@ def _whole_history() -> rrb.VisibleTimeRanges:
     )
 
 
+def _whole_recording() -> rrb.VisibleTimeRanges:
+    """The whole recording on both timelines (plots show the flight, the cursor marks now)."""
+    return rrb.VisibleTimeRanges(
+        [
+            rrb.VisibleTimeRange(
+                timeline,
+                start=rrb.TimeRangeBoundary.infinite(),
+                end=rrb.TimeRangeBoundary.infinite(),
+            )
+            for timeline in (TIMELINE_BOOT, TIMELINE_LOG)
+        ]
+    )
+
+
 Camera = tuple[NDArray[np.float64], NDArray[np.float64]]  # eye position, look target [m, NED]
 
 
@@ -85,8 +99,15 @@ def plot_views() -> list[rrb.TimeSeriesView]:
             origin=f"{PLOTS}/{spec.key}",
             contents=[f"{PLOTS}/{spec.key}/**"],
             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
+            time_ranges=_whole_recording(),
+            axis_x=rrb.TimeAxis(
+                view_range=rrb.TimeRange(
+                    start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite()
+                ),
+            ),
         )
         for spec in PLOT_SPECS
+        if spec.view is None
     ]
 
 

@@ -252,6 +252,6 @@ def log_columns(
     for d in derived_list:
         index = keys.index(d.vehicle.key)
         rows = scene_rows(d, style)
-        logged += send_scene_rows(rec, paths(d.vehicle), rows, style, arrow_colors(index),
+        logged += send_scene_rows(rec, paths(d.vehicle), rows, style, arrow_colors(index, style),
                                   chunk_rows)
     return logged

@@ -138,7 +138,7 @@ class LiveLogger:
         v = self._vehicles.get(key)
         if v is None:
             index = len(self._vehicles)
-            v = _Vehicle(index=index, paths=paths(key), colors=arrow_colors(index))
+            v = _Vehicle(index=index, paths=paths(key), colors=arrow_colors(index, self.style))
             self._vehicles[key] = v
             log_vehicle_static(self.rec, derived.vehicle, index, self.style)
             if self.send_blueprint:

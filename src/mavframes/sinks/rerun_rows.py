@@ -198,13 +198,28 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     is_src = src[:, None] == codes[None, :]
     was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
     deg = np.rad2deg
+    nan = np.full(len(d), np.nan)
+    x = d.extra
+    est = x.get("wind_estimate_ned")
+    if est is not None:
+        est_speed, est_from = frames.meteo_from_wind_ned(est)
+        ap = a.extra.get("wind_autopilot_ned")
+        est_vs_ap = nan if ap is None else np.linalg.norm(est[:, :2] - ap[:, :2], axis=1)
+    else:
+        est_speed = est_from = est_vs_ap = nan
+    tas = x.get("airspeed_tas", nan)
     scalars = {
-        "airspeed": np.stack([d.airspeed, a.airspeed_reported], axis=1),
+        "airspeed": np.stack([d.airspeed, a.airspeed_reported, tas], axis=1),
         "groundspeed": np.stack([d.groundspeed, a.groundspeed_reported], axis=1),
         "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
         "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
         "flight_path": deg(np.stack(
             [d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)),
+        "wind_speed/check": est_speed[:, None],
+        "wind_from/check": est_from[:, None],
+        "checks": np.stack(
+            [d.airspeed - tas, est_vs_ap, x.get("wind_estimate_residual_mps", nan)], axis=1
+        ),
     }
     source_scalars = {
         "wind_speed": np.where(is_src, d.wind_speed[:, None], np.nan),

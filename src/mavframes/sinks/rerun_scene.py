@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from mavframes import frames
 from mavframes.sinks.rerun_aircraft import aircraft_mesh
+from mavframes.sinks.style import RGB, SceneStyle
 from mavframes.tables import WIND_SOURCES, Derived, Vehicle
 
 F64 = NDArray[np.float64]
@@ -45,26 +46,6 @@ TIMELINE_LOG = "log_time"
 WORLD = "/world"
 PLOTS = "/plots"
 EVENTS = "/events"
-
-RGB = tuple[int, int, int]
-
-
-@dataclass(frozen=True)
-class SceneStyle:
-    """Sizes of the 3D scene [m]; everything else about the look is fixed in this module.
-
-    ``axis_length_m`` is the body triad's length; the other frames' triads are multiples of it
-    (:data:`FRAMES`). ``span_m`` is the aircraft's drawn wingspan. ``triangle_m_per_mps`` scales
-    the wind-triangle arrows: an arrow of ``V`` m/s is ``V * triangle_m_per_mps`` m long.
-    """
-
-    axis_length_m: float = 7.0
-    span_m: float = 10.0
-    triangle_m_per_mps: float = 1.0
-    trail_width_ui: float = 1.5
-    arrow_width_ui: float = 2.5
-    camera_distance_m: float = 45.0  # the chase camera's distance from the first aircraft
-
 
 @dataclass(frozen=True)
 class FrameSpec:
@@ -122,6 +103,11 @@ class PlotSpec:
     series: tuple[SeriesSpec, ...]
     by_wind_source: bool = False
 
+    @property
+    def view(self) -> str | None:
+        """The panel that shows this plot: its own (None) or, for ``"<panel>/<name>"``, that one."""
+        return self.key.split("/")[0] if "/" in self.key else None
+
 
 _REPORTED_W = 1.0  # the autopilot's own values: thinner lines under the derived ones
 _WIND_RGB: dict[str, RGB] = {
@@ -131,13 +117,17 @@ _WIND_RGB: dict[str, RGB] = {
     "heading_approx": (255, 150, 200),
 }
 
-#: The plots, in the order of the layout. Angles in degrees, speeds in m/s.
+_CHECK_RGB: RGB = (255, 255, 255)
+
+#: The plots, in the order of the layout. Angles in degrees, speeds in m/s. A key
+#: ``"<panel>/<name>"`` is drawn in the panel of ``<panel>`` (see :attr:`PlotSpec.view`).
 PLOT_SPECS: tuple[PlotSpec, ...] = (
     PlotSpec(
         "airspeed",
         "Airspeed V_a [m/s]",
         (SeriesSpec("V_a", (255, 200, 60), 2.0),
-         SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W)),
+         SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W),
+         SeriesSpec("TAS from VFR_HUD", (255, 120, 60), _REPORTED_W)),
     ),
     PlotSpec(
         "groundspeed",
@@ -179,17 +169,35 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
         tuple(SeriesSpec(f"wind from ({s})", _WIND_RGB[s], 2.0) for s in WIND_SOURCES[1:]),
         by_wind_source=True,
     ),
+    # The independent wind estimate drawn beside whichever source is in use: the cross-check.
+    PlotSpec(
+        "wind_speed/check",
+        "",
+        (SeriesSpec("wind speed (estimate, check)", _CHECK_RGB, _REPORTED_W),),
+    ),
+    PlotSpec(
+        "wind_from/check",
+        "",
+        (SeriesSpec("wind from (estimate, check)", _CHECK_RGB, _REPORTED_W),),
+    ),
+    PlotSpec(
+        "checks",
+        "Cross-checks [m/s]",
+        (SeriesSpec("|V_g - V_w| - TAS", (255, 200, 60), 1.5),
+         SeriesSpec("|V_w estimate - V_w autopilot|", _CHECK_RGB, 1.5),
+         SeriesSpec("estimate fit residual", (200, 200, 200), _REPORTED_W)),
+    ),
 )
 #: The wind sources that have a series (all but "none"), in the order of PlotSpec.series.
 SERIES_SOURCES: tuple[str, ...] = WIND_SOURCES[1:]
 
-#: The wind-triangle arrows, in the order of their instances: name, symbol and colour.
-ARROWS: tuple[tuple[str, str, RGB], ...] = (
-    ("v_air", "V_a", (255, 200, 60)),
-    ("wind", "V_w", (80, 170, 255)),
-    ("v_ground", "V_g", (80, 200, 120)),
+#: The wind-triangle arrows, in the order of their instances: name, symbol and the
+#: :class:`SceneStyle` field of their colour.
+ARROWS: tuple[tuple[str, str, str], ...] = (
+    ("v_air", "V_a", "air_rgb"),
+    ("wind", "V_w", "wind_rgb"),
+    ("v_ground", "V_g", "ground_rgb"),
 )
-TRAIL_RGB: RGB = (255, 255, 255)
 
 
 def vehicle_rgb(rgb: RGB, index: int) -> RGB:
@@ -292,7 +300,7 @@ def log_vehicle_static(
     rec.log(
         p.trail,
         rr.LineStrips3D.from_fields(
-            colors=[vehicle_rgb(TRAIL_RGB, index)],
+            colors=[vehicle_rgb(style.trail_rgb, index)],
             radii=rr.components.Radius.ui_points(style.trail_width_ui),
         ),
         static=True,
@@ -319,12 +327,13 @@ def _series_lines(key: str, index: int, series: tuple[SeriesSpec, ...]) -> rr.Se
     )
 
 
-def arrow_colors(index: int) -> NDArray[np.uint8]:
+def arrow_colors(index: int, style: SceneStyle) -> NDArray[np.uint8]:
     """(3, 3) RGB of the V_a, V_w, V_g arrows (and their labels) of the ``index``-th vehicle.
 
     Logged with every row, not static: the row's batch holds only its defined arrows.
     """
-    return np.array([vehicle_rgb(rgb, index) for _, _, rgb in ARROWS], dtype=np.uint8)
+    rgb = [getattr(style, attr) for _, _, attr in ARROWS]
+    return np.array([vehicle_rgb(c, index) for c in rgb], dtype=np.uint8)
 
 
 def axis_length_m(frame: str, style: SceneStyle) -> float:

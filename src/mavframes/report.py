@@ -1,0 +1,157 @@
+"""The ``info`` report: what a log holds and what can be derived from it, from which sources."""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from mavframes.checks import Flag
+from mavframes.derive import AIRSPEED_KIND_BY_AUTOPILOT, DEFAULT_AIRSPEED_KIND
+from mavframes.frames import wind_estimate as we
+from mavframes.ingest.align import MAV_TYPE_GCS
+from mavframes.pipeline import Flight, enum_names
+from mavframes.tables import WIND_SOURCES, Derived, Undefined
+
+
+def _pct(mask: np.ndarray) -> str:
+    return f"{100.0 * float(np.mean(mask)):.0f}%" if mask.size else "-"
+
+
+def _senders(flight: Flight) -> Table:
+    table = Table("sysid", "compid", "type", "autopilot", "role", title="Senders (HEARTBEAT)")
+    hb = flight.messages.get("HEARTBEAT")
+    names = enum_names("ardupilotmega")
+    vehicles = {(d.vehicle.sysid, d.vehicle.compid) for d in flight.vehicles}
+    if hb is not None:
+        keys = np.unique(np.stack([hb["sysid"], hb["compid"]], axis=-1), axis=0)
+        for sysid, compid in keys.tolist():
+            sel = (hb["sysid"] == sysid) & (hb["compid"] == compid)
+            types, counts = np.unique(hb["type"][sel], return_counts=True)
+            mav_type = int(types[np.argmax(counts)])
+            aps, counts = np.unique(hb["autopilot"][sel], return_counts=True)
+            type_name, ap_name = names(mav_type, int(aps[np.argmax(counts)]))
+            role = (
+                "vehicle" if (sysid, compid) in vehicles
+                else "ground station (ignored)" if mav_type == MAV_TYPE_GCS
+                else "no attitude (ignored)"
+            )  # fmt: skip
+            table.add_row(str(sysid), str(compid), type_name, ap_name, role)
+    return table
+
+
+def _rates(flight: Flight) -> Table:
+    s = flight.stats
+    span = max((s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0), 1e-9)
+    table = Table("message", "frames", "rate [Hz]", title="Messages (good frames, all senders)")
+    for name, count in sorted(s.per_type.items(), key=lambda kv: -kv[1]):
+        table.add_row(name, str(count), f"{count / span:.2f}")
+    return table
+
+
+def _availability(d: Derived) -> Table:
+    a = d.aligned
+    v = d.vehicle
+    t = Table("quantity", "source", "defined", title=f"{v.key}: {v.type_name} / {v.autopilot_name}")
+    q_ok = np.isfinite(a.q_wxyz).all(axis=1)
+    t.add_row(
+        "attitude R_body_from_ned",
+        "ATTITUDE_QUATERNION" if q_ok.any() else "ATTITUDE (Euler)",
+        _pct(np.isfinite(d.R_body_from_ned).all(axis=(1, 2))),
+    )
+    stale_v = (d.undefined & (Undefined.NO_VELOCITY | Undefined.STALE_VELOCITY)) != 0
+    no_v = np.all(d.undefined & Undefined.NO_VELOCITY)
+    t.add_row(
+        "ground velocity V_g",
+        "none" if no_v else "LOCAL_POSITION_NED, else GLOBAL_POSITION_INT",
+        _pct(~stale_v),
+    )
+    t.add_row("course chi, crab chi_c", "V_g (and heading)", _pct(np.isfinite(d.course)))
+    t.add_row("flight path gamma", "V_g", _pct(np.isfinite(d.flight_path)))
+    counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
+    used = ", ".join(
+        f"{n} {100 * c / len(d):.0f}%" for n, c in zip(WIND_SOURCES, counts, strict=True) if c
+    )
+    t.add_row("wind V_w", used, _pct(a.wind_source != 0))
+    if not v.flies:
+        t.add_row(
+            "air data", f"{v.type_name} does not fly: V_a, alpha, beta, gamma_a not derived", "0%"
+        )
+        return t
+    kind = AIRSPEED_KIND_BY_AUTOPILOT.get(v.autopilot, DEFAULT_AIRSPEED_KIND)
+    measured = np.isfinite(a.press_abs_pa) & np.isfinite(a.temperature_k)
+    t.add_row(
+        "reported airspeed",
+        f"VFR_HUD ({kind}) -> TAS with "
+        + ("SCALED_PRESSURE density" if measured.any() else "ISA density at altitude"),
+        _pct(np.isfinite(a.airspeed_reported)),
+    )
+    t.add_row("airspeed V_a = |V_g - V_w|", "wind triangle", _pct(np.isfinite(d.airspeed)))
+    t.add_row("alpha, beta, gamma_a", "V_a in body (V_a >= threshold)", _pct(np.isfinite(d.alpha)))
+    t.add_row(
+        "autopilot's alpha, beta", "AOA_SSA" if np.isfinite(a.aoa_autopilot).any() else "none",
+        _pct(np.isfinite(a.aoa_autopilot)),
+    )  # fmt: skip
+    return t
+
+
+def _undefined(d: Derived) -> str:
+    parts = []
+    for f in Undefined:
+        n = int(np.count_nonzero(d.undefined & f))
+        if n:
+            parts.append(f"{f.name} {100 * n / len(d):.0f}%")
+    return ", ".join(parts) or "none"
+
+
+def _cross_checks(d: Derived) -> list[str]:
+    lines = []
+    a = d.aligned
+    for name, col in (("alpha - AOA", "alpha_minus_aoa"), ("beta - SSA", "beta_minus_ssa")):
+        r = d.extra.get(col)
+        if r is not None and np.isfinite(r).any():
+            r = np.abs(np.rad2deg(r))
+            lines.append(
+                f"{name}: median {np.nanmedian(r):.2f} deg, 95% {np.nanpercentile(r, 95):.2f} deg"
+            )
+    r = d.extra.get("airspeed_residual")
+    if r is not None and np.isfinite(r).any():
+        lines.append(
+            f"|V_g - V_w| - TAS: median {np.nanmedian(r):+.2f} m/s,"
+            f" 95% of |.| {np.nanpercentile(np.abs(r), 95):.2f} m/s"
+        )
+    est = d.extra.get("wind_estimate_ned")
+    ap = a.extra.get("wind_autopilot_ned")
+    if est is not None and ap is not None:
+        ok = np.isfinite(est[:, :2]).all(axis=1) & np.isfinite(ap[:, :2]).all(axis=1)
+        mode = d.extra["wind_estimate_mode"]
+        ok &= (mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE)
+        if ok.any():
+            diff = np.linalg.norm(est[ok, :2] - ap[ok, :2], axis=1)
+            lines.append(
+                f"estimated wind vs the autopilot's: median difference {np.median(diff):.2f} m/s"
+                f" over {ok.sum()} samples"
+            )
+    return lines
+
+
+def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> None:
+    """Print the report of one log."""
+    s = flight.stats
+    span = (s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0)
+    console.print(f"[bold]{flight.path.name}[/]: {s.summary()}")
+    console.print(f"duration {span:.1f} s on the log clock")
+    console.print(_senders(flight))
+    console.print(_rates(flight))
+    if not flight.vehicles:
+        console.print("no vehicle sent attitude messages: nothing can be derived")
+    for d in flight.vehicles:
+        console.print(_availability(d))
+        console.print(f"  undefined rows, by reason: {_undefined(d)}")
+        for line in _cross_checks(d):
+            console.print(f"  {line}")
+        for f in flags.get(d.vehicle.key, []):
+            console.print(
+                f"  [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s"
+                f" ({f.duration_s:.1f} s): {f.detail}"
+            )

@@ -1,0 +1,83 @@
+"""The cross-check flags in the recording: warnings in the event log and markers on the plots.
+
+Each :class:`~mavframes.checks.Flag` becomes a ``WARN`` text entry at its start (with its span
+and detail) in the vehicle's event log, and two markers (start, end) on the plot it concerns,
+``/plots/<plot>/<vehicle>/flags/<KIND>``, drawn on the value of that plot's series at those
+times.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import rerun as rr
+
+from mavframes.checks import Flag
+from mavframes.sinks.rerun_rows import ns_from_s
+from mavframes.sinks.rerun_scene import PLOTS, TIMELINE_BOOT, TIMELINE_LOG, paths
+from mavframes.tables import Derived
+
+#: Plot of each flag kind, and the per-row value (plot units) its markers sit on.
+FLAG_PLOTS = {
+    "DEAD_PITOT": ("airspeed", lambda d: d.aligned.airspeed_reported),
+    "TRIANGLE_OPEN": ("airspeed", lambda d: d.airspeed),
+    "WIND_REVERSED": ("wind_from", lambda d: d.wind_from_deg),
+    "VELOCITY_MISMATCH": ("heading", lambda d: np.rad2deg(d.course)),
+    "STALE": ("groundspeed", lambda d: d.groundspeed),
+}
+FLAG_RGB = (255, 80, 80)
+
+
+def flag_path(kind: str, vehicle_key: str) -> str:
+    """Entity of one kind of flag's markers for one vehicle."""
+    plot, _ = FLAG_PLOTS[kind]
+    return f"{PLOTS}/{plot}/{vehicle_key}/flags/{kind}"
+
+
+def _set_times(rec: rr.RecordingStream, d: Derived, row: int) -> None:
+    a = d.aligned
+    rec.set_time(TIMELINE_LOG, timestamp=np.datetime64(int(ns_from_s(a.t_unix_s[row])), "ns"))
+    if np.isfinite(a.t_boot_s[row]):
+        rec.set_time(TIMELINE_BOOT, duration=np.timedelta64(int(ns_from_s(a.t_boot_s[row])), "ns"))
+    else:
+        rec.disable_timeline(TIMELINE_BOOT)
+
+
+def log_flags(
+    rec: rr.RecordingStream, derived: Sequence[Derived], flags: Mapping[str, Sequence[Flag]]
+) -> int:
+    """Log every vehicle's flags; returns how many were logged."""
+    n = 0
+    for d in derived:
+        key = d.vehicle.key
+        vehicle_flags = flags.get(key, ())
+        for kind in sorted({f.kind for f in vehicle_flags}):
+            rec.log(
+                flag_path(kind, key),
+                rr.SeriesPoints(
+                    colors=[FLAG_RGB],
+                    names=[f"{key} {kind}"],
+                    markers=["cross"],
+                    marker_sizes=[6.0],
+                ),
+                static=True,
+            )
+        for f in vehicle_flags:
+            _, value = FLAG_PLOTS[f.kind]
+            y = value(d)
+            for row in (f.start_row, f.stop_row - 1):
+                _set_times(rec, d, row)
+                v = float(y[row]) if np.isfinite(y[row]) else 0.0
+                rec.log(flag_path(f.kind, key), rr.Scalars(v))
+            _set_times(rec, d, f.start_row)
+            rec.log(
+                paths(d.vehicle).events,
+                rr.TextLog(
+                    f"{key}: {f.kind} for {f.duration_s:.1f} s: {f.detail}",
+                    level=rr.TextLogLevel.WARN,
+                ),
+            )
+            n += 1
+    rec.reset_time()
+    return n

@@ -233,7 +233,7 @@ def replay(
             _replay_paced(tlog, cfg, speed, rrd, spawn, serve, bind, connect)
             return
         flight = read_flight(tlog, cfg)
-        flags = _checks(flight.vehicles)
+        flags = _checks(flight.vehicles, cfg)
         from mavframes.sinks.rerun_columns import log_columns
         from mavframes.sinks.rerun_flags import log_flags
         from mavframes.sinks.rerun_open import StopOnSignals
@@ -251,13 +251,13 @@ def replay(
             _serve_until_interrupted(opened)
 
 
-def _checks(vehicles):
+def _checks(vehicles, cfg: Config):
     from mavframes.checks import check, residuals
 
     flags = {}
     for d in vehicles:
         d.extra.update(residuals(d))
-        flags[d.vehicle.key] = check(d)
+        flags[d.vehicle.key] = check(d, cfg.checks)
     return flags
 
 
@@ -314,8 +314,11 @@ class LiveSession:
         from mavframes.pipeline import derive_config, enum_names
         from mavframes.sinks.rerun_live import LiveLogger
 
-        self.monitor = LiveMonitor(cfg, derive_config(cfg), enum_names(cfg.link.dialect))
-        self.logger = LiveLogger(opened.rec, style=cfg.view, max_delay_s=cfg.view.live_batch_s)
+        self.cfg = cfg
+        self.monitor = LiveMonitor(
+            cfg, derive_config(cfg), enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s
+        )
+        self.logger = LiveLogger(opened.rec, style=cfg.view)
         self.rows: list[Any] = []
         self.keep_rows = keep_rows
         self._finished = False
@@ -345,7 +348,7 @@ class LiveSession:
         return self._tables
 
     def flags(self):
-        return _checks(self.tables())
+        return _checks(self.tables(), self.cfg)
 
 
 @app.command(
@@ -455,7 +458,7 @@ def export(
             raise BadInput(f"--out {out_path}: use a .parquet or .csv file name")
         cfg = settings(config, wind_source)
         flight = read_flight(tlog, cfg)
-        flags = _checks(flight.vehicles)
+        flags = _checks(flight.vehicles, cfg)
         _write_export(flight.vehicles, out_path)
         summarise(flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
 
@@ -466,7 +469,7 @@ def info(tlog: Tlog, config: ConfigOpt = None, wind_source: WindSource = None) -
     with user_errors():
         cfg = settings(config, wind_source)
         flight = read_flight(tlog, cfg)
-        flags = _checks(flight.vehicles)
+        flags = _checks(flight.vehicles, cfg)
         from mavframes.report import report
 
         report(out, flight, flags)
@@ -529,6 +532,14 @@ def simulate(
             "--replay-logs", help="Write the small demo logs (calm, crosswind, turns) here."
         ),
     ] = None,
+    extra_streams: Annotated[
+        bool | None,
+        typer.Option(
+            "--extra-streams/--no-extra-streams",
+            help="Also send ArduPlane's other messages (SYS_STATUS, RAW_IMU, ...). Default: on for"
+            " --tlog alone, off on a live link.",
+        ),
+    ] = None,
 ) -> None:
     """The built-in simulated fixed-wing autopilot: ArduPlane-like MAVLink 2, no hardware."""
     with user_errors():
@@ -544,7 +555,10 @@ def simulate(
             with progress_bar() as bar:
                 task = bar.add_task(f"simulating {duration:g} s", total=duration)
                 r = sim.write_tlog(
-                    tlog, config=cfg, progress=lambda done, total: bar.update(task, completed=done)
+                    tlog,
+                    config=cfg,
+                    extra_streams=True if extra_streams is None else extra_streams,
+                    progress=lambda done, total: bar.update(task, completed=done),
                 )
             out.print(f"wrote {r.path}: {r.frames} frames, {r.bytes / 1e6:.1f} MB")
             return
@@ -555,10 +569,13 @@ def simulate(
 
         parse_connection(conn)  # a clear error for a malformed string
         err.print(f"simulated autopilot on {conn} ({speedup:g}x); Ctrl-C to stop")
-        r = sim.serve(conn, config=cfg, speedup=speedup, duration_s=duration, tlog=tlog)
+        r = sim.serve(
+            conn, config=cfg, speedup=speedup, duration_s=duration, tlog=tlog,
+            extra_streams=bool(extra_streams),
+        )  # fmt: skip
         out.print(
-            f"sent {r.sent} messages over {r.flight_time_s:.1f} s of flight"
-            f" ({r.stopped_by}); ground-station heartbeats {r.gcs_heartbeats}"
+            f"sent {sum(r.sent.values())} messages over {r.flight_time_s:.1f} s of flight"
+            f" ({r.stopped_by}); ground-station heartbeats received: {r.gcs_heartbeats}"
         )
 
 
@@ -616,7 +633,7 @@ def _demo_recorded(sim_cfg, cfg: Config, rrd: Path) -> None:
                 path, config=sim_cfg, progress=lambda d, total: bar.update(task, completed=d)
             )
         flight = read_tlog(path, cfg)
-    flags = _checks(flight.vehicles)
+    flags = _checks(flight.vehicles, cfg)
     opened = open_sinks(rrd, False, False, "127.0.0.1", None)
     with StopOnSignals(opened):
         log_columns(opened.rec, flight.vehicles, style=cfg.view)

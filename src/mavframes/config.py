@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, get_type_hints
 
 from mavframes import frames
+from mavframes.checks import CheckConfig
 from mavframes.ingest.link_requests import DEFAULT_STREAM_RATES_HZ
 from mavframes.sinks.style import SceneStyle
 
@@ -52,6 +53,9 @@ class AlignSection:
     stale_s: float = 1.0
     #: auto | WIND | WIND_COV | estimate | none
     wind_source: str = "auto"
+    #: Live: attitude samples ready within this long [s] are aligned and derived together (each
+    #: is still logged on its own); 0 handles every sample alone, at more CPU.
+    live_batch_s: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -73,11 +77,7 @@ class DeriveSection:
 
 @dataclass(frozen=True)
 class ViewSection(SceneStyle):
-    """How the Rerun scene looks (sizes [m], colours RGB), and how live rows are sent to it."""
-
-    #: 0: one log call per sample as it arrives; > 0: live rows are sent in batches at most this
-    #: old [s] (a fraction of the CPU, that much later in the viewer).
-    live_batch_s: float = 0.0
+    """How the Rerun scene looks (sizes [m], colours RGB)."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,7 @@ class Config:
     align: AlignSection = field(default_factory=AlignSection)
     derive: DeriveSection = field(default_factory=DeriveSection)
     view: ViewSection = field(default_factory=ViewSection)
+    checks: CheckConfig = field(default_factory=CheckConfig)
 
 
 WIND_SOURCE_CHOICES = ("auto", "WIND", "WIND_COV", "estimate", "none")

@@ -220,18 +220,20 @@ def _with_estimate(aligned: Aligned, est: we.WindEstimate, cfg: DeriveConfig) ->
 def derive(
     aligned: Aligned,
     config: DeriveConfig | None = None,
-    wind_estimate: we.WindEstimate | None = None,
+    wind_estimate: Callable[[Aligned, np.ndarray], we.WindEstimate] | None = None,
 ) -> Derived:
     """Derive every chapter-2 quantity of one vehicle (see the module docstring).
 
-    ``wind_estimate`` (one row per row of ``aligned``) is used instead of a batch estimate when
-    given: the live path passes its causal, online one.
+    ``wind_estimate(aligned, tas)`` replaces the batch estimate when given (one row per row of
+    ``aligned``; ``tas`` the reported airspeed as TAS): the live path passes its causal, online
+    estimator.
     """
     cfg = config or DeriveConfig()
     tas = true_airspeed(aligned, airspeed_kind(aligned, cfg))
     extra: dict[str, np.ndarray] = {"airspeed_tas": tas}
     if aligned.vehicle.flies and np.isfinite(tas).any():
-        est = wind_estimate if wind_estimate is not None else estimate_wind(aligned, tas, cfg)
+        estimate = wind_estimate or (lambda a, t: estimate_wind(a, t, cfg))
+        est = estimate(aligned, tas)
         aligned = _with_estimate(aligned, est, cfg)
         extra.update(
             wind_estimate_ned=est.wind_ned,

@@ -1,14 +1,19 @@
 """The live path: one message at a time -> per-vehicle rows of :class:`~mavframes.tables.Derived`.
 
 Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and joins its vehicle's
-short history. A vehicle's attitude sample is emitted when the **next** attitude sample arrives
-(one attitude period of latency, 40 ms at 25 Hz): by then the velocity, wind and pressure
-messages of the same autopilot cycle have arrived too, and the row is aligned exactly as replay
-aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear between neighbours on the boot
-clock, else the one within the staleness limit). Only data already received is used, so the
-path is causal at the moment of emission; a source with nothing newer is simply held, and older
-than the staleness limit it is NaN. :meth:`LiveMonitor.flush` emits what is pending at the end.
+short history. A vehicle's attitude sample is emitted once the **next** attitude sample has
+arrived (one attitude period of latency, 40 ms at 25 Hz): by then the velocity, wind and
+pressure messages of the same autopilot cycle have arrived too, and the row is aligned exactly
+as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear between neighbours on
+the boot clock, else the one within the staleness limit). Only data already received is used,
+so the path is causal at the moment of emission; a source with nothing newer is simply held
+(the latest value), and older than the staleness limit it is NaN. :meth:`LiveMonitor.flush`
+emits what is pending at the end.
 
+Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor waits
+until the oldest pending sample has waited that long (by the messages' arrival times, at most
+:data:`BATCH_ROWS` rows) and emits all but the newest at once, which costs about what one row
+costs; the sinks still log every row on its own.
 Rows are derived with the causal, online wind estimate (replay centres its window instead).
 """
 
@@ -24,30 +29,50 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.config import Config
-from mavframes.derive import DeriveConfig, airspeed_kind, derive, online_estimator, true_airspeed
+from mavframes.derive import DeriveConfig, derive, online_estimator
 from mavframes.frames import wind_estimate as we
 from mavframes.ingest.align import MAV_TYPE_GCS, NON_FLYING_TYPES, align_vehicle
 from mavframes.ingest.columns import CONVERTERS, Columns, raw_from_message, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
 
-#: Samples of each source kept per vehicle: enough to bracket an attitude sample.
-HISTORY = 4
+#: Samples of each source kept per vehicle: enough to bracket every pending attitude sample.
+HISTORY = 8
+#: Default wait before pending rows are emitted together [s] (0: each row as soon as it can),
+#: and the most rows one batch holds (so the history always brackets them).
+BATCH_S = 0.1
+BATCH_ROWS = 8
+
+
+class _History:
+    """The latest samples of one source, with their stacked columns cached until the next one."""
+
+    def __init__(self) -> None:
+        self.rows: deque[Columns] = deque(maxlen=HISTORY)
+        self._stacked: Columns | None = None
+
+    def append(self, row: Columns) -> None:
+        self.rows.append(row)
+        self._stacked = None
+
+    def stacked(self) -> Columns:
+        if self._stacked is None:
+            rows = self.rows
+            self._stacked = (
+                rows[0] if len(rows) == 1
+                else {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
+            )  # fmt: skip
+        return self._stacked
 
 
 @dataclass
 class _VehicleState:
     vehicle: Vehicle
-    history: dict[str, deque[Columns]] = field(default_factory=dict)
-    pending: Columns | None = None  # the attitude sample waiting for its successor
+    history: dict[str, _History] = field(default_factory=dict)
+    pending: list[Columns] = field(default_factory=list)  # attitude samples not yet emitted
+    first_pending_s: float = 0.0  # arrival time of the oldest pending sample [unix s]
     segment: int = 0
     origin: tuple[float, float, float] | None = None
     estimator: we.OnlineWindEstimator | None = None
-
-
-def _stack(rows: deque[Columns]) -> Columns:
-    if len(rows) == 1:
-        return rows[0]
-    return {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
 
 
 class LiveMonitor:
@@ -58,17 +83,19 @@ class LiveMonitor:
         config: Config,
         derive_config: DeriveConfig,
         names: Callable[[int, int], tuple[str, str]],
+        batch_s: float = BATCH_S,
     ) -> None:
         self.config = config
         self.dcfg = dataclasses.replace(derive_config, workers=1, estimate_centred=False)
         self.names = names
+        self.batch_s = float(batch_s)
         self.vehicles: dict[tuple[int, int], _VehicleState] = {}
         self.ground_stations: set[tuple[int, int]] = set()
         self.seq = 0
         self.received = 0
 
     def feed(self, t_recv_unix_s: float, msg: Any) -> list[Derived]:
-        """Take one message; the rows it completes (usually 0 or 1)."""
+        """Take one message; the rows it completes (often none, one table when a batch is due)."""
         mtype = msg.get_type()
         if mtype not in CONVERTERS:
             return []
@@ -80,31 +107,31 @@ class LiveMonitor:
             return self._heartbeat(key, msg)
         self.seq += 1
         row = to_si(mtype, raw_from_message(msg, t_recv_unix_s, self.seq))
-        state = self.vehicles.get(key)
+        state = self.vehicles.get(key) or self._state(key)
         if mtype != "ATTITUDE":
-            if state is None:  # a sender is a vehicle once it sends attitude
-                state = self._state(key)
-            state.history.setdefault(mtype, deque(maxlen=HISTORY)).append(row)
+            state.history.setdefault(mtype, _History()).append(row)
             return []
-        state = state or self._state(key)
         out: list[Derived] = []
-        if state.pending is not None:
-            if row["t_boot_s"][0] < state.pending["t_boot_s"][0]:  # a reboot
-                out += self._emit(state)
-                state.history.clear()
-                state.segment += 1
-                state.origin = None
-            else:
-                out += self._emit(state)
-        state.pending = row
+        if state.pending and row["t_boot_s"][0] < state.pending[-1]["t_boot_s"][0]:  # a reboot
+            out += self._emit(state, len(state.pending))
+            state.history.clear()
+            state.segment += 1
+            state.origin = None
+        if not state.pending:
+            state.first_pending_s = t_recv_unix_s
+        state.pending.append(row)
+        waited = t_recv_unix_s - state.first_pending_s
+        if len(state.pending) >= 2 and (waited >= self.batch_s or len(state.pending) > BATCH_ROWS):
+            out += self._emit(state, len(state.pending) - 1)  # the newest waits for its successor
+            state.first_pending_s = t_recv_unix_s
         return out
 
     def flush(self) -> list[Derived]:
         """Emit every pending attitude sample (at the end of a run)."""
         out: list[Derived] = []
         for state in self.vehicles.values():
-            if state.pending is not None:
-                out += self._emit(state)
+            if state.pending:
+                out += self._emit(state, len(state.pending))
         return out
 
     def _state(self, key: tuple[int, int]) -> _VehicleState:
@@ -126,11 +153,12 @@ class LiveMonitor:
             )  # fmt: skip
         return []
 
-    def _emit(self, state: _VehicleState) -> list[Derived]:
-        att = state.pending
-        state.pending = None
+    def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
+        """Align and derive the ``n`` oldest pending attitude samples as one table."""
+        rows, state.pending = state.pending[:n], state.pending[n:]
+        att = rows[0] if n == 1 else {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
         msgs = {"ATTITUDE": att}
-        msgs.update({name: _stack(rows) for name, rows in state.history.items() if rows})
+        msgs.update({name: h.stacked() for name, h in state.history.items() if h.rows})
         gpi = msgs.get("GLOBAL_POSITION_INT")
         if state.origin is None and gpi is not None:
             fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
@@ -145,17 +173,19 @@ class LiveMonitor:
             origin=state.origin,
         )
         aligned.segment[:] = state.segment
-        est = None
-        if state.vehicle.flies:
-            tas = true_airspeed(aligned, airspeed_kind(aligned, self.dcfg))
-            est = state.estimator.update(
-                aligned.t_boot_s[0],
-                aligned.v_ground_ned[0],
-                tas[0],
-                frames.rot_body_from_ned(aligned.roll[0], aligned.pitch[0], aligned.yaw[0]),
-                alpha=np.deg2rad(self.dcfg.estimate_trim_alpha_deg),
-            )
-        return [derive(aligned, self.dcfg, wind_estimate=est)]
+
+        def estimate(a, tas: np.ndarray) -> we.WindEstimate:
+            return self._estimate(state, a, tas)
+
+        return [derive(aligned, self.dcfg, wind_estimate=estimate)]
+
+    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> we.WindEstimate:
+        """The online (causal) wind estimate of the rows, in order."""
+        R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
+        alpha = np.deg2rad(self.dcfg.estimate_trim_alpha_deg)
+        return state.estimator.update_many(
+            aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha
+        )
 
 
 def collect(rows: list[Derived]) -> list[Derived]:

@@ -49,7 +49,15 @@ def _rates(flight: Flight) -> Table:
     return table
 
 
-def _availability(d: Derived) -> Table:
+def _sent(flight: Flight, d: Derived, name: str) -> bool:
+    cols = flight.messages.get(name)
+    if cols is None:
+        return False
+    v = d.vehicle
+    return bool(np.any((cols["sysid"] == v.sysid) & (cols["compid"] == v.compid)))
+
+
+def _availability(flight: Flight, d: Derived) -> Table:
     a = d.aligned
     v = d.vehicle
     t = Table("quantity", "source", "defined", title=f"{v.key}: {v.type_name} / {v.autopilot_name}")
@@ -60,12 +68,14 @@ def _availability(d: Derived) -> Table:
         _pct(np.isfinite(d.R_body_from_ned).all(axis=(1, 2))),
     )
     stale_v = (d.undefined & (Undefined.NO_VELOCITY | Undefined.STALE_VELOCITY)) != 0
-    no_v = np.all(d.undefined & Undefined.NO_VELOCITY)
-    t.add_row(
-        "ground velocity V_g",
-        "none" if no_v else "LOCAL_POSITION_NED, else GLOBAL_POSITION_INT",
-        _pct(~stale_v),
+    sources = [m for m in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT") if _sent(flight, d, m)]
+    t.add_row("ground velocity V_g", ", else ".join(sources) or "none", _pct(~stale_v))
+    pos = (
+        "LOCAL_POSITION_NED"
+        if sources[:1] == ["LOCAL_POSITION_NED"]
+        else ("GLOBAL_POSITION_INT from the first fix" if sources else "none")
     )
+    t.add_row("position (trail)", pos, _pct(np.isfinite(a.position_ned).all(axis=1)))
     t.add_row("course chi, crab chi_c", "V_g (and heading)", _pct(np.isfinite(d.course)))
     t.add_row("flight path gamma", "V_g", _pct(np.isfinite(d.flight_path)))
     counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
@@ -146,7 +156,7 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
     if not flight.vehicles:
         console.print("no vehicle sent attitude messages: nothing can be derived")
     for d in flight.vehicles:
-        console.print(_availability(d))
+        console.print(_availability(flight, d))
         console.print(f"  undefined rows, by reason: {_undefined(d)}")
         for line in _cross_checks(d):
             console.print(f"  {line}")

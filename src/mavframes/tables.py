@@ -83,7 +83,6 @@ class Aligned:
     wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES
     airspeed_reported: F64  # (N,) VFR_HUD.airspeed [m/s] (EAS/CAS as the autopilot sends it)
     groundspeed_reported: F64  # (N,) VFR_HUD.groundspeed [m/s]
-    heading_reported: F64  # (N,) VFR_HUD.heading [rad]
     aoa_autopilot: F64  # (N,) AOA_SSA.AOA [rad]
     ssa_autopilot: F64  # (N,) AOA_SSA.SSA [rad]
     press_abs_pa: F64  # (N,) SCALED_PRESSURE.press_abs [Pa]

@@ -136,7 +136,7 @@ def test_default_rates_name_the_messages_mavframes_reads():
         "AOA_SSA": 10,
         "SCALED_PRESSURE": 5,
         "SYSTEM_TIME": 1,
-        "ATTITUDE_QUATERNION": 25,
+        "ATTITUDE_QUATERNION": 0,  # used when sent, not asked for (radio bandwidth)
     }
     assert dict(DEFAULT_STREAM_RATES_HZ) == want
 
@@ -159,7 +159,8 @@ def test_plan_maps_messages_to_ardupilot_stream_groups():
     assert intervals[231] == pytest.approx(200_000.0)  # WIND_COV, id 231, 5 Hz
     assert intervals[11020] == pytest.approx(100_000.0)  # AOA_SSA, id 11020, 10 Hz
     assert intervals[2] == pytest.approx(1_000_000.0)  # SYSTEM_TIME, id 2, 1 Hz
-    assert len(intervals) == 11
+    assert len(intervals) == 10  # every default message but ATTITUDE_QUATERNION (rate 0)
+    assert 31 not in intervals
 
 
 def test_plan_rounds_group_rates_up_and_skips_zero_rates():

@@ -86,7 +86,7 @@ def test_stream_requests_follow_the_autopilot_heartbeat(session):
     assert all(r.msg.start_stop == 1 for r in rds)
     assert all(r.msg.command == 511 for r in cmds)  # MAV_CMD_SET_MESSAGE_INTERVAL
     intervals = {int(r.msg.param1): r.msg.param2 for r in cmds}
-    want = {DEFAULT_IDS[n]: 1e6 / hz for n, hz in DEFAULT_STREAM_RATES_HZ.items()}
+    want = {DEFAULT_IDS[n]: 1e6 / hz for n, hz in DEFAULT_STREAM_RATES_HZ.items() if hz > 0}
     assert intervals == pytest.approx(want)
     assert len(cmds) == len(want)
     # the groups go first, so the exact per-message intervals are what the autopilot keeps
@@ -263,7 +263,8 @@ def test_requests_are_repeated_while_no_requested_message_arrives():
         time.sleep(0.05)
     sets = len(peer.of_type("REQUEST_DATA_STREAM")) / len(DEFAULT_GROUPS)
     assert sets in (3.0, 4.0)  # at ~0, 0.3, 0.6, 0.9 s after the first heartbeat
-    assert len(peer.of_type("COMMAND_LONG")) == sets * len(DEFAULT_IDS)
+    requested = [n for n in DEFAULT_IDS if DEFAULT_STREAM_RATES_HZ[n] > 0]
+    assert len(peer.of_type("COMMAND_LONG")) == sets * len(requested)
 
 
 def test_each_autopilot_is_asked_with_its_own_ids_and_ground_stations_are_not():

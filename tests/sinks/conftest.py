@@ -123,7 +123,6 @@ def synthetic_flight(
         wind_source=source,
         airspeed_reported=0.97 * va,
         groundspeed_reported=np.hypot(v_ground[:, 0], v_ground[:, 1]),
-        heading_reported=frames.wrap_2pi(psi),
         aoa_autopilot=ad.alpha + np.deg2rad(0.3) if with_aoa_ssa else nan,
         ssa_autopilot=ad.beta - np.deg2rad(0.2) if with_aoa_ssa else nan,
         press_abs_pa=nan,

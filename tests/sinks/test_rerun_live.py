@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mavframes.sinks.rerun_columns import log_columns
-from mavframes.sinks.rerun_live import LiveLogger
+from mavframes.sinks.rerun_live import CHECK_PLOT_HZ, CHECK_PLOTS, LiveLogger
 from mavframes.sinks.rerun_open import open_recording
 from mavframes.sinks.rerun_scene import paths
 from mavframes.tables import take_rows
@@ -60,10 +60,20 @@ def test_live_draws_exactly_the_replay_scene(recordings, mode, flight1, flight2)
     expected = replay.temporal_components()
     got = live.temporal_components()
     assert set(got) == set(expected)
+    decimated = {paths(d.vehicle).plots[p] for d in (flight1[0], flight2[0]) for p in CHECK_PLOTS}
     for entity, components in expected.items():
         assert got[entity] == components, entity
         for component in components:
             a, b = replay.column(entity, component), live.column(entity, component)
+            if mode == "live" and entity in decimated:
+                # Per sample, the slow cross-check plots are logged at most at CHECK_PLOT_HZ:
+                # a subset of the replay's rows, with the same values at those times.
+                assert 0 < len(b) < len(a), entity
+                assert np.all(np.diff(b.log_time_ns) >= 1e9 / CHECK_PLOT_HZ - 1), entity
+                at = np.searchsorted(a.log_time_ns, b.log_time_ns)
+                np.testing.assert_array_equal(a.log_time_ns[at], b.log_time_ns)
+                assert _same([a.cells[i] for i in at], b.cells), entity
+                continue
             assert len(a) == len(b), (entity, component)
             np.testing.assert_array_equal(a.log_time_ns, b.log_time_ns)
             np.testing.assert_array_equal(a.boot_time_ns, b.boot_time_ns)

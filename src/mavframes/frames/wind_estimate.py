@@ -467,7 +467,7 @@ class OnlineWindEstimator:
         self._total = np.zeros(_K)
         self._removed = 0
         self._t_last = -np.inf
-        self._last_fit: tuple[float, WindEstimate] | None = None
+        self._last_fit: tuple[float, float] | None = None  # (time, airspeed scale) of a fit
 
     def update(
         self,
@@ -482,45 +482,81 @@ class OnlineWindEstimator:
 
         Returns a :class:`WindEstimate` of one row. A non-finite ``t_s`` raises ValueError.
         """
-        t = float(t_s)
-        if not np.isfinite(t):
+        return self.update_many(
+            [t_s],
+            _f(v_ground_ned).reshape(1, 3),
+            [airspeed_mps],
+            _f(R_body_from_ned).reshape(1, 3, 3),
+            alpha,
+            beta,
+        )
+
+    def update_many(
+        self,
+        t_s: ArrayLike,
+        v_ground_ned: ArrayLike,
+        airspeed_mps: ArrayLike,
+        R_body_from_ned: ArrayLike,
+        alpha: float = 0.0,
+        beta: float = 0.0,
+    ) -> WindEstimate:
+        """Add M samples in time order (``(M,)``, ``(M, 3)``, ``(M,)``, ``(M, 3, 3)``).
+
+        The same numbers as M calls of :meth:`update`, with the per-sample terms and the solves
+        vectorised over the M samples. A non-finite time raises ValueError.
+        """
+        t = _f(t_s).reshape(-1)
+        if not np.all(np.isfinite(t)):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
-        if t < self._t_last:
-            self.reset()
-        self._t_last = t
         key = (float(alpha), float(beta))
         if key != self._d_key:
             self._d_key, self._d_body = key, _air_direction_body(alpha, beta)
-        row = _sample_stats(
-            _f(v_ground_ned).reshape(1, 3),
-            _f(airspeed_mps).reshape(1),
-            _f(R_body_from_ned).reshape(1, 3, 3),
+        stats = _sample_stats(
+            _f(v_ground_ned).reshape(-1, 3),
+            _f(airspeed_mps).reshape(-1),
+            _f(R_body_from_ned).reshape(-1, 3, 3),
             self._d_body,
             self.airspeed_scale_prior,
             self.min_airspeed,
-        )[0]
-        self._window.append((t, row))
-        self._total += row
-        t_cut = t - self.window_s
-        while self._window[0][0] <= t_cut:
-            self._total -= self._window.popleft()[1]
-            self._removed += 1
-        if self._removed >= self.RESYNC_EVERY:
-            self._total = np.sum([r for _, r in self._window], axis=0)
-            self._removed = 0
-        sums = self._total[None, :].copy()
+        )
+        m = len(t)
+        sums = np.empty((m, _K))
+        for i in range(m):
+            ti = float(t[i])
+            if ti < self._t_last:
+                self.reset()
+            self._t_last = ti
+            row = stats[i].copy()
+            self._window.append((ti, row))
+            self._total += row
+            t_cut = ti - self.window_s
+            while self._window[0][0] <= t_cut:
+                self._total -= self._window.popleft()[1]
+                self._removed += 1
+            if self._removed >= self.RESYNC_EVERY:
+                self._total = np.sum([r for _, r in self._window], axis=0)
+                self._removed = 0
+            sums[i] = self._total
         est = _solve(sums, **self._solve_kw)
-        if est.mode[0] == MODE_FIT:
-            self._last_fit = (t, est)
-        elif (
-            est.mode[0] == MODE_HEADING_APPROX
-            and self._last_fit is not None
-            and t - self._last_fit[0] <= self.hold_s
-        ):
-            k = self._last_fit[1].airspeed_scale.copy()
-            wind, residual = _scaled_approx(sums, k)
-            mode = np.array([MODE_HELD_SCALE], dtype=np.int8)
-            est = WindEstimate(wind, k, est.heading_spread_deg, residual, est.n_samples, mode)
+        # The held scale: the k of the last fit up to hold_s before each sample, in order.
+        held_k = np.full(m, np.nan)
+        for i in range(m):
+            if est.mode[i] == MODE_FIT:
+                self._last_fit = (float(t[i]), float(est.airspeed_scale[i]))
+            elif (
+                est.mode[i] == MODE_HEADING_APPROX
+                and self._last_fit is not None
+                and t[i] - self._last_fit[0] <= self.hold_s
+            ):
+                held_k[i] = self._last_fit[1]
+        take = np.isfinite(held_k)
+        if take.any():
+            wind, scale = est.wind_ned.copy(), est.airspeed_scale.copy()
+            residual, mode = est.residual_mps.copy(), est.mode.copy()
+            scale[take] = held_k[take]
+            wind[take], residual[take] = _scaled_approx(sums[take], held_k[take])
+            mode[take] = MODE_HELD_SCALE
+            est = WindEstimate(wind, scale, est.heading_spread_deg, residual, est.n_samples, mode)
         return est
 
 

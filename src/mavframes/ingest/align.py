@@ -19,8 +19,8 @@ station is ignored, and so is any sender without attitude messages.
 
 from __future__ import annotations
 
-import bisect
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -59,55 +59,64 @@ NON_FLYING_TYPES = frozenset(
 AUTOPILOT_WIND_MESSAGES = ("WIND", "WIND_COV")
 
 
+@dataclass(frozen=True)
+class InterpPlan:
+    """Where and how a destination grid reads a sorted source grid (see :func:`sample_interp`).
+
+    Computed once per source and applied to each of its columns (:meth:`apply`).
+    """
+
+    m: int  # destination rows
+    left: np.ndarray  # (m,) index of the left neighbour
+    right: np.ndarray  # (m,) index of the right neighbour
+    w: np.ndarray  # (m,) weight of the right neighbour where both are fresh, else 0
+    both: np.ndarray  # (m,) both neighbours within the staleness limit: interpolate
+    only_l: np.ndarray  # (m,) only the left one: hold it
+    only_r: np.ndarray  # (m,) only the right one: hold it
+
+    @classmethod
+    def make(cls, t_src: np.ndarray, t_dst: np.ndarray, stale_s: float) -> InterpPlan:
+        n, m = len(t_src), len(t_dst)
+        if n == 0:
+            none = np.zeros(m, bool)
+            idx = np.zeros(m, np.intp)
+            return cls(m, idx, idx, np.zeros(m), none, none, none)
+        j = np.searchsorted(t_src, t_dst, side="right")
+        left, right = np.maximum(j - 1, 0), np.minimum(j, n - 1)  # (np.clip: slow when small)
+        with np.errstate(invalid="ignore"):
+            ok_l = (j >= 1) & (t_dst - t_src[left] <= stale_s)
+            ok_r = (j < n) & (t_src[right] - t_dst <= stale_s)
+        both = ok_l & ok_r
+        span = t_src[right] - t_src[left]
+        w = np.zeros(m)
+        np.divide(t_dst - t_src[left], span, out=w, where=both & (span > 0))
+        return cls(m, left, right, w, both, ok_l & ~ok_r, ok_r & ~ok_l)
+
+    def apply(self, values: np.ndarray) -> np.ndarray:
+        """``values`` ``(n,)`` or ``(n, k)`` of the source rows, at the destination rows."""
+        values = np.asarray(values, dtype=np.float64)
+        out = np.full((self.m,) + values.shape[1:], np.nan)
+        if self.both.any():
+            w = self.w.reshape((self.m,) + (1,) * (values.ndim - 1))
+            vl, vr = values[self.left], values[self.right]
+            # An exact hit takes the sample itself, so a NaN neighbour does not poison it.
+            interp = np.where(w == 0.0, vl, vl * (1.0 - w) + vr * w)
+            out[self.both] = interp[self.both]
+        out[self.only_l] = values[self.left[self.only_l]]
+        out[self.only_r] = values[self.right[self.only_r]]
+        return out
+
+
 def sample_interp(
     t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, stale_s: float
 ) -> np.ndarray:
-    """Replay resampling: linear between neighbours within ``stale_s``, else hold, else NaN.
+    """Resampling: linear between neighbours within ``stale_s``, else hold, else NaN.
 
     ``t_src`` must be sorted ascending; ``values`` is ``(n,)`` or ``(n, k)``. A destination time
     whose neighbours on both sides are within ``stale_s`` is interpolated; one with a single
     neighbour that near takes that neighbour's value; one with neither is NaN.
     """
-    values = np.asarray(values, dtype=np.float64)
-    n, m = len(t_src), len(t_dst)
-    out = np.full((m,) + values.shape[1:], np.nan)
-    if n == 0 or m == 0:
-        return out
-    j = np.searchsorted(t_src, t_dst, side="right")
-    left, right = np.maximum(j - 1, 0), np.minimum(j, n - 1)  # (np.clip is slow on small arrays)
-    with np.errstate(invalid="ignore"):
-        ok_l = (j >= 1) & (t_dst - t_src[left] <= stale_s)
-        ok_r = (j < n) & (t_src[right] - t_dst <= stale_s)
-    both = ok_l & ok_r
-    span = t_src[right] - t_src[left]
-    w = np.zeros(m)
-    np.divide(t_dst - t_src[left], span, out=w, where=both & (span > 0))
-    w = w.reshape((m,) + (1,) * (values.ndim - 1))
-    vl, vr = values[left], values[right]
-    # An exact hit takes the sample itself, so a NaN neighbour does not poison it.
-    interp = np.where(w == 0.0, vl, vl * (1.0 - w) + vr * w)
-    out[both] = interp[both]
-    only_l, only_r = ok_l & ~ok_r, ok_r & ~ok_l
-    out[only_l] = values[left[only_l]]
-    out[only_r] = values[right[only_r]]
-    return out
-
-
-def _sample_one(t_src: np.ndarray, values: np.ndarray, t: float, stale_s: float) -> np.ndarray:
-    """:func:`sample_interp` at a single destination time, in plain floats (the live path)."""
-    ts = t_src.tolist()
-    j = bisect.bisect_right(ts, t)
-    n = len(ts)
-    ok_l = j >= 1 and t - ts[j - 1] <= stale_s
-    ok_r = j < n and ts[j] - t <= stale_s
-    if ok_l and ok_r:
-        w = (t - ts[j - 1]) / (ts[j] - ts[j - 1])
-        return values[j - 1] if w == 0.0 else values[j - 1] * (1.0 - w) + values[j] * w
-    if ok_l:
-        return values[j - 1]
-    if ok_r:
-        return values[j]
-    return np.full(values.shape[1:], np.nan)
+    return InterpPlan.make(t_src, t_dst, stale_s).apply(values)
 
 
 def _order(cols: Columns) -> np.ndarray:
@@ -150,52 +159,62 @@ def _vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Ve
 
 
 class _Resampler:
-    """Resamples one vehicle's source columns at its attitude rows, segment by segment."""
+    """Resamples one vehicle's source columns at its attitude rows, segment by segment.
+
+    The plan of each source (clock, sort order, neighbours, weights) is made once and reused for
+    all of its columns.
+    """
 
     def __init__(self, att: Columns, segment: np.ndarray, stale_s: float):
         self.att, self.segment, self.stale_s = att, segment, stale_s
         self.order = _order(att)
         self.n = len(segment)
-        self.one_segment = self.n == 0 or segment[0] == segment[-1]
+        self.segments = [slice(None)] if self.n == 0 or segment[0] == segment[-1] else [
+            segment == seg for seg in np.unique(segment)
+        ]  # fmt: skip
+        self._plans: dict[int, list] = {}
+
+    def _plans_of(self, src: Columns) -> list:
+        """Per segment: (attitude rows, source rows in time order, plan)."""
+        key = id(src)
+        if key not in self._plans:
+            plans = []
+            if len(self.segments) > 1:
+                # Segment of each source row: that of the last attitude row before it (file order).
+                idx = np.searchsorted(self.order, _order(src), side="right") - 1
+                src_seg = self.segment[np.clip(idx, 0, self.n - 1)]
+            for rows in self.segments:
+                sel = slice(None) if len(self.segments) == 1 else src_seg == self.segment[rows][0]
+                t_boot_src = np.asarray(src["t_boot_s"])[sel]
+                t_boot_dst = self.att["t_boot_s"][rows]
+                if np.isfinite(t_boot_src.sum() + t_boot_dst.sum()):  # both carry the boot clock
+                    t_src, t_dst = t_boot_src, t_boot_dst
+                else:
+                    t_src, t_dst = np.asarray(src["t_unix_s"])[sel], self.att["t_unix_s"][rows]
+                src_rows = np.arange(len(src["t_unix_s"]))[sel]
+                if np.any(np.diff(t_src) < 0):
+                    o = np.argsort(t_src, kind="stable")
+                    t_src, src_rows = t_src[o], src_rows[o]
+                plans.append((rows, src_rows, InterpPlan.make(t_src, t_dst, self.stale_s)))
+            self._plans[key] = (src, plans)  # keep src alive: its id stays unique
+        return self._plans[key][1]
 
     def __call__(self, src: Columns | None, key: str, angle: bool = False) -> np.ndarray | None:
-        """``src[key]`` at every attitude row; None when the source has no rows at all."""
+        """``src[key]`` at every attitude row; None when the source has no rows at all.
+
+        ``angle``: the values are angles [rad], resampled continuously across +-pi.
+        """
         if src is None or len(src["t_unix_s"]) == 0 or key not in src:
             return None
         values = np.asarray(src[key], dtype=np.float64)
-        if self.one_segment:  # the common case, and always so on the live path
-            return self._sample(src, values, slice(None), slice(None), angle)
         out = np.full((self.n,) + values.shape[1:], np.nan)
-        # Segment of each source row: that of the last attitude row before it in file order.
-        idx = np.searchsorted(self.order, _order(src), side="right") - 1
-        src_seg = self.segment[np.clip(idx, 0, self.n - 1)]
-        for seg in np.unique(self.segment):
-            rows = self.segment == seg
-            sel = src_seg == seg
-            if sel.any():
-                out[rows] = self._sample(src, values, sel, rows, angle)
+        for rows, src_rows, plan in self._plans_of(src):
+            v = values[src_rows]
+            if angle:
+                out[rows] = frames.wrap_pi(plan.apply(np.unwrap(v)))
+            else:
+                out[rows] = plan.apply(v)
         return out
-
-    def _sample(self, src: Columns, values: np.ndarray, sel, rows, angle: bool) -> np.ndarray:
-        """Source rows ``sel`` resampled at attitude rows ``rows``, on the shared clock."""
-        t_boot_src = np.asarray(src["t_boot_s"])[sel]
-        t_boot_dst = self.att["t_boot_s"][rows]
-        if np.isfinite(t_boot_src.sum() + t_boot_dst.sum()):  # both carry the boot clock
-            t_src, t_dst = t_boot_src, t_boot_dst
-        else:
-            t_src, t_dst = np.asarray(src["t_unix_s"])[sel], self.att["t_unix_s"][rows]
-        v = values[sel]
-        if np.any(np.diff(t_src) < 0):
-            o = np.argsort(t_src, kind="stable")
-            t_src, v = t_src[o], v[o]
-        if angle:
-            v = np.unwrap(v)
-        if self.n == 1:  # one attitude row (the live path): plain floats are much faster
-            out = _sample_one(t_src, v, float(t_dst[0]), self.stale_s)[None, ...]
-            return frames.wrap_pi(out) if angle else out
-        if angle:
-            return frames.wrap_pi(sample_interp(t_src, v, t_dst, self.stale_s))
-        return sample_interp(t_src, v, t_dst, self.stale_s)
 
 
 def _nan(n: int, *shape: int) -> np.ndarray:
@@ -328,7 +347,6 @@ def align_vehicle(
         wind_source=source,
         airspeed_reported=or_nan(airspeed_rep),
         groundspeed_reported=or_nan(rs(hud, "groundspeed_mps")),
-        heading_reported=or_nan(rs(hud, "heading", angle=True)),
         aoa_autopilot=or_nan(aoa),
         ssa_autopilot=or_nan(ssa),
         press_abs_pa=or_nan(rs(sp, "press_abs_pa")),

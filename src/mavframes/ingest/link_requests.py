@@ -27,7 +27,7 @@ from typing import Any
 DEFAULT_STREAM_RATES_HZ: Mapping[str, float] = MappingProxyType(
     {
         "ATTITUDE": 25.0,
-        "ATTITUDE_QUATERNION": 25.0,
+        "ATTITUDE_QUATERNION": 0.0,  # used when sent, not asked for: ATTITUDE suffices
         "VFR_HUD": 10.0,
         "GLOBAL_POSITION_INT": 10.0,
         "LOCAL_POSITION_NED": 10.0,

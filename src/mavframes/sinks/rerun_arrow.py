@@ -65,16 +65,6 @@ def text_array(texts: list[str]) -> pa.Array:
     return pa.array(texts, type=pa.string())
 
 
-def translation_batch(position: ArrayLike) -> list[rr.DescribedComponentBatch]:
-    """One ``Transform3D:translation`` (3,) [scene units], for ``rr.log``."""
-    return [rr.DescribedComponentBatch(ArrowBatch(fixed_list_array(position, 3)), TRANSLATION)]
-
-
-def quaternion_batch(q_xyzw: ArrayLike) -> list[rr.DescribedComponentBatch]:
-    """One ``Transform3D:quaternion`` (4,) in Rerun's order (x, y, z, w), for ``rr.log``."""
-    return [rr.DescribedComponentBatch(ArrowBatch(fixed_list_array(q_xyzw, 4)), QUATERNION)]
-
-
 def scalars_batch(values: ArrayLike) -> list[rr.DescribedComponentBatch]:
     """One row of ``Scalars:scalars`` (one value per series), for ``rr.log``."""
     array = pa.array(np.asarray(values, dtype=np.float64).reshape(-1))

@@ -24,17 +24,19 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from mavframes.sinks.rerun_arrow import (
+    QUATERNION,
+    SCALARS,
+    TRANSLATION,
     batch,
     colors_array,
     fixed_list_array,
-    quaternion_batch,
     scalars_batch,
     strips_array,
     text_array,
-    translation_batch,
 )
 from mavframes.sinks.rerun_blueprint import Camera, default_blueprint
 from mavframes.sinks.rerun_columns import send_scene_rows
@@ -81,6 +83,33 @@ class _Vehicle:
     colors: np.ndarray  # (3, 3) arrow colours
     carry: RowCarry = field(default_factory=RowCarry)
     buffered: list[Derived] = field(default_factory=list)
+    checks_logged_s: float = -np.inf  # log time of the last cross-check plot values
+
+
+#: Live, the cross-check plots (slow quantities: 60 s estimate windows) are logged at most at
+#: this rate; everything else, every row.
+CHECK_PLOT_HZ = 5.0
+CHECK_PLOTS = ("checks", "wind_speed/check", "wind_from/check")
+
+
+@dataclass
+class _RowArrays:
+    """Arrow arrays of a batch of rows, built once and sliced per row (cheaper per ``log``)."""
+
+    translation: pa.Array
+    quats: list[pa.Array]  # per ROTATING frame
+    scalars: dict[str, tuple[pa.Array, int]]  # plot -> (flat values, series per row)
+
+    @classmethod
+    def of(cls, rows: SceneRows) -> _RowArrays:
+        return cls(
+            fixed_list_array(rows.position_ned, 3),
+            [fixed_list_array(rows.quats[k], 4) for k in range(len(ROTATING))],
+            {
+                plot: (pa.array(np.ascontiguousarray(v, dtype=np.float64).reshape(-1)), v.shape[1])
+                for plot, v in rows.scalars.items()
+            },
+        )
 
 
 class LiveLogger:
@@ -159,8 +188,9 @@ class LiveLogger:
         if self.max_delay_s == 0.0:
             rows = scene_rows(derived, self.style, v.carry)
             v.carry = rows.carry()
+            arrays = _RowArrays.of(rows)
             for i in range(len(rows)):
-                self._log_row(v, rows, i)
+                self._log_row(v, rows, arrays, i)
             return
         v.buffered.append(derived)
         now = time.monotonic()
@@ -180,7 +210,7 @@ class LiveLogger:
                 self.rows_logged += send_scene_rows(self.rec, v.paths, rows, self.style, v.colors)
         self._oldest_buffered = None
 
-    def _log_row(self, v: _Vehicle, rows: SceneRows, i: int) -> None:
+    def _log_row(self, v: _Vehicle, rows: SceneRows, arrays: _RowArrays, i: int) -> None:
         rec, p = self.rec, v.paths
         t_unix, t_boot = float(rows.t_unix_s[i]), float(rows.t_boot_s[i])
         if not np.isfinite(t_unix):
@@ -192,11 +222,11 @@ class LiveLogger:
             rec.disable_timeline(TIMELINE_BOOT)
 
         if rows.position_ok[i]:
-            rec.log(p.frames["vehicle"], translation_batch(rows.position_ned[i]))
+            rec.log(p.frames["vehicle"], [batch(TRANSLATION, arrays.translation.slice(i, 1))])
         attitude, air = bool(rows.attitude_ok[i]), bool(rows.air_ok[i])
         for k, name in enumerate(ROTATING):
             if air if name in AIR_FRAMES else attitude:
-                rec.log(p.frames[name], quaternion_batch(rows.quats[k, i]))
+                rec.log(p.frames[name], [batch(QUATERNION, arrays.quats[k].slice(i, 1))])
         if rows.air_changed[i]:
             for name, (length, tip, label) in self._air.items():
                 rec.log(
@@ -224,8 +254,12 @@ class LiveLogger:
             ],
         )
 
-        for plot, values in rows.scalars.items():
-            rec.log(p.plots[plot], scalars_batch(values[i]))
+        checks = t_unix - v.checks_logged_s >= 1.0 / CHECK_PLOT_HZ
+        if checks:
+            v.checks_logged_s = t_unix
+        for plot, (flat, k) in arrays.scalars.items():
+            if checks or plot not in CHECK_PLOTS:
+                rec.log(p.plots[plot], [batch(SCALARS, flat.slice(i * k, k))])
         for j in np.flatnonzero(rows.source_logged[i]):
             for plot, values in rows.source_scalars.items():
                 rec.log(p.source_plots[plot][j], scalars_batch(values[i, j]))

@@ -48,13 +48,13 @@ def _cols(n, sysid=1, compid=1, **kw):
     return base
 
 
-def _attitude(t_boot, t_unix, offset, **kw):
+def _attitude(t_boot, t_unix, file_order, **kw):
     n = len(t_boot)
     return _cols(
         n,
         t_unix_s=np.asarray(t_unix, float),
         t_boot_s=np.asarray(t_boot, float),
-        offset=np.asarray(offset),
+        file_order=np.asarray(file_order),
         roll=np.zeros(n),
         pitch=np.zeros(n),
         yaw=np.zeros(n),
@@ -68,14 +68,14 @@ def test_boot_clock_is_used_when_both_have_it_even_if_the_wall_clock_is_sped_up(
     # boot clock, so it aligns on it; on the wall clock it would look 25x too slow.
     t_boot = np.arange(0.0, 10.0, 0.1)
     t_unix = 1000.0 + t_boot / 25.0
-    att = _attitude(t_boot, t_unix, offset=np.arange(len(t_boot)) * 100)
+    att = _attitude(t_boot, t_unix, file_order=np.arange(len(t_boot)) * 100)
     tb = np.arange(0.05, 10.0, 0.5)
     v = np.stack([tb, np.zeros_like(tb), np.zeros_like(tb)], axis=-1)  # v_n = t_boot
     gpi = _cols(
         len(tb),
         t_unix_s=1000.0 + tb / 25.0,
         t_boot_s=tb,
-        offset=np.searchsorted(t_boot, tb) * 100 + 50,
+        file_order=np.searchsorted(t_boot, tb) * 100 + 50,
         lat_deg=np.full(len(tb), 47.0),
         lon_deg=np.full(len(tb), 8.0),
         alt_amsl_m=np.full(len(tb), 500.0),
@@ -88,7 +88,7 @@ def test_boot_clock_is_used_when_both_have_it_even_if_the_wall_clock_is_sped_up(
     hud = _cols(
         3,
         t_unix_s=np.array([1000.0, 1000.2, 1000.4]),
-        offset=np.array([1, 5001, 9901]),
+        file_order=np.array([1, 5001, 9901]),
         airspeed_mps=np.array([10.0, 20.0, 30.0]),
         groundspeed_mps=np.zeros(3),
         heading=np.zeros(3),
@@ -103,12 +103,12 @@ def test_reboot_never_interpolates_across_segments():
     # sources with small boot times must not leak into boot 1.
     t_boot = np.array([100.0, 100.5, 101.0, 0.0, 0.5, 1.0])
     t_unix = 1000.0 + np.arange(6) * 0.5
-    att = _attitude(t_boot, t_unix, offset=np.arange(6) * 100)
+    att = _attitude(t_boot, t_unix, file_order=np.arange(6) * 100)
     lpn = _cols(
         4,
         t_unix_s=np.array([1000.2, 1001.0, 1001.7, 1002.2]),
         t_boot_s=np.array([100.2, 101.0, 0.2, 0.7]),
-        offset=np.array([50, 250, 350, 450]),
+        file_order=np.array([50, 250, 350, 450]),
         position_ned=np.array([[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0], [4.0, 0, 0]]),
         v_ground_ned=np.zeros((4, 3)),
     )
@@ -135,7 +135,7 @@ def test_vehicles_split_and_ground_stations_ignored():
     hb = _cols(
         3,
         t_unix_s=np.array([9.0, 9.1, 9.2]),
-        offset=np.array([-3, -2, -1]),
+        file_order=np.array([-3, -2, -1]),
         type=np.array([1, 6, 6]),
         autopilot=np.array([3, 8, 8]),
     )
@@ -151,14 +151,14 @@ def test_wind_sources_and_flags():
     wind = _cols(
         2,
         t_unix_s=np.array([10.0, 11.0]),
-        offset=np.array([10, 110]),
+        file_order=np.array([10, 110]),
         wind_ned=np.array([[0.0, 8.0, 0.0], [0.0, 8.0, 0.0]]),
     )
     cov = _cols(
         4,
         t_unix_s=np.array([10.0, 11.0, 12.0, 13.0]),
         t_boot_s=np.array([0.0, 1.0, 2.0, 3.0]),
-        offset=np.array([20, 120, 220, 320]),
+        file_order=np.array([20, 120, 220, 320]),
         wind_ned=np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0], [np.nan] * 3]),
         var_horiz=np.zeros(4),
         var_vert=np.zeros(4),
@@ -183,7 +183,7 @@ def test_position_from_global_position_relative_to_first_fix():
         3,
         t_unix_s=np.array([9.9, 10.0, 11.0]),
         t_boot_s=np.array([-0.1, 0.0, 1.0]),
-        offset=np.array([-10, 10, 110]),
+        file_order=np.array([-10, 10, 110]),
         lat_deg=np.array([0.0, 47.0, 47.0 + 1e-4]),
         lon_deg=np.array([0.0, 8.0, 8.0]),
         alt_amsl_m=np.array([0.0, 500.0, 510.0]),

@@ -120,8 +120,8 @@ def sample_interp(
 
 
 def _order(cols: Columns) -> np.ndarray:
-    """File / receive order of rows: byte offset, receive counter, else the wall clock."""
-    for k in ("offset", "seq"):
+    """File / receive order of rows: the decoder's file order, a receive counter, else the clock."""
+    for k in ("file_order", "seq"):
         if k in cols:
             return np.asarray(cols[k], dtype=np.float64)
     return np.asarray(cols["t_unix_s"], dtype=np.float64)

@@ -193,12 +193,12 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
 def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:
     """SI columns of one message type; the identity columns are passed through.
 
-    ``t_unix_s``, ``sysid``, ``compid`` (and ``offset``, the record's byte offset, or ``seq``, a
+    ``t_unix_s``, ``sysid``, ``compid`` (and ``file_order``, the tlog decoder's, or ``seq``, a
     receive counter, when present) are kept; ``t_boot_s`` is always present (NaN where the
     message has no boot clock).
     """
     out: Columns = {k: np.asarray(raw[k]) for k in ("t_unix_s", "sysid", "compid") if k in raw}
-    for k in ("offset", "seq"):
+    for k in ("file_order", "seq"):
         if k in raw:
             out[k] = np.asarray(raw[k])
     n = len(out["t_unix_s"])

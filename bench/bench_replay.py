@@ -1,0 +1,118 @@
+"""A 1-hour ArduPlane-like log to a complete .rrd: mavframes replay against the simple way.
+
+Both pipelines, in the same run, on the same file (the built-in simulator's 1-hour flight with
+ArduPlane's full message mix, about 536,000 frames and 22 MB, generated with pymavlink's
+encoder and cached between runs):
+
+* **mavframes**: the whole ``mavframes replay LOG --rrd OUT`` process (start-up and imports
+  included): vectorised decode, alignment, derivation, ``send_columns`` in chunks.
+* **straightforward**: pymavlink's ``mavlink_connection(LOG).recv_match(type=[...])`` loop, each
+  message through the same alignment and derivation one attitude sample at a time, and one
+  ``rr.log`` family per sample of the same scene (the live logger, per sample).
+
+Both write the full scene; the script checks both recordings hold every attitude sample.
+Goals: mavframes <= 2 s wall on 2 cores, >= 50x faster than the straightforward pipeline, peak
+memory <= 400 MB.
+
+Usage: python bench/bench_replay.py [--minutes M]   (default 60)
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+STRAIGHTFORWARD = r"""
+import sys, time
+import rerun as rr
+from pymavlink import mavutil
+from mavframes.config import Config
+from mavframes.ingest.dialect import wanted_types
+from mavframes.live import LiveMonitor
+from mavframes.pipeline import derive_config, enum_names
+from mavframes.sinks.rerun_live import LiveLogger
+from mavframes.sinks.rerun_open import open_recording
+
+log, out = sys.argv[1], sys.argv[2]
+cfg = Config()
+opened = open_recording("mavframes-bench", rrd_path=out)
+monitor = LiveMonitor(cfg, derive_config(cfg), enum_names("ardupilotmega"), batch_s=0.0)
+logger = LiveLogger(opened.rec)
+conn = mavutil.mavlink_connection(log, dialect="ardupilotmega", robust_parsing=True)
+types = list(wanted_types())
+rows = 0
+while (msg := conn.recv_match(type=types)) is not None:
+    for d in monitor.feed(msg._timestamp, msg):
+        logger.log(d)
+        rows += len(d)
+for d in monitor.flush():
+    logger.log(d)
+    rows += len(d)
+opened.close()
+print(rows)
+"""
+
+
+def _log(minutes: float) -> Path:
+    from mavframes.sim import write_tlog
+
+    path = Path(tempfile.gettempdir()) / f"mavframes-bench-replay-{minutes:g}min.tlog"
+    if not path.exists():
+        tmp = path.with_suffix(".partial")
+        write_tlog(tmp, duration_s=60.0 * minutes, extra_streams=True, seed=1)
+        tmp.rename(path)
+    return path
+
+
+def _run(cmd: list[str]) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return time.perf_counter() - t0, r.stdout
+
+
+def _attitude_rows(rrd: Path) -> int:
+    """Rows of the body transform in a recording (one per attitude sample)."""
+    from rerun.chunk import RrdReader
+
+    body = "/world/sys1_comp1/vehicle/v1/v2/body"
+    reader = RrdReader(rrd)
+    return sum(
+        c.to_record_batch().num_rows
+        for c in reader.stream()
+        if c.entity_path == body and not c.is_static
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=60.0)
+    args = ap.parse_args()
+    log = _log(args.minutes)
+    size_mb = log.stat().st_size / 1e6
+    print(f"log: {log} ({size_mb:.1f} MB)")
+    with tempfile.TemporaryDirectory() as tmp:
+        fast_rrd, slow_rrd = Path(tmp) / "fast.rrd", Path(tmp) / "slow.rrd"
+        cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd)]
+        _run(cmd)  # warm the page cache and the import caches
+        fast_s = min(_run(cmd)[0] for _ in range(3))
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        fast_rows = _attitude_rows(fast_rrd)
+        print(f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process),"
+              f" peak RSS {peak_mb:.0f} MB, {fast_rows} attitude samples")
+        slow_s, out = _run([sys.executable, "-c", STRAIGHTFORWARD, str(log), str(slow_rrd)])
+        slow_rows = _attitude_rows(slow_rrd)
+        print(f"straightforward (recv_match + rr.log per sample): {slow_s:.1f} s,"
+              f" {slow_rows} attitude samples")
+    assert fast_rows == slow_rows == int(out.strip()), (fast_rows, slow_rows, out)
+    print(f"ratio: {slow_s / fast_s:.0f}x (goal >= 50x); wall goal <= 2 s:"
+          f" {'met' if fast_s <= 2.0 else 'NOT met'}; memory goal <= 400 MB:"
+          f" {'met' if peak_mb <= 400 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""The vectorised pieces of the decoder against pymavlink's scalar code and plain loops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav2
+from test_tlog_support import fuzzed_log
+
+from mavframes.ingest import tlog_frames as tf
+from mavframes.ingest.dialect import layouts, load_dialect
+
+
+def _scanner() -> tf.FrameScanner:
+    mod = load_dialect()
+    return tf.FrameScanner(tf.Wire.from_module(mod), layouts(), mod.x25crc)
+
+
+def test_x25_matches_pymavlink_for_every_length():
+    t1, t2 = tf.x25_tables(mav2.x25crc)
+    rng = np.random.default_rng(3)
+    for n in range(0, 300, 7):
+        rows = rng.integers(0, 256, (25, n + n % 2), dtype=np.uint8)
+        got = tf.x25_rows(rows, n, t1, t2)
+        want = [mav2.x25crc(bytes(r[:n])).crc for r in rows]
+        assert got.tolist() == want, n
+
+
+def _path_loop(succ: np.ndarray) -> list[int]:
+    out, i = [], 0
+    while len(succ) and i < len(succ):
+        out.append(i)
+        i = succ[i]
+    return out
+
+
+@pytest.mark.parametrize("m", [0, 1, 2, 3, 17, 1000, 4097])
+def test_chain_path_is_the_walk(m):
+    rng = np.random.default_rng(m)
+    for _ in range(5):
+        jump = np.where(rng.random(m) < 0.1, rng.integers(1, 60, m), rng.integers(1, 8, m))
+        succ = np.minimum(np.arange(m) + jump, m)
+        assert tf.chain_path(succ).tolist() == _path_loop(succ)
+
+
+def test_text_column_is_pymavlinks_char_decoding():
+    rng = np.random.default_rng(5)
+    alphabet = [0, 65, 66, 0x7F, 0x80, 0xFF, 32]
+    raw = [bytes(rng.choice(alphabet, rng.integers(0, 51)).tolist()) for _ in range(300)]
+    col = tf.text_column(np.array(raw, dtype="S50"))
+    for r, got in zip(raw, col, strict=True):
+        assert got == mav2.MAVLink_statustext_message(0, r).text
+
+
+def _chain_arrays(chain: tf.Chain) -> dict[str, np.ndarray]:
+    return {k: getattr(chain, k) for k in ("offset", "mlen", "msgid", "status", "t_us", "sysid")}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_windows_join_into_the_same_chain(seed):
+    """Walking a file in windows of any size, each starting where the last one left off."""
+    data = np.frombuffer(fuzzed_log(seed, n=1500, damage=3.0), dtype=np.uint8)
+    size = len(data)
+    buf = np.concatenate([data, np.zeros(1024, np.uint8)])
+    sc = _scanner()
+    whole = sc.scan(buf, 0, size - 14, size).chain
+    rng = np.random.default_rng(seed)
+    wins, base, skipped = [], 0, 0
+    while base < size - 14:
+        end = min(base + int(rng.integers(1, 3000)), size - 14)
+        win = sc.scan(buf[base:], base, end, size)
+        wins.append(win.chain)
+        skipped += win.skipped
+        base = win.carry
+    parts = tf.Chain.concat(wins)
+    for k, arr in _chain_arrays(whole).items():
+        assert np.array_equal(getattr(parts, k), arr), k
+    assert skipped == sc.scan(buf, 0, size - 14, size).skipped
+
+
+def test_scan_classifies_frames():
+    sink = type("S", (), {"write": lambda self, b: setattr(self, "last", bytes(b))})()
+    mav = mav2.MAVLink(sink, 4, 2)
+    frames = []
+    for msg in (mav2.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0, 0, 0),) * 3:
+        mav.send(msg)
+        frames.append(bytearray(sink.last))
+    frames[1][-3] ^= 1  # bad CRC
+    frames[2][7:9] = b"\x99\x99"  # message id 39321: not in the dialect
+    ts = (1_600_000_000_000_000).to_bytes(8, "big")
+    data = b"".join(ts + bytes(f) for f in frames) + ts + bytes(frames[0][:10])
+    buf = np.frombuffer(data + bytes(600), dtype=np.uint8)
+    win = _scanner().scan(buf, 0, len(data) - 14, len(data))
+    ch = win.chain
+    assert ch.status.tolist() == [tf.GOOD, tf.BAD_CRC, tf.UNKNOWN, tf.TRUNCATED]
+    assert ch.sysid.tolist() == [4] * 4 and ch.compid.tolist() == [2] * 4
+    assert ch.t_us.tolist() == [1_600_000_000_000_000] * 4
+    assert ch.msgid.tolist()[:2] == [30, 30] and win.carry > len(data)

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 STEADY_AFTER_S = 6.0  # imports, link set-up and the first stream requests are done by then
+EXTRA = os.environ.get("MAVFRAMES_BENCH_CONFIG", "").replace("\\n", "\n")
 
 
 def _cpu_s(pid: int) -> float:
@@ -37,7 +38,7 @@ def main(seconds: float = 30.0) -> float:
     port = _free_port()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "bench.toml"
-        cfg.write_text("[link.stream_rates_hz]\nATTITUDE_QUATERNION = 25.0\n")
+        cfg.write_text("[link.stream_rates_hz]\nATTITUDE_QUATERNION = 25.0\n" + EXTRA)
         mon = subprocess.Popen(
             [sys.executable, "-m", "mavframes", "live", f"udpin:127.0.0.1:{port}",
              "--rrd", str(Path(tmp) / "live.rrd"), "--duration", str(seconds + STEADY_AFTER_S),

@@ -29,8 +29,8 @@ from rich.progress import (
 
 from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
 
-err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+out = Console(highlight=False, soft_wrap=True)
 
 app = typer.Typer(
     name="mavframes",
@@ -240,15 +240,14 @@ def replay(
 
         opened = open_sinks(rrd, spawn, serve, bind, connect)
         t0 = time.perf_counter()
-        with StopOnSignals(opened):
+        with StopOnSignals(opened) as guard:
             rows = log_columns(opened.rec, flight.vehicles, style=cfg.view)
             log_flags(opened.rec, flight.vehicles, flags)
-        summarise(flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
-        out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
+            summarise(flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
+            out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
+            _serve_until_interrupted(guard, serve)
         if opened.rrd_path:
             out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
-        if serve:
-            _serve_until_interrupted(opened)
 
 
 def _checks(vehicles, cfg: Config):
@@ -261,12 +260,12 @@ def _checks(vehicles, cfg: Config):
     return flags
 
 
-def _serve_until_interrupted(opened) -> None:
-    err.print("serving; press Ctrl-C to stop")
-    from mavframes.sinks.rerun_open import StopOnSignals
-
-    with StopOnSignals(opened) as guard:
-        guard.stop.wait()
+def _serve_until_interrupted(guard, serve: bool) -> None:
+    """With --serve, keep the server up (for viewers yet to connect) until Ctrl-C or SIGTERM."""
+    if serve:
+        err.print("serving; press Ctrl-C to stop")
+        while not guard.stop.wait(0.5):
+            pass
 
 
 def _tlog_messages(tlog: Path, dialect: str, speed: float, stop: threading.Event):
@@ -298,6 +297,8 @@ def _replay_paced(tlog, cfg, speed, rrd, spawn, serve, bind, connect) -> None:
     with StopOnSignals(opened, before_close=session.finish) as guard:
         for t, msg in _tlog_messages(tlog, cfg.link.dialect, speed, guard.stop):
             session.feed(t, msg)
+        session.finish()
+        _serve_until_interrupted(guard, serve)
     summarise(session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
     if opened.rrd_path:
         out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
@@ -318,7 +319,7 @@ class LiveSession:
         self.monitor = LiveMonitor(
             cfg, derive_config(cfg), enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s
         )
-        self.logger = LiveLogger(opened.rec, style=cfg.view)
+        self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
         self.rows: list[Any] = []
         self.keep_rows = keep_rows
         self._finished = False
@@ -329,6 +330,7 @@ class LiveSession:
             self.logger.log(row)
             if self.keep_rows:
                 self.rows.append(row)
+        self.logger.pump(t)
 
     def finish(self) -> None:
         if self._finished:

@@ -55,7 +55,7 @@ class AlignSection:
     wind_source: str = "auto"
     #: Live: attitude samples ready within this long [s] are aligned and derived together (each
     #: is still logged on its own); 0 handles every sample alone, at more CPU.
-    live_batch_s: float = 0.1
+    live_batch_s: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,11 @@ class DeriveSection:
 
 @dataclass(frozen=True)
 class ViewSection(SceneStyle):
-    """How the Rerun scene looks (sizes [m], colours RGB)."""
+    """How the Rerun scene looks (sizes [m], colours RGB), and how steadily it moves live."""
+
+    #: Live: each sample is shown this long [s] after it arrived, one at a time, so the scene
+    #: moves smoothly although samples are derived in batches; 0 shows each batch at once.
+    live_delay_s: float = 0.35
 
 
 @dataclass(frozen=True)

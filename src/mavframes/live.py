@@ -1,19 +1,21 @@
 """The live path: one message at a time -> per-vehicle rows of :class:`~mavframes.tables.Derived`.
 
 Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and joins its vehicle's
-short history. A vehicle's attitude sample is emitted once the **next** attitude sample has
-arrived (one attitude period of latency, 40 ms at 25 Hz): by then the velocity, wind and
-pressure messages of the same autopilot cycle have arrived too, and the row is aligned exactly
-as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear between neighbours on
-the boot clock, else the one within the staleness limit). Only data already received is used,
-so the path is causal at the moment of emission; a source with nothing newer is simply held
-(the latest value), and older than the staleness limit it is NaN. :meth:`LiveMonitor.flush`
-emits what is pending at the end.
+short history. An attitude sample waits until the messages that bracket it have arrived: it is
+*ready* once every velocity source of the vehicle (:data:`COVERING`: LOCAL_POSITION_NED,
+GLOBAL_POSITION_INT, and ATTITUDE_QUATERNION when it comes) has sent a sample at or after its
+boot time, or once it has waited :data:`MAX_WAIT_S` (a source that went quiet). A ready row is
+aligned exactly as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear
+between neighbours on the boot clock, else the one within the staleness limit). Only data
+already received is used, so the path is causal at the moment of emission; a source with
+nothing newer (the slow wind and pressure messages, or one that stopped) is simply held - the
+latest value - and older than the staleness limit it is NaN. :meth:`LiveMonitor.flush` emits
+what is pending at the end, holding what it must.
 
-Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor waits
-until the oldest pending sample has waited that long (by the messages' arrival times, at most
-:data:`BATCH_ROWS` rows) and emits all but the newest at once, which costs about what one row
-costs; the sinks still log every row on its own.
+Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor lets
+ready rows gather until the oldest has waited that long (by the messages' arrival times, at
+most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
+row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
 Rows are derived with the causal, online wind estimate (replay centres its window instead).
 """
 
@@ -32,35 +34,41 @@ from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive, online_estimator
 from mavframes.frames import wind_estimate as we
 from mavframes.ingest.align import MAV_TYPE_GCS, NON_FLYING_TYPES, align_vehicle
-from mavframes.ingest.columns import CONVERTERS, Columns, raw_from_message, to_si
+from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
 
 #: Samples of each source kept per vehicle: enough to bracket every pending attitude sample.
 HISTORY = 8
 #: Default wait before pending rows are emitted together [s] (0: each row as soon as it can),
 #: and the most rows one batch holds (so the history always brackets them).
-BATCH_S = 0.1
+BATCH_S = 0.2
 BATCH_ROWS = 8
+#: The sources an attitude sample waits for (what changes fastest and matters most), and how
+#: long it waits at most [s] for a source that went quiet.
+COVERING = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION")
+MAX_WAIT_S = 0.3
 
 
 class _History:
-    """The latest samples of one source, with their stacked columns cached until the next one."""
+    """The latest messages of one source; their SI columns are made when asked, then cached."""
 
-    def __init__(self) -> None:
-        self.rows: deque[Columns] = deque(maxlen=HISTORY)
+    def __init__(self, mtype: str) -> None:
+        self.mtype = mtype
+        self.rows: deque[tuple[float, int, Any]] = deque(maxlen=HISTORY)  # (t_recv, seq, msg)
         self._stacked: Columns | None = None
+        self.last_boot_s = -np.inf  # boot time of the newest message (-inf without a boot clock)
 
-    def append(self, row: Columns) -> None:
-        self.rows.append(row)
+    def append(self, t_recv_unix_s: float, seq: int, msg: Any) -> None:
+        self.rows.append((t_recv_unix_s, seq, msg))
         self._stacked = None
+        t = boot_time_s(msg)
+        if t == t:  # not NaN
+            self.last_boot_s = t
 
     def stacked(self) -> Columns:
         if self._stacked is None:
-            rows = self.rows
-            self._stacked = (
-                rows[0] if len(rows) == 1
-                else {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
-            )  # fmt: skip
+            t, seq, msgs = zip(*self.rows, strict=True)
+            self._stacked = to_si(self.mtype, raw_from_messages(msgs, t, seq))
         return self._stacked
 
 
@@ -69,7 +77,6 @@ class _VehicleState:
     vehicle: Vehicle
     history: dict[str, _History] = field(default_factory=dict)
     pending: list[Columns] = field(default_factory=list)  # attitude samples not yet emitted
-    first_pending_s: float = 0.0  # arrival time of the oldest pending sample [unix s]
     segment: int = 0
     origin: tuple[float, float, float] | None = None
     estimator: we.OnlineWindEstimator | None = None
@@ -106,25 +113,38 @@ class LiveMonitor:
         if mtype == "HEARTBEAT":
             return self._heartbeat(key, msg)
         self.seq += 1
-        row = to_si(mtype, raw_from_message(msg, t_recv_unix_s, self.seq))
         state = self.vehicles.get(key) or self._state(key)
-        if mtype != "ATTITUDE":
-            state.history.setdefault(mtype, _History()).append(row)
-            return []
         out: list[Derived] = []
-        if state.pending and row["t_boot_s"][0] < state.pending[-1]["t_boot_s"][0]:  # a reboot
-            out += self._emit(state, len(state.pending))
-            state.history.clear()
-            state.segment += 1
-            state.origin = None
-        if not state.pending:
-            state.first_pending_s = t_recv_unix_s
-        state.pending.append(row)
-        waited = t_recv_unix_s - state.first_pending_s
-        if len(state.pending) >= 2 and (waited >= self.batch_s or len(state.pending) > BATCH_ROWS):
-            out += self._emit(state, len(state.pending) - 1)  # the newest waits for its successor
-            state.first_pending_s = t_recv_unix_s
+        if mtype == "ATTITUDE":
+            row = to_si(mtype, raw_from_messages([msg], [t_recv_unix_s], [self.seq]))
+            if state.pending and row["t_boot_s"][0] < state.pending[-1]["t_boot_s"][0]:
+                out += self._emit(state, len(state.pending))  # a reboot: the old boot ends
+                state.history.clear()
+                state.segment += 1
+                state.origin = None
+            state.pending.append(row)
+        else:
+            state.history.setdefault(mtype, _History(mtype)).append(t_recv_unix_s, self.seq, msg)
+            if mtype not in COVERING:
+                return out
+        if state.pending:
+            ready = self._ready(state, t_recv_unix_s)
+            waited = t_recv_unix_s - float(state.pending[0]["t_unix_s"][0])
+            if ready and (waited >= self.batch_s or ready >= BATCH_ROWS):
+                out += self._emit(state, ready)
         return out
+
+    def _ready(self, state: _VehicleState, now_s: float) -> int:
+        """How many of the oldest pending attitude samples are ready (see the module doc)."""
+        covers = [h.last_boot_s for name, h in state.history.items() if name in COVERING]
+        ready = 0
+        for row in state.pending:
+            t_boot = float(row["t_boot_s"][0])
+            if all(c >= t_boot for c in covers) or now_s - float(row["t_unix_s"][0]) >= MAX_WAIT_S:
+                ready += 1
+            else:
+                break
+        return ready
 
     def flush(self) -> list[Derived]:
         """Emit every pending attitude sample (at the end of a run)."""

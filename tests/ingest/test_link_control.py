@@ -8,9 +8,10 @@ import threading
 import time
 
 import pytest
-from peers import LOCALHOST, AutopilotPeer, UdpEndpoint, free_port
 
 from mavframes.ingest.link import Link, LinkConfig
+
+from peers import LOCALHOST, AutopilotPeer, UdpEndpoint, free_port
 
 
 def _idle_link() -> Link:

@@ -9,6 +9,9 @@ import socket
 import time
 
 import pytest
+
+from mavframes.ingest.link import Link, LinkConfig
+
 from peers import (
     LOCALHOST,
     AutopilotPeer,
@@ -19,8 +22,6 @@ from peers import (
     free_port,
     run_link,
 )
-
-from mavframes.ingest.link import Link, LinkConfig
 
 FAST = {"reconnect_initial_s": 0.05, "reconnect_max_s": 0.2}
 GROUPS = 6  # REQUEST_DATA_STREAM messages per request with the default rates

@@ -7,10 +7,11 @@ import os
 import time
 
 import pytest
-from peers import LOCALHOST, AutopilotPeer, TcpServerEndpoint, UdpEndpoint, free_port, run_link
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.ingest.link import DEFAULT_STREAM_RATES_HZ, Link, LinkConfig
+
+from peers import LOCALHOST, AutopilotPeer, TcpServerEndpoint, UdpEndpoint, free_port, run_link
 
 PEER_SYSID, PEER_COMPID = 7, 1
 

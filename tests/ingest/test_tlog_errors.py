@@ -8,9 +8,10 @@ import struct
 import numpy as np
 import pytest
 from pymavlink import DFReader
-from test_tlog_support import T0_US, TlogBuilder, attitude, standard_mix
 
 from mavframes.ingest.tlog import TlogError, decode_tlog
+
+from test_tlog_support import T0_US, TlogBuilder, attitude, standard_mix
 
 
 def _one_line(exc: pytest.ExceptionInfo, *words: str) -> str:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
-from test_tlog_support import fuzzed_log
 
 from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import layouts, load_dialect
+
+from test_tlog_support import fuzzed_log
 
 
 def _scanner() -> tf.FrameScanner:

@@ -12,6 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
+
+from conftest import shared_tlog_names
+from mavframes.ingest import tlog_frames as tf
+from mavframes.ingest.dialect import WANTED, layouts, load_dialect
+from mavframes.ingest.tlog import decode_tlog
+
 from test_tlog_support import (
     TlogBuilder,
     attitude,
@@ -20,11 +26,6 @@ from test_tlog_support import (
     pymavlink_index,
     pymavlink_read,
 )
-
-from conftest import shared_tlog_names
-from mavframes.ingest import tlog_frames as tf
-from mavframes.ingest.dialect import WANTED, layouts, load_dialect
-from mavframes.ingest.tlog import decode_tlog
 
 SHARED = shared_tlog_names()  # collected at import: an empty folder gives no parity cases...
 

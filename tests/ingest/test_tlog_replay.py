@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_tlog_support import TlogBuilder, attitude, fuzzed_log, pymavlink_v2
 
 from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest import tlog_replay as tr
 from mavframes.ingest.dialect import layouts, load_dialect
+
+from test_tlog_support import TlogBuilder, attitude, fuzzed_log, pymavlink_v2
 
 
 def _pymavlink_sequence(path) -> list[tuple]:

@@ -8,10 +8,11 @@ import struct
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
-from test_tlog_support import TlogBuilder, attitude, standard_mix
 
 from mavframes.ingest.dialect import WANTED, layouts_by_name
 from mavframes.ingest.tlog import decode_tlog
+
+from test_tlog_support import TlogBuilder, attitude, standard_mix
 
 TYPES = (*WANTED, "STATUSTEXT")
 KEY = bytes(range(32))

@@ -20,7 +20,7 @@ from mavframes.sinks.rerun_scene import paths
 
 CHILD = """
 import sys, time
-sys.path.insert(0, {tests!r})
+sys.path[:0] = [{tests!r}, {tests!r} + "/.."]
 from conftest import flight_one
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import StopOnSignals, open_recording

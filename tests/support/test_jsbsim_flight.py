@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
+
 from support.jsbsim_flight import (
     HEARTBEAT_EVERY,
     RECORD_HZ,
@@ -38,8 +39,9 @@ def calm_flight():
 def test_wind_is_what_was_set_and_psiw_points_toward(flight):
     # 8 m/s from 250 deg blows toward 70 deg: north +2.74, east +7.52 m/s.
     expected = 8.0 * np.array([np.cos(np.deg2rad(70.0)), np.sin(np.deg2rad(70.0)), 0.0])
-    np.testing.assert_allclose(flight.wind_ned, np.broadcast_to(expected, flight.wind_ned.shape),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        flight.wind_ned, np.broadcast_to(expected, flight.wind_ned.shape), atol=1e-9
+    )
     np.testing.assert_allclose(flight.psiw_rad, np.deg2rad(70.0), atol=1e-9)
 
 
@@ -62,8 +64,7 @@ def test_alpha_beta_tas_from_body_velocities(flight):
 def test_eas_and_cas_agree_with_the_frames_atmosphere(flight):
     rho = frames.density(flight.press_abs_pa, flight.temperature_k)
     np.testing.assert_allclose(rho, flight.density_kgpm3, rtol=1e-3)
-    np.testing.assert_allclose(frames.tas_from_eas(flight.eas_mps, rho), flight.tas_mps,
-                               rtol=1e-3)
+    np.testing.assert_allclose(frames.tas_from_eas(flight.eas_mps, rho), flight.tas_mps, rtol=1e-3)
     tas_cas = frames.tas_from_cas(flight.cas_mps, flight.press_abs_pa, flight.temperature_k)
     np.testing.assert_allclose(tas_cas, flight.tas_mps, rtol=2e-3)
 
@@ -148,8 +149,9 @@ def test_tlog_round_trip(flight, tmp_path):
     boot = np.array([m.time_boot_ms for _, m in att]) * 1e-3
     np.testing.assert_allclose(boot - 100.0, flight.t_s, atol=1e-3)
     rpy = np.array([[m.roll, m.pitch, m.yaw] for _, m in att])
-    np.testing.assert_allclose(rpy, np.stack([flight.roll, flight.pitch, flight.yaw], -1),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        rpy, np.stack([flight.roll, flight.pitch, flight.yaw], -1), atol=1e-6
+    )
 
     gpi = by_type["GLOBAL_POSITION_INT"]
     v_cm = np.array([[m.vx, m.vy, m.vz] for _, m in gpi]) * 0.01
@@ -179,8 +181,9 @@ def test_tlog_round_trip(flight, tmp_path):
     direction = np.array([m.direction for _, m in wind])
     assert np.all((direction >= -180.0) & (direction <= 180.0))
     assert direction[0] == pytest.approx(-110.0, abs=1e-4)  # from 250 deg
-    w = frames.wind_ned_from_meteo([m.speed for _, m in wind], direction,
-                                   [m.speed_z for _, m in wind])
+    w = frames.wind_ned_from_meteo(
+        [m.speed for _, m in wind], direction, [m.speed_z for _, m in wind]
+    )
     np.testing.assert_allclose(w, flight.wind_ned[::WIND_EVERY], atol=1e-5)
 
 

@@ -1,7 +1,7 @@
 """MAVLink fields -> SI columns: the one place where wire units and sentinels are converted.
 
 Input is the raw columns of one message type (as the tlog decoder gives them, or one live
-message turned into 1-row columns by :func:`raw_from_message`): field name -> array, plus
+messages turned into columns by :func:`raw_from_messages`): field name -> array, plus
 ``t_unix_s`` (the tlog / receive wall clock), ``sysid`` and ``compid``. Output is a dict of
 SI columns named by frame and unit (see :mod:`mavframes.tables`): ``t_unix_s``, ``t_boot_s``
 (NaN where the message has no boot clock), and the message's quantities. Unknown-value
@@ -11,7 +11,7 @@ NaN. See CONVENTIONS.md for every field's sense.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -207,17 +207,30 @@ def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:
     return out
 
 
-def raw_from_message(msg: Any, t_unix_s: float, seq: int) -> dict[str, np.ndarray]:
-    """1-row raw columns of a live pymavlink message (same names as the tlog decoder's)."""
+def raw_from_messages(
+    msgs: Sequence[Any], t_unix_s: Sequence[float], seq: Sequence[int]
+) -> dict[str, np.ndarray]:
+    """Raw columns of live pymavlink messages of one type (the tlog decoder's names)."""
     raw: dict[str, np.ndarray] = {
-        "t_unix_s": np.array([t_unix_s]),
-        "sysid": np.array([msg.get_srcSystem()], dtype=np.uint8),
-        "compid": np.array([msg.get_srcComponent()], dtype=np.uint8),
-        "seq": np.array([seq], dtype=np.int64),
+        "t_unix_s": np.asarray(t_unix_s, dtype=np.float64),
+        "sysid": np.array([m.get_srcSystem() for m in msgs], dtype=np.uint8),
+        "compid": np.array([m.get_srcComponent() for m in msgs], dtype=np.uint8),
+        "seq": np.asarray(seq, dtype=np.int64),
     }
-    for name in msg.get_fieldnames():
-        raw[name] = np.array([getattr(msg, name)])
+    for name in msgs[0].get_fieldnames():
+        raw[name] = np.array([getattr(m, name) for m in msgs])
     return raw
+
+
+def boot_time_s(msg: Any) -> float:
+    """The boot-clock time [s] of one live message, as :func:`to_si` gives it (NaN if none)."""
+    ms = getattr(msg, "time_boot_ms", None)
+    if ms is not None:
+        return ms * 1e-3
+    us = getattr(msg, "time_usec", None)
+    if us is not None and us < UNIX_USEC_THRESHOLD:
+        return us * 1e-6
+    return float("nan")
 
 
 def local_ned_from_geodetic(

@@ -14,6 +14,11 @@ differs. Two modes:
   (wall clock of arrival), or on :meth:`LiveLogger.flush`. The viewer shows them up to
   ``max_delay_s`` later, for a fraction of the CPU (``bench/bench_rerun_sink.py``).
 
+With ``pace_s > 0`` the per-sample rows are not logged at once but queued, each due at its own
+arrival time plus ``pace_s``, and logged by :meth:`LiveLogger.pump` (the caller's loop passes the
+receive clock): the live monitor hands over its rows in small batches, and this keeps the viewer
+moving one sample at a time, smoothly, a constant ``pace_s`` behind the link.
+
 A vehicle seen for the first time gets its static styling and, unless disabled, a new default
 blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
 """
@@ -21,6 +26,7 @@ blueprint that includes it (its trail needs an entity-specific time range, the c
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -137,9 +143,12 @@ class LiveLogger:
         *,
         send_blueprint: bool = True,
         max_delay_s: float = 0.0,
+        pace_s: float = 0.0,
     ) -> None:
-        if max_delay_s < 0:
-            raise ValueError(f"max_delay_s must be >= 0, got {max_delay_s}")
+        if max_delay_s < 0 or pace_s < 0:
+            raise ValueError(f"delays must be >= 0, got {max_delay_s}, {pace_s}")
+        self.pace_s = float(pace_s)
+        self._due: deque[tuple[float, _Vehicle, SceneRows, _RowArrays, int]] = deque()
         self.rec = rec
         self.style = style or SceneStyle()
         self.send_blueprint = send_blueprint
@@ -189,8 +198,12 @@ class LiveLogger:
             rows = scene_rows(derived, self.style, v.carry)
             v.carry = rows.carry()
             arrays = _RowArrays.of(rows)
+            if self.pace_s == 0.0:
+                for i in range(len(rows)):
+                    self._log_row(v, rows, arrays, i)
+                return
             for i in range(len(rows)):
-                self._log_row(v, rows, arrays, i)
+                self._due.append((float(rows.t_unix_s[i]) + self.pace_s, v, rows, arrays, i))
             return
         v.buffered.append(derived)
         now = time.monotonic()
@@ -199,8 +212,16 @@ class LiveLogger:
         elif now - self._oldest_buffered >= self.max_delay_s:
             self.flush()
 
+    def pump(self, now_unix_s: float) -> None:
+        """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock)."""
+        due = self._due
+        while due and due[0][0] <= now_unix_s:
+            _, v, rows, arrays, i = due.popleft()
+            self._log_row(v, rows, arrays, i)
+
     def flush(self) -> None:
-        """Send the buffered rows (nothing to do with ``max_delay_s=0``)."""
+        """Log every queued row and send the buffered ones."""
+        self.pump(np.inf)
         for v in self._vehicles.values():
             if v.buffered:
                 table = v.buffered[0] if len(v.buffered) == 1 else concat_rows(v.buffered)

@@ -1,0 +1,141 @@
+"""Cross-checks and flags, held to faults of known time span and to real autopilot logs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mavframes.checks import CheckConfig, check, residuals, spans
+from mavframes.pipeline import read_tlog
+from mavframes.sim import SimConfig, write_tlog
+
+from support.tamper import rewrite_tlog
+
+SIM = SimConfig(duration_s=240.0, wind_speed_mps=7.0, wind_from_deg=250.0)
+T0 = SIM.start_unix_s + SIM.boot_offset_s  # the tlog clock at flight time 0
+
+
+def _flags(path, **cfg):
+    (d,) = read_tlog(path).vehicles
+    d.extra.update(residuals(d))
+    return d, check(d, CheckConfig(**cfg))
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    path = tmp_path_factory.mktemp("checks") / "clean.tlog"
+    write_tlog(path, config=SIM, extra_streams=False)
+    return path
+
+
+def test_spans_by_hand():
+    t = np.arange(10.0)
+    c = np.array([0, 1, 1, 1, 0, 1, 0, 1, 1, 1], bool)
+    assert spans(c, t, hold_s=2.0) == [(1, 4), (7, 10)]
+    assert spans(c, t, hold_s=2.5) == []
+    assert spans(c, t, hold_s=0.0) == [(1, 4), (5, 6), (7, 10)]
+    assert spans(np.zeros(5, bool), t[:5], 0.0) == []
+
+
+def test_a_clean_flight_raises_no_flag(clean):
+    d, flags = _flags(clean)
+    assert flags == []
+    r = d.extra["airspeed_residual"]
+    assert np.nanmax(np.abs(r)) < 0.05  # the triangle closes: |V_g - V_w| = TAS
+
+
+def test_a_blocked_pitot_is_flagged_for_its_span(clean, tmp_path):
+    def block(t, msg):  # the pitot reads 0.3 m/s from 100 s to 130 s of flight
+        if msg.get_type() == "VFR_HUD" and 100.0 <= t - T0 < 130.0:
+            msg.airspeed = 0.3
+        return msg
+
+    d, flags = _flags(rewrite_tlog(clean, tmp_path / "pitot.tlog", block))
+    dead = [f for f in flags if f.kind == "DEAD_PITOT"]
+    assert len(dead) == 1
+    start = dead[0].t_start_s - SIM.boot_offset_s
+    stop = dead[0].t_stop_s - SIM.boot_offset_s
+    assert 99.9 <= start <= 100.5 and 129.5 <= stop <= 130.1
+    # The detail gives the highest reading in the span: below the dead-pitot threshold (3 m/s).
+    assert float(dead[0].detail.split("reads ")[1].split(" m/s")[0]) < 3.0
+    # ... and the wind triangle does not close there: V_a from the wind is ~22 m/s, TAS ~0.3.
+    opened = [f for f in flags if f.kind == "TRIANGLE_OPEN"]
+    assert opened and all(95 <= f.t_start_s - SIM.boot_offset_s <= 131 for f in opened)
+
+
+def test_a_wind_sent_the_wrong_way_round_is_flagged(clean, tmp_path):
+    def reverse(t, msg):  # "from" sent as "toward": 180 deg off
+        if msg.get_type() == "WIND":
+            msg.direction = (msg.direction + 360.0) % 360.0 - 180.0
+        return msg
+
+    d, flags = _flags(rewrite_tlog(clean, tmp_path / "reversed.tlog", reverse))
+    rev = [f for f in flags if f.kind == "WIND_REVERSED"]
+    assert rev, [f.kind for f in flags]
+    covered = sum(f.duration_s for f in rev)
+    assert covered > 0.5 * SIM.duration_s  # wherever the estimate is trusted
+    assert float(rev[0].detail.split(" deg")[0].rsplit(" ", 1)[1]) > 170.0
+    assert "TRIANGLE_OPEN" in {f.kind for f in flags}  # V_a from a reversed wind is off too
+
+
+def test_a_dropped_velocity_stream_is_flagged_stale(clean, tmp_path):
+    def drop(t, msg):  # no position/velocity messages from 60 s to 75 s
+        if msg.get_type() in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED") and 60 <= t - T0 < 75:
+            return None
+        return msg
+
+    d, flags = _flags(rewrite_tlog(clean, tmp_path / "gap.tlog", drop))
+    stale = [f for f in flags if f.kind == "STALE"]
+    assert len(stale) == 1
+    # NaN from 1 s (the staleness limit) after the last sample to 1 s before the next.
+    assert 60.5 <= stale[0].t_start_s - SIM.boot_offset_s <= 61.5
+    assert 73.5 <= stale[0].t_stop_s - SIM.boot_offset_s <= 74.5
+    assert "STALE_VELOCITY" in stale[0].detail
+
+
+def test_matrixpilot_velocity_disagrees_with_its_own_gps(shared_tlog):
+    # MatrixPilot sends GLOBAL_POSITION_INT.vx with the wrong sign (north is negative): its
+    # course is ~180 deg from GPS_RAW_INT's course over ground, while its heading agrees with
+    # the GPS. The frames cannot be right with that velocity, and mavframes says so.
+    d, flags = _flags(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"))
+    mismatch = [f for f in flags if f.kind == "VELOCITY_MISMATCH"]
+    assert sum(f.duration_s for f in mismatch) > 200
+    worst = max(float(f.detail.split(" deg")[0].rsplit(" ", 1)[1]) for f in mismatch)
+    assert worst > 150.0
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["ap_plane47_sitl_wind8_from270.tlog", "ap_plane45_sitl_arspd.tlog",
+     "ap_quadplane310_sitl_uavlogviewer.tlog"],
+)  # fmt: skip
+def test_healthy_ardupilot_logs_raise_no_convention_or_sensor_flag(shared_tlog, name):
+    d, flags = _flags(shared_tlog(name))
+    kinds = {f.kind for f in flags}
+    assert not kinds & {"WIND_REVERSED", "DEAD_PITOT", "VELOCITY_MISMATCH"}, flags
+
+
+def test_flags_reach_the_recording_and_info(clean, tmp_path):
+    from support.cli import mavframes
+    from support.rrd import Recording
+
+    def reverse(t, msg):
+        if msg.get_type() == "WIND":
+            msg.direction = (msg.direction + 360.0) % 360.0 - 180.0
+        return msg
+
+    log = rewrite_tlog(clean, tmp_path / "reversed.tlog", reverse)
+    _, flags = _flags(log)
+    n_rev = sum(f.kind == "WIND_REVERSED" for f in flags)
+    r = mavframes("replay", log, "--rrd", tmp_path / "r.rrd")
+    assert r.returncode == 0, r.stderr
+    assert "WIND_REVERSED" in r.stdout  # the summary lists it
+    rec = Recording(tmp_path / "r.rrd")
+    markers = rec.column("/plots/wind_from/sys1_comp1/flags/WIND_REVERSED", "Scalars:scalars")
+    assert len(markers) == 2 * n_rev  # start and end of each span
+    texts = rec.column("/events/sys1_comp1", "TextLog:text").cells
+    levels = rec.column("/events/sys1_comp1", "TextLog:level").cells
+    warned = [t[0] for t, lv in zip(texts, levels, strict=True) if lv[0] == "WARN"]
+    assert sum("WIND_REVERSED" in t for t in warned) == n_rev
+    info = mavframes("info", log, env={"COLUMNS": "200"})
+    assert info.stdout.count("WIND_REVERSED") == n_rev

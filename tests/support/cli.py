@@ -1,0 +1,56 @@
+"""Running the command line through its real entry point (``python -m mavframes``)."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+from mavframes.sim import SimConfig
+
+#: The simulated flight the CLI tests read: 2 minutes of the tour (straight, then the first
+#: 360 deg turn), wind 8 m/s from 300 deg.
+SIM = SimConfig(duration_s=120.0, wind_speed_mps=8.0, wind_from_deg=300.0)
+
+
+def _env(changes: dict[str, str | None] | None) -> dict[str, str]:
+    """The environment with ``changes`` applied (None removes a variable)."""
+    env = dict(os.environ)
+    for k, v in (changes or {}).items():
+        if v is None:
+            env.pop(k, None)
+        else:
+            env[k] = v
+    return env
+
+
+def mavframes(*args: str, cwd: Path | None = None, timeout: float = 120.0, env=None):
+    """Run ``python -m mavframes ARGS``; the completed process (stdout and stderr as text)."""
+    return subprocess.run(
+        [sys.executable, "-m", "mavframes", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=_env(env),
+    )
+
+
+def spawn(*args: str, cwd: Path | None = None, env=None) -> subprocess.Popen:
+    """Start ``python -m mavframes ARGS`` in the background (stdout/stderr piped, text)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "mavframes", *map(str, args)],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(env),
+    )
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -71,4 +71,5 @@ def main(n: int = 1_000_000, repeats: int = 5) -> float:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1_000_000)
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 1_000_000
+    sys.exit(0 if main(n) * 1e6 / n < 0.5 else 1)

@@ -7,6 +7,7 @@ monitor's CPU (user + system, all threads, from /proc) is measured over the stea
 run, after its start-up. Goal: under 10 % of one core.
 
 Usage: python bench/bench_live_cpu.py [seconds]   (default 30)
+Extra settings for the monitor (TOML, e.g. "[align]\nlive_batch_s = 0.1"): MAVFRAMES_BENCH_CONFIG.
 """
 
 from __future__ import annotations
@@ -71,4 +72,4 @@ def main(seconds: float = 30.0) -> float:
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 30.0)
+    sys.exit(0 if main(float(sys.argv[1]) if len(sys.argv) > 1 else 30.0) < 0.10 else 1)

@@ -112,6 +112,7 @@ def main() -> None:
     print(f"ratio: {slow_s / fast_s:.0f}x (goal >= 50x); wall goal <= 2 s:"
           f" {'met' if fast_s <= 2.0 else 'NOT met'}; memory goal <= 400 MB:"
           f" {'met' if peak_mb <= 400 else 'NOT met'}")
+    sys.exit(0 if slow_s / fast_s >= 50 and fast_s <= 2.0 and peak_mb <= 400 else 1)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _flights():
+    sys.path.insert(0, str(ROOT / "tests"))  # its helpers (support.*)
     spec = importlib.util.spec_from_file_location(
         "sinks_conftest", ROOT / "tests" / "sinks" / "conftest.py"
     )

@@ -145,6 +145,21 @@ def open_sinks(rrd: Path | None, spawn: bool, serve: bool, bind: str, connect: s
     return opened
 
 
+def rerun_command() -> str:
+    """How to start the viewer from here: ``rerun`` if on PATH, else the one beside Python."""
+    import shutil
+
+    beside = Path(sys.executable).parent / "rerun"
+    found = shutil.which("rerun")
+    if found and Path(found).resolve() == beside.resolve():
+        return "rerun"
+    return str(beside) if beside.exists() else "rerun"
+
+
+def print_written(rrd: Path) -> None:
+    out.print(f"wrote {rrd}\nopen it with:  {rerun_command()} {rrd}")
+
+
 def check_tlog(path: Path) -> None:
     if not path.exists():
         raise BadInput(f"no such file: {path}")
@@ -247,7 +262,7 @@ def replay(
             out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
             _serve_until_interrupted(guard, serve)
         if opened.rrd_path:
-            out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
+            print_written(opened.rrd_path)
 
 
 def _checks(vehicles, cfg: Config):
@@ -301,7 +316,7 @@ def _replay_paced(tlog, cfg, speed, rrd, spawn, serve, bind, connect) -> None:
         _serve_until_interrupted(guard, serve)
     summarise(session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
     if opened.rrd_path:
-        out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
+        print_written(opened.rrd_path)
 
 
 # -- live ------------------------------------------------------------------------------------
@@ -423,7 +438,7 @@ def live(
         if export is not None:
             _write_export(session.tables(), export)
         if opened.rrd_path:
-            out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
+            print_written(opened.rrd_path)
 
 
 def _link_config(cfg: Config, connection: str, passive: bool, baud: int | None) -> dict:
@@ -646,7 +661,7 @@ def _demo_recorded(sim_cfg, cfg: Config, rrd: Path) -> None:
         f"demo: {sim_cfg.duration_s:g} s tour, wind {sim_cfg.wind_speed_mps:g} m/s from"
         f" {sim_cfg.wind_from_deg:g} deg",
     )
-    out.print(f"wrote {rrd}\nopen it with:  rerun {rrd}")
+    print_written(rrd)
 
 
 def _demo_live(sim_cfg, cfg, rrd, spawn, serve, bind, connect, speedup) -> None:
@@ -685,7 +700,7 @@ def _demo_live(sim_cfg, cfg, rrd, spawn, serve, bind, connect, speedup) -> None:
         pilot.join(timeout=5.0)
     summarise(session.tables(), session.flags(), "live demo")
     if opened.rrd_path:
-        out.print(f"wrote {opened.rrd_path}  (open it with: rerun {opened.rrd_path})")
+        print_written(opened.rrd_path)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -125,7 +125,7 @@ class SceneRows:
     trail_ok: BOOL  # (N,)
     tri_origin: F64  # (N, 3, 3) per row and arrow (ARROWS order) [m], vehicle frame (NED)
     tri_vector: F64  # (N, 3, 3) [m]
-    tri_label_at: F64  # (N, 3, 3) [m]: V_a and V_g at their tips, V_w at its middle
+    tri_label_at: F64  # (N, 3, 3) [m]: V_a at its tip, V_w and V_g at their middles
     tri_speed: F64  # (N, 3) [m/s] the labelled magnitudes
     tri_ok: BOOL  # (N, 3)
     scalars: dict[str, F64]  # PlotSpec.key -> (N, len(series)), plots not by source
@@ -186,7 +186,7 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     zeros = np.zeros_like(v_air)
     tri_origin = np.stack([zeros, s * v_air, zeros], axis=1)
     tri_vector = s * np.stack([v_air, wind, v_ground], axis=1)
-    tri_label_at = np.stack([s * v_air, s * (v_air + 0.5 * wind), s * v_ground], axis=1)
+    tri_label_at = np.stack([s * v_air, s * (v_air + 0.5 * wind), 0.5 * s * v_ground], axis=1)
     tri_speed = np.stack([d.airspeed, frames.speed(wind), d.groundspeed], axis=1)
     tri_ok = np.stack(
         [ok_air, ok_air & np.isfinite(wind).all(axis=1), np.isfinite(v_ground).all(axis=1)],

@@ -12,17 +12,7 @@ from pathlib import Path
 
 import pytest
 
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
-SHARED_TLOGS = Path(
-    os.environ.get("MAVFRAMES_SHARED_TLOGS", PROJECT_ROOT.parent / "shared" / "data" / "tlogs")
-)
-
-
-def shared_tlog_names() -> list[str]:
-    """Names of the shared logs (empty when the folder is missing)."""
-    if not SHARED_TLOGS.is_dir():
-        return []
-    return sorted(p.name for p in SHARED_TLOGS.glob("*.tlog"))
+from support.shared import SHARED_TLOGS
 
 
 @pytest.fixture(scope="session")

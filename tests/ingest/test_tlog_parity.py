@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from conftest import shared_tlog_names
 from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import WANTED, layouts, load_dialect
 from mavframes.ingest.tlog import decode_tlog
 
+from support.shared import shared_tlog_names
 from test_tlog_support import (
     TlogBuilder,
     attitude,

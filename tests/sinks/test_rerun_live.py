@@ -110,3 +110,22 @@ def test_negative_delay_is_refused():
 
     with pytest.raises(ValueError, match="max_delay_s"):
         LiveLogger(rr.RecordingStream("mavframes-test"), max_delay_s=-1.0)
+
+
+def test_paced_rows_are_logged_when_due_and_all_on_flush(flight1):
+    import rerun as rr
+
+    d = flight1[0]
+    logger = LiveLogger(rr.RecordingStream("mavframes-test"), pace_s=0.35)
+    with pytest.raises(ValueError, match="pace_s"):
+        LiveLogger(rr.RecordingStream("mavframes-test"), pace_s=-0.1)
+    batch = take_rows(d, slice(100, 105))
+    t = batch.aligned.t_unix_s
+    logger.log(batch)
+    assert logger.rows_logged == 0  # queued, none due yet
+    logger.pump(t[0] + 0.35 - 1e-6)
+    assert logger.rows_logged == 0
+    logger.pump(t[2] + 0.35)
+    assert logger.rows_logged == 3  # each row at its own arrival + pace_s, in order
+    logger.flush()
+    assert logger.rows_logged == 5

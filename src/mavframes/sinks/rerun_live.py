@@ -145,8 +145,9 @@ class LiveLogger:
         max_delay_s: float = 0.0,
         pace_s: float = 0.0,
     ) -> None:
-        if max_delay_s < 0 or pace_s < 0:
-            raise ValueError(f"delays must be >= 0, got {max_delay_s}, {pace_s}")
+        for name, value in (("max_delay_s", max_delay_s), ("pace_s", pace_s)):
+            if value < 0:
+                raise ValueError(f"{name} must be >= 0, got {value}")
         self.pace_s = float(pace_s)
         self._due: deque[tuple[float, _Vehicle, SceneRows, _RowArrays, int]] = deque()
         self.rec = rec

@@ -283,34 +283,14 @@ def _serve_until_interrupted(guard, serve: bool) -> None:
             pass
 
 
-def _tlog_messages(tlog: Path, dialect: str, speed: float, stop: threading.Event):
-    """(t_unix_s, message) of a tlog read by pymavlink, paced at ``speed`` times real time."""
-    from pymavlink import mavutil
-
-    conn = mavutil.mavlink_connection(str(tlog), dialect=dialect, robust_parsing=True)
-    t_first = wall_first = None
-    while not stop.is_set():
-        msg = conn.recv_match()
-        if msg is None:
-            return
-        if msg.get_type() == "BAD_DATA":
-            continue
-        t = msg._timestamp
-        if t_first is None:
-            t_first, wall_first = t, time.monotonic()
-        delay = (t - t_first) / speed - (time.monotonic() - wall_first)
-        if delay > 0:
-            stop.wait(delay)
-        yield t, msg
-
-
 def _replay_paced(tlog, cfg, speed, rrd, spawn, serve, bind, connect) -> None:
+    from mavframes.ingest.playback import paced_messages
     from mavframes.sinks.rerun_open import StopOnSignals
 
     opened = open_sinks(rrd, spawn, serve, bind, connect)
     session = LiveSession(opened, cfg)
     with StopOnSignals(opened, before_close=session.finish) as guard:
-        for t, msg in _tlog_messages(tlog, cfg.link.dialect, speed, guard.stop):
+        for t, msg in paced_messages(tlog, cfg.link.dialect, speed, guard.stop):
             session.feed(t, msg)
         session.finish()
         _serve_until_interrupted(guard, serve)

@@ -22,19 +22,18 @@ F64 = NDArray[np.float64]
 class Undefined(enum.IntFlag):
     """Why a derived value of a row is NaN. Several may hold at once."""
 
-    NO_ATTITUDE = 1 << 0  # no attitude (row exists for another reason)
-    GIMBAL_LOCK = 1 << 1  # |pitch| = 90 deg: roll and yaw Euler angles undefined
-    NO_VELOCITY = 1 << 2  # no ground velocity message at all
-    STALE_VELOCITY = 1 << 3  # ground velocity older than the staleness limit
-    LOW_GROUNDSPEED = 1 << 4  # course and crab (horizontal), gamma (3D) undefined
-    NO_WIND = 1 << 5  # no wind source: wind, air velocity, V_a, alpha, beta undefined
-    STALE_WIND = 1 << 6  # wind older than the staleness limit
-    LOW_AIRSPEED = 1 << 7  # V_a below the threshold: alpha, beta, gamma_a undefined
-    NO_AIRSPEED_REPORT = 1 << 8  # the autopilot reported no airspeed (or it is stale)
-    NOT_AIRCRAFT = 1 << 9  # the vehicle does not fly (rover, boat, submarine): no air data
-    NO_POSITION = 1 << 10  # no position message (or stale)
-    NO_AOA_SSA = 1 << 11  # the autopilot sent no AOA_SSA (or it is stale)
-    WIND_APPROXIMATE = 1 << 12  # wind from the heading approximation (not NaN: a caveat)
+    GIMBAL_LOCK = 1 << 0  # |pitch| = 90 deg: roll and yaw Euler angles undefined
+    NO_VELOCITY = 1 << 1  # no ground velocity message at all
+    STALE_VELOCITY = 1 << 2  # ground velocity older than the staleness limit
+    LOW_GROUNDSPEED = 1 << 3  # course and crab (horizontal), gamma (3D) undefined
+    NO_WIND = 1 << 4  # no wind source: wind, air velocity, V_a, alpha, beta undefined
+    STALE_WIND = 1 << 5  # wind older than the staleness limit
+    LOW_AIRSPEED = 1 << 6  # V_a below the threshold: alpha, beta, gamma_a undefined
+    NO_AIRSPEED_REPORT = 1 << 7  # the autopilot reported no airspeed (or it is stale)
+    NOT_AIRCRAFT = 1 << 8  # the vehicle does not fly (rover, boat, submarine): no air data
+    NO_POSITION = 1 << 9  # no position message (or stale)
+    NO_AOA_SSA = 1 << 10  # the autopilot sent no AOA_SSA (or it is stale)
+    WIND_APPROXIMATE = 1 << 11  # wind from the heading approximation (not NaN: a caveat)
 
     @classmethod
     def describe(cls, mask: int) -> str:

@@ -102,16 +102,22 @@ def main() -> None:
         fast_s = min(_run(cmd)[0] for _ in range(3))
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         fast_rows = _attitude_rows(fast_rrd)
-        print(f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process),"
-              f" peak RSS {peak_mb:.0f} MB, {fast_rows} attitude samples")
+        print(
+            f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process),"
+            f" peak RSS {peak_mb:.0f} MB, {fast_rows} attitude samples"
+        )
         slow_s, out = _run([sys.executable, "-c", STRAIGHTFORWARD, str(log), str(slow_rrd)])
         slow_rows = _attitude_rows(slow_rrd)
-        print(f"straightforward (recv_match + rr.log per sample): {slow_s:.1f} s,"
-              f" {slow_rows} attitude samples")
+        print(
+            f"straightforward (recv_match + rr.log per sample): {slow_s:.1f} s,"
+            f" {slow_rows} attitude samples"
+        )
     assert fast_rows == slow_rows == int(out.strip()), (fast_rows, slow_rows, out)
-    print(f"ratio: {slow_s / fast_s:.0f}x (goal >= 50x); wall goal <= 2 s:"
-          f" {'met' if fast_s <= 2.0 else 'NOT met'}; memory goal <= 400 MB:"
-          f" {'met' if peak_mb <= 400 else 'NOT met'}")
+    print(
+        f"ratio: {slow_s / fast_s:.0f}x (goal >= 50x); wall goal <= 2 s:"
+        f" {'met' if fast_s <= 2.0 else 'NOT met'}; memory goal <= 400 MB:"
+        f" {'met' if peak_mb <= 400 else 'NOT met'}"
+    )
     sys.exit(0 if slow_s / fast_s >= 50 and fast_s <= 2.0 and peak_mb <= 400 else 1)
 
 

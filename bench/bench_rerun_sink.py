@@ -77,23 +77,28 @@ def bench_transforms(n: int, tmp: Path) -> None:
     def arrow():
         return [quaternion_column(q)]
 
-    for name, build in (("3x3 matrices (rerun-sdk conversion)", matrix),
-                        ("quaternions (rerun-sdk conversion)", quaternion),
-                        ("quaternions, prebuilt Arrow column", arrow)):
+    for name, build in (
+        ("3x3 matrices (rerun-sdk conversion)", matrix),
+        ("quaternions (rerun-sdk conversion)", quaternion),
+        ("quaternions, prebuilt Arrow column", arrow),
+    ):
         best_build = best_send = np.inf
         for k in range(3):
             rec = _file_recording(tmp / f"tf-{k}.rrd")
             t0 = time.perf_counter()
             cols = build()
             t1 = time.perf_counter()
-            rec.send_columns("/body", indexes=[rr.TimeColumn("boot_time", duration=t)],
-                             columns=cols)
+            rec.send_columns(
+                "/body", indexes=[rr.TimeColumn("boot_time", duration=t)], columns=cols
+            )
             rec.flush()
             t2 = time.perf_counter()
             rec.disconnect()
             best_build, best_send = min(best_build, t1 - t0), min(best_send, t2 - t1)
-        print(f"   {name:44s} {best_build * 1e3:8.1f} ms / {best_send * 1e3:7.1f} ms"
-              f"   ({n / (best_build + best_send) / 1e3:7.0f} k rows/s)")
+        print(
+            f"   {name:44s} {best_build * 1e3:8.1f} ms / {best_send * 1e3:7.1f} ms"
+            f"   ({n / (best_build + best_send) / 1e3:7.0f} k rows/s)"
+        )
 
 
 def bench_replay(n: int, tmp: Path) -> None:
@@ -111,20 +116,26 @@ def bench_replay(n: int, tmp: Path) -> None:
     rec.flush()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rec.disconnect()
-    print(f"2. replay: log_columns of a 1-hour flight, {rows} rows ({1 / dt:.0f} Hz): "
-          f"{wall:.2f} s wall (of which the row values {t_rows:.2f} s), {cpu:.2f} s CPU, "
-          f"{rows / wall / 1e3:.0f} k rows/s, {path.stat().st_size / 1e6:.1f} MB")
+    print(
+        f"2. replay: log_columns of a 1-hour flight, {rows} rows ({1 / dt:.0f} Hz): "
+        f"{wall:.2f} s wall (of which the row values {t_rows:.2f} s), {cpu:.2f} s CPU, "
+        f"{rows / wall / 1e3:.0f} k rows/s, {path.stat().st_size / 1e6:.1f} MB"
+    )
 
 
 def bench_live(n: int, tmp: Path) -> None:
     conftest = _flights()
     derived, _ = conftest.synthetic_flight(1, n, dt=0.025)
     singles = [take_rows(derived, slice(i, i + 1)) for i in range(n)]
-    print(f"3. live: LiveLogger.log of {n - 1} single rows (CPU of the whole process per row; "
-          f"share of one core at 50 rows/s):")
-    for label, batch in (("rr.log per row (max_delay_s=0)", 0),
-                         ("buffered, sent every 5 rows (0.1 s at 50 Hz)", 5),
-                         ("buffered, sent every 10 rows (0.2 s at 50 Hz)", 10)):
+    print(
+        f"3. live: LiveLogger.log of {n - 1} single rows (CPU of the whole process per row; "
+        f"share of one core at 50 rows/s):"
+    )
+    for label, batch in (
+        ("rr.log per row (max_delay_s=0)", 0),
+        ("buffered, sent every 5 rows (0.1 s at 50 Hz)", 5),
+        ("buffered, sent every 10 rows (0.2 s at 50 Hz)", 10),
+    ):
         rec = _file_recording(tmp / f"live-{batch}.rrd")
         logger = LiveLogger(rec, max_delay_s=0.0 if batch == 0 else 3600.0)
         logger.log(singles[0])  # first sight: static styling and blueprint, not per-row cost
@@ -139,14 +150,18 @@ def bench_live(n: int, tmp: Path) -> None:
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
         rec.disconnect()
         per_row = cpu / (n - 1)
-        print(f"   {label:46s} {per_row * 1e6:6.0f} us CPU/row ({wall / (n - 1) * 1e6:5.0f} us "
-              f"wall): {per_row * 50 * 100:4.1f} % of a core")
+        print(
+            f"   {label:46s} {per_row * 1e6:6.0f} us CPU/row ({wall / (n - 1) * 1e6:5.0f} us "
+            f"wall): {per_row * 50 * 100:4.1f} % of a core"
+        )
 
     c0 = time.process_time()
     for i in range(n):
         take_rows(derived, slice(i, i + 1))
-    print(f"   (for scale: slicing one row out of a table with take_rows: "
-          f"{(time.process_time() - c0) / n * 1e6:.0f} us)")
+    print(
+        f"   (for scale: slicing one row out of a table with take_rows: "
+        f"{(time.process_time() - c0) / n * 1e6:.0f} us)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

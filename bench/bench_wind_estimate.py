@@ -55,8 +55,10 @@ def main(n: int = 1_000_000, repeats: int = 3, n_online: int = 20_000) -> int:
     for centred in (False, True):
         best, peak_mib = _batch(args, centred, repeats)
         name = "centred" if centred else "causal"
-        print(f"batch {name}: {n:,} samples in {best:.3f} s (best of {repeats}) = "
-              f"{n / best:,.0f} samples/s; peak NumPy memory {peak_mib:,.0f} MiB")
+        print(
+            f"batch {name}: {n:,} samples in {best:.3f} s (best of {repeats}) = "
+            f"{n / best:,.0f} samples/s; peak NumPy memory {peak_mib:,.0f} MiB"
+        )
         met = best * 1e6 / n < 3.0 and peak_mib * 1e6 / n < 1536
         ok &= met
         print(f"  goal: < 3 s and < 1.5 GB per 1,000,000 samples: {'met' if met else 'NOT met'}")

@@ -83,7 +83,11 @@ def _flags(kind: str, d: Derived, cond: np.ndarray, hold_s: float, detail) -> li
 
 
 def residuals(d: Derived) -> dict[str, np.ndarray]:
-    """Per-row residuals: derived minus the autopilot's own (radians, m/s)."""
+    """Per-row residuals, derived minus the autopilot's own (rad, m/s); derive adds them to extra.
+
+    ``alpha_minus_aoa``, ``beta_minus_ssa``; ``airspeed_residual`` = |V_g - V_w| - TAS; and
+    ``wind_estimate_minus_autopilot`` = |V_w estimate - V_w autopilot| (horizontal).
+    """
     a = d.aligned
     out = {
         "alpha_minus_aoa": frames.wrap_pi(d.alpha - a.aoa_autopilot),
@@ -91,6 +95,9 @@ def residuals(d: Derived) -> dict[str, np.ndarray]:
     }
     if "airspeed_tas" in d.extra:
         out["airspeed_residual"] = d.airspeed - d.extra["airspeed_tas"]
+    est, ap = d.extra.get("wind_estimate_ned"), a.extra.get("wind_autopilot_ned")
+    if est is not None and ap is not None:
+        out["wind_estimate_minus_autopilot"] = np.linalg.norm(est[:, :2] - ap[:, :2], axis=1)
     return out
 
 
@@ -114,8 +121,8 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                     f"while ground speed is {np.nanmedian(d.groundspeed[s]):.1f} m/s"
                 ),
             )
-            if "airspeed_tas" in d.extra:
-                res = d.airspeed - d.extra["airspeed_tas"]
+            if "airspeed_residual" in d.extra:
+                res = d.extra["airspeed_residual"]
                 open_ = np.abs(res) > cfg.triangle_residual_mps
                 flags += _flags(
                     "TRIANGLE_OPEN",

@@ -266,13 +266,9 @@ def replay(
 
 
 def _checks(vehicles, cfg: Config):
-    from mavframes.checks import check, residuals
+    from mavframes.checks import check
 
-    flags = {}
-    for d in vehicles:
-        d.extra.update(residuals(d))
-        flags[d.vehicle.key] = check(d, cfg.checks)
-    return flags
+    return {d.vehicle.key: check(d, cfg.checks) for d in vehicles}
 
 
 def _serve_until_interrupted(guard, serve: bool) -> None:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
+from mavframes.checks import residuals
 from mavframes.frames import wind_estimate as we
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined
 
@@ -256,4 +257,6 @@ def derive(
     if not aligned.vehicle.flies:
         for k in AIR_COLUMNS:
             cols[k][:] = np.nan
-    return Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)
+    derived = Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)
+    derived.extra.update(residuals(derived))
+    return derived

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mavframes.checks import CheckConfig, check, residuals, spans
+from mavframes.checks import CheckConfig, check, spans
 from mavframes.pipeline import read_tlog
 from mavframes.sim import SimConfig, write_tlog
 
@@ -17,7 +17,6 @@ T0 = SIM.start_unix_s + SIM.boot_offset_s  # the tlog clock at flight time 0
 
 def _flags(path, **cfg):
     (d,) = read_tlog(path).vehicles
-    d.extra.update(residuals(d))
     return d, check(d, CheckConfig(**cfg))
 
 

@@ -120,6 +120,17 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     assert -180.0 < np.min(t["crab_deg"]) and np.max(t["crab_deg"]) <= 180.0
     assert np.all(np.asarray(t["wind_e_mps"]) > 0) and np.all(np.asarray(t["wind_n_mps"]) < 0)
     assert set(t["wind_source"]) == {"WIND"}
+    # The cross-checks: the simulator's AOA_SSA is its truth, and the triangle closes.
+    assert np.nanmax(np.abs(t["alpha_minus_aoa_deg"])) < 0.01
+    assert np.nanmax(np.abs(t["beta_minus_ssa_deg"])) < 0.01
+    assert np.nanmax(np.abs(t["airspeed_residual_mps"])) < 0.02
+    # The independent wind estimate, where it has fitted (after the turn), and its quality.
+    fitted = np.isin(t["wind_estimate_mode"], ["fit", "held_scale"])
+    assert fitted.mean() > 0.3
+    est = np.stack([t["wind_estimate_n_mps"], t["wind_estimate_e_mps"]], axis=1)[fitted]
+    assert np.median(np.linalg.norm(est - truth.wind_ned[fitted, :2], axis=1)) < 0.5
+    spread = np.asarray(t["wind_estimate_heading_spread_deg"])
+    assert np.all(spread[np.asarray(t["wind_estimate_mode"]) == "fit"] >= 180.0)
     # The same table as CSV.
     csv = tmp_path / "flight.csv"
     assert mavframes("export", path, "--out", csv).returncode == 0

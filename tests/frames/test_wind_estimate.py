@@ -70,9 +70,19 @@ def kinematic_flight(
         rng = np.random.default_rng(seed)
         v_ground = v_ground + rng.normal(0.0, noise_mps, v_ground.shape)
         airspeed = airspeed + rng.normal(0.0, noise_mps, airspeed.shape)
-    return dict(t=t, R=R, v_ground=v_ground, airspeed=airspeed, wind=wind, alpha=alpha,
-                beta=beta, k=k_true, v_air_ned=v_air_ned, turn_s=2 * np.pi * airspeed_mps
-                / (G * np.tan(np.deg2rad(bank_deg))), straight_s=straight_s)
+    return dict(
+        t=t,
+        R=R,
+        v_ground=v_ground,
+        airspeed=airspeed,
+        wind=wind,
+        alpha=alpha,
+        beta=beta,
+        k=k_true,
+        v_air_ned=v_air_ned,
+        turn_s=2 * np.pi * airspeed_mps / (G * np.tan(np.deg2rad(bank_deg))),
+        straight_s=straight_s,
+    )
 
 
 def horizontal_errors(est_wind: np.ndarray, true_wind: np.ndarray) -> tuple[float, float]:
@@ -103,8 +113,9 @@ def jsbsim_veering():
 
 def test_exact_with_the_true_air_direction():
     f = kinematic_flight()
-    est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"],
-                        beta=f["beta"])
+    est = estimate_wind(
+        f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"], beta=f["beta"]
+    )
     fit = est.mode == MODE_FIT
     assert fit.sum() > 0.7 * len(est)
     np.testing.assert_allclose(est.wind_ned[fit], f["wind"][fit], atol=1e-9)
@@ -128,14 +139,16 @@ def test_sideslip_passed_in_is_used():
     assert np.all(without.mode[whole] == MODE_FIT)
     expected = 20 * np.sin(np.deg2rad(3)) * np.cos(np.deg2rad(30))
     np.testing.assert_allclose(without.residual_mps[whole], expected, rtol=0.01)
-    np.testing.assert_allclose(without.airspeed_scale[whole], f["k"] * np.cos(np.deg2rad(3)),
-                               rtol=1e-3)
+    np.testing.assert_allclose(
+        without.airspeed_scale[whole], f["k"] * np.cos(np.deg2rad(3)), rtol=1e-3
+    )
 
 
 def test_vertical_wind_fitted_in_a_climb_with_measured_alpha():
     f = kinematic_flight(wind_down_mps=-1.5, climb_deg=5.0)
-    est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"],
-                        fit_vertical=True)
+    est = estimate_wind(
+        f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"], fit_vertical=True
+    )
     fit = est.mode == MODE_FIT
     np.testing.assert_allclose(est.wind_ned[fit], f["wind"][fit], atol=1e-9)
     flat = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"])
@@ -157,8 +170,9 @@ def test_attitude_as_euler_angles_gives_the_same_numbers():
 def _lstsq_window(t, v, va, R, alpha, lo_t, hi_t, closed_hi):
     """Wind and k of one window by an explicit design matrix and numpy's lstsq."""
     sel = (t > lo_t) & ((t <= hi_t) if closed_hi else (t < hi_t))
-    d = frames.body_to_ned(R[sel], np.broadcast_to(
-        [np.cos(alpha), 0.0, np.sin(alpha)], (sel.sum(), 3)))
+    d = frames.body_to_ned(
+        R[sel], np.broadcast_to([np.cos(alpha), 0.0, np.sin(alpha)], (sel.sum(), 3))
+    )
     a = va[sel, None] * d
     rows = []
     for i in range(2):  # north, east rows: v_i = w_i + k a_i
@@ -236,12 +250,17 @@ def _best_lag_s(t, est_wind, true_wind, sel):
 
 def test_kinematic_veering_wind_lags_half_the_window():
     # 10 min of circling at 20 deg bank while the wind veers 10 deg/min.
-    f = kinematic_flight(duration_s=600.0, straight_s=10.0, bank_deg=20.0,
-                         veer_deg_per_min=10.0, noise_mps=0.2, seed=2)
+    f = kinematic_flight(
+        duration_s=600.0,
+        straight_s=10.0,
+        bank_deg=20.0,
+        veer_deg_per_min=10.0,
+        noise_mps=0.2,
+        seed=2,
+    )
     T = 60.0
     causal = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=T)
-    centred = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=T,
-                            centred=True)
+    centred = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=T, centred=True)
     sel = (f["t"] > 90.0) & (f["t"] < 570.0)
     assert np.all(causal.mode[sel] == MODE_FIT) and np.all(centred.mode[sel] == MODE_FIT)
     lag, rms = _best_lag_s(f["t"], causal.wind_ned, f["wind"], sel)
@@ -257,8 +276,9 @@ def test_jsbsim_veering_wind_lags_half_the_window(jsbsim_veering):
     J = jsbsim_veering
     T = 60.0
     causal = estimate_wind(J.t_s, J.v_ground_ned, J.eas_mps, J.R_body_from_ned, window_s=T)
-    centred = estimate_wind(J.t_s, J.v_ground_ned, J.eas_mps, J.R_body_from_ned, window_s=T,
-                            centred=True)
+    centred = estimate_wind(
+        J.t_s, J.v_ground_ned, J.eas_mps, J.R_body_from_ned, window_s=T, centred=True
+    )
     sel = causal.heading_spread_deg > 270.0
     assert sel.sum() > 30 * 25
     lag, rms = _best_lag_s(J.t_s, causal.wind_ned, J.wind_ned, sel)
@@ -273,8 +293,7 @@ def test_jsbsim_veering_wind_lags_half_the_window(jsbsim_veering):
 
 def test_straight_flight_falls_back_to_the_heading_approximation():
     f = kinematic_flight(k_true=1.0, alpha0_deg=0.0)
-    est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=20.0,
-                        min_samples=5)
+    est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=20.0, min_samples=5)
     straight = (f["t"] < f["straight_s"]) & (est.n_samples >= 5)
     assert np.all(est.mode[straight] == MODE_HEADING_APPROX)
     assert np.all(est.heading_spread_deg[straight] < 1e-3)
@@ -292,8 +311,9 @@ def test_straight_flight_falls_back_to_the_heading_approximation():
 def test_the_heading_approximation_uses_the_prior_scale():
     f = kinematic_flight(k_true=1.1, alpha0_deg=0.0)
     straight = f["t"] < f["straight_s"]
-    est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=20.0,
-                        airspeed_scale_prior=1.1)
+    est = estimate_wind(
+        f["t"], f["v_ground"], f["airspeed"], f["R"], window_s=20.0, airspeed_scale_prior=1.1
+    )
     ok = straight & (est.mode == MODE_HEADING_APPROX)
     assert ok.sum() > 100
     np.testing.assert_allclose(est.wind_ned[ok], f["wind"][ok], atol=1e-9)
@@ -359,8 +379,9 @@ def test_invalid_samples_are_left_out_exactly():
     ref = estimate_wind(t[~bad], v[~bad], va[~bad], R[~bad], window_s=40.0)
     good = ~bad
     np.testing.assert_allclose(est.wind_ned[good], ref.wind_ned, atol=1e-9, equal_nan=True)
-    np.testing.assert_allclose(est.airspeed_scale[good], ref.airspeed_scale, atol=1e-9,
-                               equal_nan=True)
+    np.testing.assert_allclose(
+        est.airspeed_scale[good], ref.airspeed_scale, atol=1e-9, equal_nan=True
+    )
     np.testing.assert_array_equal(est.n_samples[good], ref.n_samples)
     np.testing.assert_array_equal(est.mode[good], ref.mode)
 
@@ -370,8 +391,14 @@ def test_an_impossible_scale_is_rejected():
     f = kinematic_flight(k_true=3.0)
     est = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"])
     assert np.all(est.mode[est.n_samples >= 10] == MODE_HEADING_APPROX)
-    loose = estimate_wind(f["t"], f["v_ground"], f["airspeed"], f["R"], alpha=f["alpha"],
-                          airspeed_scale_bounds=(0.5, 4.0))
+    loose = estimate_wind(
+        f["t"],
+        f["v_ground"],
+        f["airspeed"],
+        f["R"],
+        alpha=f["alpha"],
+        airspeed_scale_bounds=(0.5, 4.0),
+    )
     fit = loose.mode == MODE_FIT
     assert fit.sum() > 0.7 * len(f["t"])
     np.testing.assert_allclose(loose.airspeed_scale[fit], 3.0, atol=1e-9)
@@ -403,8 +430,14 @@ def _feed(online, t, v, va, R, alpha=0.0):
     rows = [online.update(t[i], v[i], va[i], R[i], alpha=alpha) for i in range(len(t))]
     return {
         name: np.concatenate([getattr(r, name) for r in rows])
-        for name in ("wind_ned", "airspeed_scale", "heading_spread_deg", "residual_mps",
-                     "n_samples", "mode")
+        for name in (
+            "wind_ned",
+            "airspeed_scale",
+            "heading_spread_deg",
+            "residual_mps",
+            "n_samples",
+            "mode",
+        )
     }
 
 
@@ -421,11 +454,13 @@ def test_online_matches_the_batch_causal_estimate(monkeypatch):
     np.testing.assert_array_equal(online["mode"], batch.mode)
     np.testing.assert_array_equal(online["n_samples"], batch.n_samples)
     for name in ("wind_ned", "airspeed_scale", "residual_mps"):
-        np.testing.assert_allclose(online[name], getattr(batch, name), atol=1e-7, rtol=0,
-                                   equal_nan=True, err_msg=name)
+        np.testing.assert_allclose(
+            online[name], getattr(batch, name), atol=1e-7, rtol=0, equal_nan=True, err_msg=name
+        )
     # Near 0 the spread is sqrt-sensitive to rounding of the mean resultant length.
-    np.testing.assert_allclose(online["heading_spread_deg"], batch.heading_spread_deg,
-                               atol=1e-3, rtol=0, equal_nan=True)
+    np.testing.assert_allclose(
+        online["heading_spread_deg"], batch.heading_spread_deg, atol=1e-3, rtol=0, equal_nan=True
+    )
     assert set(np.unique(batch.mode)) == {MODE_NONE, MODE_FIT, MODE_HEADING_APPROX}
 
 
@@ -492,5 +527,6 @@ def test_online_hold_matches_the_batch_causal_hold():
     online = _feed(OnlineWindEstimator(**kw), t, v, va, R, alpha=0.04)
     np.testing.assert_array_equal(online["mode"], batch.mode)
     for name in ("wind_ned", "airspeed_scale", "residual_mps"):
-        np.testing.assert_allclose(online[name], getattr(batch, name), atol=1e-7, rtol=0,
-                                   equal_nan=True, err_msg=name)
+        np.testing.assert_allclose(
+            online[name], getattr(batch, name), atol=1e-7, rtol=0, equal_nan=True, err_msg=name
+        )

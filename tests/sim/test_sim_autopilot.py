@@ -40,14 +40,14 @@ def test_messages_of_a_burst_come_out_in_a_fixed_order():
 
 def test_request_data_stream_sets_a_group_and_all():
     ap = Autopilot(SimConfig(), extra_streams=True)
-    req = mavlink2.MAVLink_request_data_stream_message(
-        1, 1, mavlink2.MAV_DATA_STREAM_EXTRA1, 25, 1)
+    req = mavlink2.MAVLink_request_data_stream_message(1, 1, mavlink2.MAV_DATA_STREAM_EXTRA1, 25, 1)
     assert ap.handle(_decoded(req), 1000) == []
     for name in STREAM_GROUPS[mavlink2.MAV_DATA_STREAM_EXTRA1]:
         assert ap.rates[name] == 25.0
     assert ap.rates["VFR_HUD"] == 10.0
     stop_all = mavlink2.MAVLink_request_data_stream_message(
-        1, 1, mavlink2.MAV_DATA_STREAM_ALL, 0, 0)
+        1, 1, mavlink2.MAV_DATA_STREAM_ALL, 0, 0
+    )
     ap.handle(_decoded(stop_all), 2000)
     streamed = [n for names in STREAM_GROUPS.values() for n in names]
     assert all(ap.rates[n] == 0 for n in streamed)
@@ -64,8 +64,9 @@ def test_set_message_interval_is_acknowledged():
     ap = Autopilot(SimConfig(), extra_streams=False)
 
     def command(msg_id, interval_us, command=mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL):
-        cmd = mavlink2.MAVLink_command_long_message(1, 1, command, 0, msg_id, interval_us,
-                                                    0, 0, 0, 0, 0)
+        cmd = mavlink2.MAVLink_command_long_message(
+            1, 1, command, 0, msg_id, interval_us, 0, 0, 0, 0, 0
+        )
         (ack,) = ap.handle(_decoded(cmd), 5000)
         assert (ack.command, ack.target_system, ack.target_component) == (command, 255, 190)
         return ack.result
@@ -82,7 +83,8 @@ def test_set_message_interval_is_acknowledged():
     assert ap.rates["ATTITUDE_QUATERNION"] == 10.0
     assert command(mavlink2.MAVLINK_MSG_ID_SIMSTATE, 100_000) == mavlink2.MAV_RESULT_FAILED
     assert command(0, 0, command=mavlink2.MAV_CMD_COMPONENT_ARM_DISARM) == (
-        mavlink2.MAV_RESULT_UNSUPPORTED)
+        mavlink2.MAV_RESULT_UNSUPPORTED
+    )
 
 
 def test_gcs_heartbeats_are_noted_and_vehicle_heartbeats_are_not():

@@ -69,8 +69,9 @@ def test_ground_velocity_is_air_velocity_plus_wind(tour_truth):
     np.testing.assert_allclose(np.linalg.norm(tr.v_air_ned, axis=-1), tr.airspeed, atol=1e-9)
     # 7 m/s from 250 deg blows toward 70 deg: north and east components by hand
     w = tr.wind_ned[0]
-    np.testing.assert_allclose(w, [7 * math.cos(math.radians(70)),
-                                   7 * math.sin(math.radians(70)), 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        w, [7 * math.cos(math.radians(70)), 7 * math.sin(math.radians(70)), 0.0], atol=1e-12
+    )
 
 
 def test_position_is_the_integral_of_ground_velocity(tour: Flight):
@@ -183,8 +184,11 @@ def test_zero_wind_gives_the_textbook_identities():
 
 
 def test_wind_veers_at_the_configured_rate():
-    f = Flight(SimConfig(duration_s=600.0, wind_speed_mps=6.0, wind_from_deg=350.0,
-                         wind_veer_deg_per_min=12.0))
+    f = Flight(
+        SimConfig(
+            duration_s=600.0, wind_speed_mps=6.0, wind_from_deg=350.0, wind_veer_deg_per_min=12.0
+        )
+    )
     t = np.linspace(0.0, 600.0, 61)
     tr = f.truth(t)
     speed, from_deg = frames.meteo_from_wind_ned(tr.wind_ned)
@@ -249,8 +253,12 @@ def test_lat_lon_follow_the_ned_offset():
 
 
 def test_profile_integral_matches_numerical_integration():
-    segs = (Segment("a", 5.0), turn(90.0, 30.0, 20.0), Segment("b", 4.0, bank_deg=-10.0),
-            Segment("c", 6.0))
+    segs = (
+        Segment("a", 5.0),
+        turn(90.0, 30.0, 20.0),
+        Segment("b", 4.0, bank_deg=-10.0),
+        Segment("c", 6.0),
+    )
     prof = Profile(segs)
     t = np.linspace(0.0, 3 * prof.period_s, 20001)
     ch = prof(t)

@@ -47,8 +47,14 @@ def test_udp_stream_and_set_message_interval(tmp_path: Path):
     port = free_port()
     gcs = Gcs(f"udpin:127.0.0.1:{port}")
     stop = threading.Event()
-    th, out = _run(connection=f"udpout:127.0.0.1:{port}", config=SimConfig(), speedup=4.0,
-                   duration_s=30.0, tlog=tmp_path / "live.tlog", stop_event=stop)
+    th, out = _run(
+        connection=f"udpout:127.0.0.1:{port}",
+        config=SimConfig(),
+        speedup=4.0,
+        duration_s=30.0,
+        tlog=tmp_path / "live.tlog",
+        stop_event=stop,
+    )
     ack = None
     ack_boot_ms = None
     requested = said_hello = False
@@ -59,24 +65,39 @@ def test_udp_stream_and_set_message_interval(tmp_path: Path):
             if msg is None:
                 continue
             if msg.get_type() == "HEARTBEAT" and not said_hello:
-                assert (msg.type, msg.autopilot) == (mavlink2.MAV_TYPE_FIXED_WING,
-                                                     mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA)
+                assert (msg.type, msg.autopilot) == (
+                    mavlink2.MAV_TYPE_FIXED_WING,
+                    mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                )
                 assert (msg.get_srcSystem(), msg.get_srcComponent()) == (1, 1)
-                gcs.conn.mav.heartbeat_send(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID,
-                                            0, 0, 0)
+                gcs.conn.mav.heartbeat_send(
+                    mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 0
+                )
                 said_hello = True
-            if (msg.get_type() == "ATTITUDE" and not requested
-                    and msg.time_boot_ms >= 90_000 + 2000):
-                gcs.conn.mav.command_long_send(1, 1, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                                               mavlink2.MAVLINK_MSG_ID_ATTITUDE, 40_000,
-                                               0, 0, 0, 0, 0)
+            if msg.get_type() == "ATTITUDE" and not requested and msg.time_boot_ms >= 90_000 + 2000:
+                gcs.conn.mav.command_long_send(
+                    1,
+                    1,
+                    mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    0,
+                    mavlink2.MAVLINK_MSG_ID_ATTITUDE,
+                    40_000,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                )
                 requested = True
             if msg.get_type() == "COMMAND_ACK":
                 ack = msg
             if msg.get_type() == "ATTITUDE" and ack is not None and ack_boot_ms is None:
                 ack_boot_ms = msg.time_boot_ms
-            if ack_boot_ms is not None and msg.get_type() == "ATTITUDE" and (
-                    msg.time_boot_ms > ack_boot_ms + 4000):
+            if (
+                ack_boot_ms is not None
+                and msg.get_type() == "ATTITUDE"
+                and (msg.time_boot_ms > ack_boot_ms + 4000)
+            ):
                 stop.set()
         th.join(5.0)
     finally:
@@ -114,20 +135,25 @@ def test_request_data_stream_changes_a_group_rate():
         while th.is_alive():
             msg = gcs.recv()
             if msg is not None and requested_at is None and msg.get_type() == "ATTITUDE":
-                gcs.conn.mav.request_data_stream_send(1, 1, mavlink2.MAV_DATA_STREAM_POSITION,
-                                                      2, 1)
+                gcs.conn.mav.request_data_stream_send(1, 1, mavlink2.MAV_DATA_STREAM_POSITION, 2, 1)
                 requested_at = msg.time_boot_ms
         th.join(5.0)
     finally:
         gcs.close()
     assert out["result"].stopped_by == "duration"
     assert out["result"].flight_time_s == pytest.approx(8.0)
-    late = [m for m in gcs.received if m.get_type() == "GLOBAL_POSITION_INT"
-            and m.time_boot_ms > requested_at + 500]
+    late = [
+        m
+        for m in gcs.received
+        if m.get_type() == "GLOBAL_POSITION_INT" and m.time_boot_ms > requested_at + 500
+    ]
     span_s = (late[-1].time_boot_ms - late[0].time_boot_ms) / 1000.0
     assert span_s > 4.0 and (len(late) - 1) / span_s == pytest.approx(2.0, abs=0.1)
-    att = [m for m in gcs.received if m.get_type() == "ATTITUDE"
-           and m.time_boot_ms > requested_at + 500]
+    att = [
+        m
+        for m in gcs.received
+        if m.get_type() == "ATTITUDE" and m.time_boot_ms > requested_at + 500
+    ]
     assert len(att) / span_s > 9.0  # another group, untouched
 
 
@@ -159,8 +185,12 @@ def test_udpin_waits_for_the_gcs_to_talk_first():
 def test_tcpin_serves_a_connecting_gcs():
     port = free_port(kind=socket.SOCK_STREAM)
     stop = threading.Event()
-    th, out = _run(connection=f"tcpin:127.0.0.1:{port}", speedup=5.0, stop_event=stop,
-                   config=SimConfig(sysid=7))
+    th, out = _run(
+        connection=f"tcpin:127.0.0.1:{port}",
+        speedup=5.0,
+        stop_event=stop,
+        config=SimConfig(sysid=7),
+    )
     time.sleep(0.3)
     gcs = Gcs(f"tcp:127.0.0.1:{port}")
     try:
@@ -211,4 +241,5 @@ def test_ctrl_c_ends_the_run_cleanly(tmp_path: Path):
     assert result.stopped_by == "interrupt"
     assert 0.5 <= result.flight_time_s <= 2.0
     assert sum(Counter(m.get_type() for m in read_tlog(tmp_path / "i.tlog")).values()) == sum(
-        result.sent.values())
+        result.sent.values()
+    )

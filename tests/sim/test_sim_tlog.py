@@ -125,7 +125,8 @@ def test_vfr_hud_sends_equivalent_airspeed_and_an_integer_heading(full_log):
     assert heading.tolist() == want
     assert len(set(want)) > 30
     np.testing.assert_allclose(
-        [m.groundspeed for m in hud], np.hypot(tr.v_ground_ned[:, 0], tr.v_ground_ned[:, 1]),
+        [m.groundspeed for m in hud],
+        np.hypot(tr.v_ground_ned[:, 0], tr.v_ground_ned[:, 1]),
         atol=1e-5,
     )
     np.testing.assert_allclose([m.climb for m in hud], -tr.v_ground_ned[:, 2], atol=1e-5)
@@ -148,8 +149,9 @@ def test_wind_is_sent_from_direction_in_plus_minus_180(full_log):
     ("from_deg", "sent"), [(45.0, 45.0), (180.0, 180.0), (300.0, -60.0), (90.0, 90.0)]
 )
 def test_wind_direction_by_hand(tmp_path: Path, from_deg: float, sent: float):
-    cfg = SimConfig(wind_speed_mps=4.0, wind_from_deg=from_deg, wind_down_mps=-0.5,
-                    rates_hz={"WIND": 1.0})
+    cfg = SimConfig(
+        wind_speed_mps=4.0, wind_from_deg=from_deg, wind_down_mps=-0.5, rates_hz={"WIND": 1.0}
+    )
     write_tlog(tmp_path / "w.tlog", duration_s=2.0, config=cfg, extra_streams=False)
     wind = read_tlog(tmp_path / "w.tlog", type="WIND")
     assert len(wind) == 2
@@ -173,8 +175,10 @@ def test_aoa_ssa_and_pressure_match_the_truth(full_log):
     assert {round(m.press_abs, 1) for m in sp} == {933.7}
     assert {m.temperature for m in sp} == {1055}
     tr = flight.truth((np.array([m.time_boot_ms for m in sp]) - 90_000) / 1000.0)
-    rho = frames.density(np.array([m.press_abs for m in sp]) * 100.0,
-                         np.array([m.temperature for m in sp]) / 100.0 + 273.15)
+    rho = frames.density(
+        np.array([m.press_abs for m in sp]) * 100.0,
+        np.array([m.temperature for m in sp]) / 100.0 + 273.15,
+    )
     # EAS -> TAS with the density of the pressure and temperature sent gives back V_a
     eas = np.sqrt(2 * np.array([m.press_diff for m in sp]) * 100.0 / 1.225)
     np.testing.assert_allclose(frames.tas_from_eas(eas, rho), 22.0, rtol=2e-4)
@@ -186,8 +190,11 @@ def test_gps_raw_int(full_log):
     cfg = result.flights[1].config
     t = (np.array([m.time_usec for m in gps]) - cfg.start_unix_us) / 1e6 - 90.0
     tr = result.flights[1].truth(t)
-    np.testing.assert_allclose([m.vel / 100 for m in gps],
-                               np.hypot(tr.v_ground_ned[:, 0], tr.v_ground_ned[:, 1]), atol=0.006)
+    np.testing.assert_allclose(
+        [m.vel / 100 for m in gps],
+        np.hypot(tr.v_ground_ned[:, 0], tr.v_ground_ned[:, 1]),
+        atol=0.006,
+    )
     cog = np.array([m.cog for m in gps]) / 100.0
     np.testing.assert_allclose(frames.wrap_180_deg(cog - np.degrees(tr.course)), 0, atol=0.011)
     assert {m.fix_type for m in gps} == {3}
@@ -231,14 +238,20 @@ def test_attitude_quaternion_can_be_switched_on(tmp_path: Path):
 
 def test_unknown_message_rate_is_refused():
     with pytest.raises(ValueError, match="unknown message 'ATTITUDES'"):
-        write_tlog("/nonexistent/never.tlog", duration_s=1.0,
-                   config=SimConfig(rates_hz={"ATTITUDES": 1.0}))
+        write_tlog(
+            "/nonexistent/never.tlog", duration_s=1.0, config=SimConfig(rates_hz={"ATTITUDES": 1.0})
+        )
 
 
 def test_two_vehicles_interleaved_in_time_order(tmp_path: Path):
     a = SimConfig(sysid=1, plan="tour")
-    b = SimConfig(sysid=2, plan="orbits", boot_offset_s=30.0, start_unix_s=a.start_unix_s + 65.5,
-                  wind_speed_mps=3.0)
+    b = SimConfig(
+        sysid=2,
+        plan="orbits",
+        boot_offset_s=30.0,
+        start_unix_s=a.start_unix_s + 65.5,
+        wind_speed_mps=3.0,
+    )
     r = write_tlog(tmp_path / "two.tlog", duration_s=20.0, config=[a, b], extra_streams=False)
     msgs = read_tlog(r.path)
     stamps = np.array([m._timestamp for m in msgs])
@@ -255,8 +268,9 @@ def test_two_vehicles_interleaved_in_time_order(tmp_path: Path):
         assert np.all(np.diff([m.get_seq() for m in mine]) % 256 == 1)
         att = [m for m in mine if m.get_type() == "ATTITUDE"]
         cfg = r.flights[sysid].config
-        tr = r.flights[sysid].truth((np.array([m.time_boot_ms for m in att]) - cfg.boot_offset_ms)
-                                    / 1000.0)
+        tr = r.flights[sysid].truth(
+            (np.array([m.time_boot_ms for m in att]) - cfg.boot_offset_ms) / 1000.0
+        )
         np.testing.assert_allclose([m.yaw for m in att], tr.yaw, atol=1e-6)
     with pytest.raises(ValueError, match="own sysid"):
         write_tlog(tmp_path / "dup.tlog", duration_s=1.0, config=[a, a])
@@ -264,8 +278,11 @@ def test_two_vehicles_interleaved_in_time_order(tmp_path: Path):
 
 def test_same_config_same_bytes_and_progress_reported(tmp_path: Path):
     calls = []
-    r1 = write_tlog(tmp_path / "a.tlog", duration_s=130.0,
-                    progress=lambda done, total: calls.append((done, total)))
+    r1 = write_tlog(
+        tmp_path / "a.tlog",
+        duration_s=130.0,
+        progress=lambda done, total: calls.append((done, total)),
+    )
     r2 = write_tlog(tmp_path / "b.tlog", duration_s=130.0)
     assert r1.path.read_bytes() == r2.path.read_bytes()
     assert calls == [(60.0, 130.0), (120.0, 130.0), (130.0, 130.0)]
@@ -278,8 +295,9 @@ def test_crosswind_replay_log_crabs_by_the_hand_worked_angle(tmp_path: Path):
     assert set(results) == set(REPLAY_LOGS) == {"calm", "crosswind", "turns"}
     sizes = {name: r.path.stat().st_size for name, r in results.items()}
     assert sum(sizes.values()) < 2_000_000
-    assert all(p.suffix == ".tlog" and p.parent == tmp_path for p in (r.path for r in
-                                                                       results.values()))
+    assert all(
+        p.suffix == ".tlog" and p.parent == tmp_path for p in (r.path for r in results.values())
+    )
     # nose north at 22 m/s through air moving east at 8 m/s (wind from the west): the track
     # is atan(8/22) = 19.98 deg right of the nose, so crab = course - heading = +19.98 deg
     gpi = read_tlog(results["crosswind"].path, type="GLOBAL_POSITION_INT")

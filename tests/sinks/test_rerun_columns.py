@@ -42,15 +42,16 @@ def test_every_entity_of_the_scene_exists_for_both_vehicles(replay):
     _, rec = replay
     for key in ("sys1_comp1", "sys2_comp1"):
         p = paths(key)
-        expected = {*p.frames.values(), *p.axes.values(), p.aircraft, p.trail, p.triangle,
-                    p.events}
+        expected = {*p.frames.values(), *p.axes.values(), p.aircraft, p.trail, p.triangle, p.events}
         expected |= {p.plots[s.key] for s in PLOT_SPECS if not s.by_wind_source}
         assert expected <= rec.entities, expected - rec.entities
     assert "/world" in rec.static
     # FRD: x forward = north, y right = east, z down
     assert rec.static["/world"]["ViewCoordinates:xyz"] == [[5, 3, 2]]
     assert {e.split("/")[2] for e in rec.entities if e.startswith("/world/")} == {
-        "sys1_comp1", "sys2_comp1"}
+        "sys1_comp1",
+        "sys2_comp1",
+    }
 
 
 def test_both_timelines(replay, flight1, ns_of):
@@ -85,8 +86,9 @@ def test_a_point_on_the_body_x_axis_lands_where_the_book_says(replay, flight1):
     d, _ = flight1
     p = paths(d.vehicle)
     position = rec.column(p.frames["vehicle"], "Transform3D:translation").values()
-    chain = [matrices(rec.column(p.frames[f], "Transform3D:quaternion"))
-             for f in ("v1", "v2", "body")]
+    chain = [
+        matrices(rec.column(p.frames[f], "Transform3D:quaternion")) for f in ("v1", "v2", "body")
+    ]
     for i in (0, 123, 456, 599):
         world = position[i] + chain[0][i] @ chain[1][i] @ chain[2][i] @ np.array([1.0, 0.0, 0.0])
         expected = d.aligned.position_ned[i] + d.R_body_from_ned[i].T @ np.array([1.0, 0.0, 0.0])
@@ -97,18 +99,18 @@ def test_wind_frame_x_axis_is_the_air_velocity(replay, flight1):
     _, rec = replay
     d, _ = flight1
     p = paths(d.vehicle)
-    chain = [matrices(rec.column(p.frames[f], "Transform3D:quaternion")) for f in
-             ("v1", "v2", "body")]
+    chain = [
+        matrices(rec.column(p.frames[f], "Transform3D:quaternion")) for f in ("v1", "v2", "body")
+    ]
     stab = rec.column(p.frames["stability"], "Transform3D:quaternion")
     wind = rec.column(p.frames["wind"], "Transform3D:quaternion")
     defined = np.isfinite(d.alpha) & np.isfinite(d.beta)
     assert len(stab) == len(wind) == defined.sum()
     rows = np.flatnonzero(defined)
-    R = (chain[0][rows] @ chain[1][rows] @ chain[2][rows] @ matrices(stab) @ matrices(wind))
+    R = chain[0][rows] @ chain[1][rows] @ chain[2][rows] @ matrices(stab) @ matrices(wind)
     i_w = R[:, :, 0]
     v_air = d.v_air_ned[rows]
-    np.testing.assert_allclose(i_w, v_air / np.linalg.norm(v_air, axis=1, keepdims=True),
-                               atol=2e-6)
+    np.testing.assert_allclose(i_w, v_air / np.linalg.norm(v_air, axis=1, keepdims=True), atol=2e-6)
 
 
 def test_air_frame_triads_hide_where_alpha_beta_are_undefined(replay, flight1, ns_of):
@@ -119,8 +121,12 @@ def test_air_frame_triads_hide_where_alpha_beta_are_undefined(replay, flight1, n
     t = d.aligned.t_unix_s
     shown_at = {int(ns): c[0] > 0 for ns, c in zip(col.log_time_ns, col.cells, strict=True)}
     # hidden from the start, shown at 5 m/s, hidden without wind, shown again
-    expected = {0: False, truth.low_speed_rows.stop: True, truth.no_wind_rows.start: False,
-                truth.no_wind_rows.stop: True}
+    expected = {
+        0: False,
+        truth.low_speed_rows.stop: True,
+        truth.no_wind_rows.start: False,
+        truth.no_wind_rows.stop: True,
+    }
     assert shown_at == {int(ns_of(t[i])): v for i, v in expected.items()}
     labels = rec.column(p.axes["stability"], "Points3D:labels")
     assert [c for c in labels.cells] == [[], ["stability"], [], ["stability"]]
@@ -144,8 +150,7 @@ def test_plots_hold_the_derived_values_in_degrees(replay, flight1, flight2):
     u_r = np.cos(th) * np.cos(g) * np.cos(sl) + np.sin(th) * np.sin(g)
     w_r = np.sin(th) * np.cos(g) * np.cos(sl) - np.cos(th) * np.sin(g)
     np.testing.assert_allclose(ab[120, 0], np.rad2deg(np.arctan2(w_r, u_r)), atol=1e-9)
-    np.testing.assert_allclose(ab[120, 1], np.rad2deg(np.arcsin(np.cos(g) * np.sin(sl))),
-                               atol=1e-9)
+    np.testing.assert_allclose(ab[120, 1], np.rad2deg(np.arcsin(np.cos(g) * np.sin(sl))), atol=1e-9)
 
     va = np.array(rec.column(p.plots["airspeed"], "Scalars:scalars").cells, dtype=float)
     defined = np.isfinite(va[:, 0])
@@ -158,8 +163,9 @@ def test_plots_hold_the_derived_values_in_degrees(replay, flight1, flight2):
     np.testing.assert_allclose(fp[120, 2], 9.0 - np.rad2deg(np.arctan2(w_r, u_r)), atol=1e-9)
 
     d2, truth2 = flight2  # no AOA_SSA: its series is all NaN (a gap, nothing made up)
-    ab2 = np.array(rec.column(paths(d2.vehicle).plots["alpha_beta"], "Scalars:scalars").cells,
-                   dtype=float)
+    ab2 = np.array(
+        rec.column(paths(d2.vehicle).plots["alpha_beta"], "Scalars:scalars").cells, dtype=float
+    )
     assert np.isnan(ab2[:, 2:]).all() and np.isfinite(ab2[truth2.low_speed_rows.stop :, :2]).all()
 
 
@@ -173,8 +179,9 @@ def test_wind_series_per_source(replay, flight1, flight2):
     assert len(values) == len(d) - (truth.no_wind_rows.stop - truth.no_wind_rows.start) + 1
     assert np.isnan(values).sum() == 1  # the line ends where the source stops
     np.testing.assert_allclose(values[np.isfinite(values)], truth.wind_speed_mps)
-    direction = np.array([c[0] for c in rec.column(p.source_plots["wind_from"][0],
-                                                   "Scalars:scalars").cells])
+    direction = np.array(
+        [c[0] for c in rec.column(p.source_plots["wind_from"][0], "Scalars:scalars").cells]
+    )
     np.testing.assert_allclose(direction[np.isfinite(direction)], truth.wind_from_deg)
     assert len(rec.column(wind_plot[1], "Scalars:scalars")) == 0  # WIND_COV never used
     names = rec.static[wind_plot[0]]["SeriesLines:names"]
@@ -198,8 +205,11 @@ def test_wind_triangle_arrows_and_labels(replay, flight1):
     np.testing.assert_allclose(va + vw, vg, atol=1e-5)
     np.testing.assert_allclose(vw, frames.wind_ned_from_meteo(6.0, 270.0), atol=1e-5)
     np.testing.assert_allclose(np.linalg.norm(va), truth.airspeed[i], rtol=1e-6)
-    assert labels[i] == [f"V_a {truth.airspeed[i]:.1f} m/s", "V_w 6.0 m/s",
-                         f"V_g {np.linalg.norm(d.aligned.v_ground_ned[i]):.1f} m/s"]
+    assert labels[i] == [
+        f"V_a {truth.airspeed[i]:.1f} m/s",
+        "V_w 6.0 m/s",
+        f"V_g {np.linalg.norm(d.aligned.v_ground_ned[i]):.1f} m/s",
+    ]
     origins = rec.column(p.triangle, "Arrows3D:origins").cells[i]
     np.testing.assert_allclose(origins[1], vectors[i][0], atol=1e-5)  # V_w starts at V_a's tip
     # no wind: only V_g, in its own colour
@@ -241,7 +251,8 @@ def test_static_styling_logged_once(replay):
     assert colors1 != colors2  # each vehicle's series told apart
     assert rec.static[p1.axes["body"]]["Points3D:labels"] == ["body"]
     assert rec.static[p1.axes["body"]]["TransformAxes3D:axis_length"] == [
-        pytest.approx(1.15 * STYLE.axis_length_m)]
+        pytest.approx(1.15 * STYLE.axis_length_m)
+    ]
 
 
 def test_blueprint_travels_in_the_recording(replay):

@@ -25,8 +25,11 @@ def _same(a, b) -> bool:
 
 def _interleaved(flights):
     """The rows of several tables in the order a link would deliver them (by log time)."""
-    singles = [(float(d.aligned.t_unix_s[i]), k, take_rows(d, slice(i, i + 1)))
-               for k, d in enumerate(flights) for i in range(len(d))]
+    singles = [
+        (float(d.aligned.t_unix_s[i]), k, take_rows(d, slice(i, i + 1)))
+        for k, d in enumerate(flights)
+        for i in range(len(d))
+    ]
     return [row for _, _, row in sorted(singles, key=lambda s: (s[0], s[1]))]
 
 

@@ -29,8 +29,11 @@ from mavframes.sinks.rerun_scene import paths
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
     return subprocess.Popen(
-        [str(rerun_executable()), *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-        stderr=log.open("w"), env={**os.environ, "RERUN_APP_ONLY": "true"},
+        [str(rerun_executable()), *args],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=log.open("w"),
+        env={**os.environ, "RERUN_APP_ONLY": "true"},
     )
 
 
@@ -86,16 +89,20 @@ def test_rrd_file(tmp_path, flight1, read_rrd):
 
 @pytest.mark.parametrize(
     ("env", "platform", "expected"),
-    [({}, "linux", False), ({"DISPLAY": ":0"}, "linux", True),
-     ({"WAYLAND_DISPLAY": "wayland-0"}, "linux", True), ({"DISPLAY": ""}, "linux", False),
-     ({}, "darwin", True), ({}, "win32", True)],
+    [
+        ({}, "linux", False),
+        ({"DISPLAY": ":0"}, "linux", True),
+        ({"WAYLAND_DISPLAY": "wayland-0"}, "linux", True),
+        ({"DISPLAY": ""}, "linux", False),
+        ({}, "darwin", True),
+        ({}, "win32", True),
+    ],
 )
 def test_has_display(env, platform, expected):
     assert has_display(env, platform) is expected
 
 
-def test_spawn_without_display_records_to_a_file_instead(tmp_path, monkeypatch, flight1,
-                                                         read_rrd):
+def test_spawn_without_display_records_to_a_file_instead(tmp_path, monkeypatch, flight1, read_rrd):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.chdir(tmp_path)
@@ -122,8 +129,9 @@ def test_spawn_without_display_uses_the_given_file(tmp_path, monkeypatch):
     assert str(path) in err.getvalue() and path.is_file()
 
 
-def test_serve_binds_loopback_and_a_real_viewer_receives(tmp_path, flight1, read_rrd,
-                                                         free_tcp_port):
+def test_serve_binds_loopback_and_a_real_viewer_receives(
+    tmp_path, flight1, read_rrd, free_tcp_port
+):
     grpc_port, web_port, client_port = free_tcp_port(), free_tcp_port(), free_tcp_port()
     opened = open_recording("mavframes-test", serve=True, grpc_port=grpc_port, web_port=web_port)
     client = None
@@ -138,8 +146,18 @@ def test_serve_binds_loopback_and_a_real_viewer_receives(tmp_path, flight1, read
         opened.rec.flush()
         # a viewer connecting late gets everything the server buffered
         saved = tmp_path / "received.rrd"
-        client = _start([opened.grpc_url, "--save", str(saved), "--bind", "127.0.0.1",
-                         "--port", str(client_port)], tmp_path / "client.log")
+        client = _start(
+            [
+                opened.grpc_url,
+                "--save",
+                str(saved),
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                str(client_port),
+            ],
+            tmp_path / "client.log",
+        )
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and not (saved.is_file() and saved.stat().st_size > 1e5):
             time.sleep(0.2)
@@ -164,17 +182,18 @@ def test_serve_refuses_a_busy_port():
             open_recording("mavframes-test", serve=True, grpc_port=port, web_port=None)
 
 
-def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_rrd,
-                                                        free_tcp_port):
+def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_rrd, free_tcp_port):
     port = free_tcp_port()
     saved = tmp_path / "viewer.rrd"
-    viewer = _start(["--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
-                    tmp_path / "viewer.log")
+    viewer = _start(
+        ["--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)], tmp_path / "viewer.log"
+    )
     try:
         _wait_port(port)
         url = f"rerun+http://127.0.0.1:{port}/proxy"
-        with open_recording("mavframes-test", rrd_path=tmp_path / "also.rrd",
-                            connect_url=url) as opened:
+        with open_recording(
+            "mavframes-test", rrd_path=tmp_path / "also.rrd", connect_url=url
+        ) as opened:
             assert opened.viewer_url == url
             log_columns(opened.rec, [flight1[0]])
         time.sleep(0.5)
@@ -186,8 +205,10 @@ def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"connect_url": "http://127.0.0.1:9876"}, "not a Rerun URL"),
-     ({"rrd_path": "/nonexistent-dir/f.rrd"}, "No such file or directory")],
+    [
+        ({"connect_url": "http://127.0.0.1:9876"}, "not a Rerun URL"),
+        ({"rrd_path": "/nonexistent-dir/f.rrd"}, "No such file or directory"),
+    ],
 )
 def test_bad_sinks_are_one_line_errors(kwargs, message):
     with pytest.raises(SinkError, match=message) as info:

@@ -48,13 +48,16 @@ def test_real_wind_is_shown_as_the_autopilot_reported_it(real):
     p = paths(d.vehicle)
     speed_col = rec.column(p.source_plots["wind_speed"][0], "Scalars:scalars")
     speed = np.array([c[0] for c in speed_col.cells])
-    direction = np.array([c[0] for c in rec.column(p.source_plots["wind_from"][0],
-                                                   "Scalars:scalars").cells])
+    direction = np.array(
+        [c[0] for c in rec.column(p.source_plots["wind_from"][0], "Scalars:scalars").cells]
+    )
     assert rec.static[p.source_plots["wind_speed"][0]]["SeriesLines:names"] == [
-        "sys1_comp1 wind speed (WIND)"]
+        "sys1_comp1 wind speed (WIND)"
+    ]
     # the table rows of the plotted points, by their log time; airborne = above 60 m, flying
-    row = np.searchsorted(np.round(d.aligned.t_unix_s * 1e9).astype(np.int64),
-                          speed_col.log_time_ns)
+    row = np.searchsorted(
+        np.round(d.aligned.t_unix_s * 1e9).astype(np.int64), speed_col.log_time_ns
+    )
     airborne = (d.aligned.position_ned[row, 2] < -60.0) & (d.airspeed[row] > 15.0)
     assert airborne.sum() > 1000
     assert 265.0 < np.nanmedian(direction[airborne]) < 275.0

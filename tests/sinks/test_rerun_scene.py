@@ -64,8 +64,7 @@ def test_quaternion_of_a_passive_matrix_is_its_transpose_in_xyzw():
     R_body_from_ned = frames.rot_body_from_ned(angles[:, 0], angles[:, 1], angles[:, 2])
     q = quat_xyzw_parent_from_child(R_body_from_ned)
     assert q.shape == (50, 4)
-    np.testing.assert_allclose(parent_from_child(q), np.swapaxes(R_body_from_ned, 1, 2),
-                               atol=1e-6)
+    np.testing.assert_allclose(parent_from_child(q), np.swapaxes(R_body_from_ned, 1, 2), atol=1e-6)
     # scipy's own ZYX Euler oracle: the body axes in NED
     oracle = Rotation.from_euler("ZYX", angles[:, ::-1]).as_matrix()
     np.testing.assert_allclose(parent_from_child(q), oracle, atol=1e-6)
@@ -78,8 +77,9 @@ def test_hand_worked_quaternions():
     np.testing.assert_allclose(parent_from_child(q[0, 0]) @ [1, 0, 0], [0, 1, 0], atol=1e-6)
     # nose-up pitch of 30 deg: the body nose rises, i.e. goes to -z (down is +z).
     q = chain_quats_xyzw(*(np.array([v]) for v in (0.0, np.pi / 6, 0.0, 0.0, 0.0)))
-    np.testing.assert_allclose(parent_from_child(q[1, 0]) @ [1, 0, 0],
-                               [np.cos(np.pi / 6), 0, -0.5], atol=1e-6)
+    np.testing.assert_allclose(
+        parent_from_child(q[1, 0]) @ [1, 0, 0], [np.cos(np.pi / 6), 0, -0.5], atol=1e-6
+    )
     # right roll of 90 deg: the right wing points down.
     q = chain_quats_xyzw(*(np.array([v]) for v in (np.pi / 2, 0.0, 0.0, 0.0, 0.0)))
     np.testing.assert_allclose(parent_from_child(q[2, 0]) @ [0, 1, 0], [0, 0, 1], atol=1e-6)
@@ -92,13 +92,18 @@ def test_stability_and_wind_transforms_follow_the_book():
     q = chain_quats_xyzw(z, z, z, alpha, beta)
     # p_body = R_body_from_stab p_stab; p_stab = R_wind_from_stab^T p_wind
     np.testing.assert_allclose(parent_from_child(q[3]), frames.rot_body_from_stab(alpha), atol=1e-6)
-    np.testing.assert_allclose(parent_from_child(q[4]),
-                               np.swapaxes(frames.rot_wind_from_stab(beta), 1, 2), atol=1e-6)
+    np.testing.assert_allclose(
+        parent_from_child(q[4]), np.swapaxes(frames.rot_wind_from_stab(beta), 1, 2), atol=1e-6
+    )
     # the wind x axis in body axes is V_a's direction (cos a cos b, sin b, sin a cos b)
-    i_w = np.einsum("nij,nj->ni", parent_from_child(q[3]) @ parent_from_child(q[4]),
-                    np.tile([1.0, 0, 0], (20, 1)))
-    expected = np.stack([np.cos(alpha) * np.cos(beta), np.sin(beta),
-                         np.sin(alpha) * np.cos(beta)], axis=1)
+    i_w = np.einsum(
+        "nij,nj->ni",
+        parent_from_child(q[3]) @ parent_from_child(q[4]),
+        np.tile([1.0, 0, 0], (20, 1)),
+    )
+    expected = np.stack(
+        [np.cos(alpha) * np.cos(beta), np.sin(beta), np.sin(alpha) * np.cos(beta)], axis=1
+    )
     np.testing.assert_allclose(i_w, expected, atol=1e-6)
 
 
@@ -148,7 +153,11 @@ def test_arrow_labels_hand_worked():
     speeds = np.array([[21.34, 6.0, 25.96], [1.0, 2.0, 3.0]])
     ok = np.array([[True, True, True], [False, False, True]])
     assert arrow_labels(speeds, ok) == [
-        "V_a 21.3 m/s", "V_w 6.0 m/s", "V_g 26.0 m/s", "V_g 3.0 m/s"]
+        "V_a 21.3 m/s",
+        "V_w 6.0 m/s",
+        "V_g 26.0 m/s",
+        "V_g 3.0 m/s",
+    ]
 
 
 def test_scene_rows_against_the_flight_truth(flight1):

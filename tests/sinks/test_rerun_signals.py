@@ -58,7 +58,8 @@ class _Lines:
     def wait_rows(self, n: int, timeout_s: float) -> None:
         with self._cond:
             ok = self._cond.wait_for(
-                lambda: sum(x.startswith("row ") for x in self.lines) >= n, timeout_s)
+                lambda: sum(x.startswith("row ") for x in self.lines) >= n, timeout_s
+            )
         assert ok, f"child logged only {self.lines[-3:]}"
 
     def join(self) -> None:
@@ -75,7 +76,9 @@ def test_signal_flushes_and_closes(tmp_path, signum, max_delay_s, flight1, read_
     script = CHILD.format(tests=str(Path(__file__).parent))
     proc = subprocess.Popen(
         [sys.executable, "-c", script, str(rrd), str(max_delay_s)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         lines = _Lines(proc)

@@ -104,8 +104,10 @@ class Autopilot:
             msgs.extend(map(spec.msg_class, *spec.build(sub, ctx)))
             start += n
         order_key = np.concatenate(
-            [np.full(t.size, _ORDER[name], dtype=np.int64)
-             for name, t in zip(names, times, strict=True)]
+            [
+                np.full(t.size, _ORDER[name], dtype=np.int64)
+                for name, t in zip(names, times, strict=True)
+            ]
         )
         order = np.lexsort((order_key, all_t))
         return all_t[order], [msgs[i] for i in order.tolist()]

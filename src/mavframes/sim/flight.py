@@ -144,9 +144,19 @@ class Flight:
         alpha = math.radians(ALPHA_ZERO_LIFT_DEG) + k * n
         alpha_dot = k * n_dot
         return dict(
-            chi_a=chi_a, chi_a_dot=chi_a_dot, gamma_a=gamma_a, gamma_a_dot=gamma_a_dot,
-            mu=mu, mu_dot=mu_dot, alpha=alpha, alpha_dot=alpha_dot, beta=beta,
-            beta_dot=beta_dot, n=n, segment=ch.segment, lap=ch.lap,
+            chi_a=chi_a,
+            chi_a_dot=chi_a_dot,
+            gamma_a=gamma_a,
+            gamma_a_dot=gamma_a_dot,
+            mu=mu,
+            mu_dot=mu_dot,
+            alpha=alpha,
+            alpha_dot=alpha_dot,
+            beta=beta,
+            beta_dot=beta_dot,
+            n=n,
+            segment=ch.segment,
+            lap=ch.lap,
         )
 
     def _wind(self, t: F64) -> tuple[F64, F64, F64]:
@@ -227,9 +237,13 @@ class Flight:
         cg, sg = np.cos(gamma_a), np.sin(gamma_a)
         cx, sx = np.cos(chi_a), np.sin(chi_a)
         gd, xd = a["gamma_a_dot"], a["chi_a_dot"]
-        accel = c.airspeed_mps * np.stack(
-            [-sg * gd * cx - cg * sx * xd, -sg * gd * sx + cg * cx * xd, -cg * gd], axis=-1
-        ) + wind_dot
+        accel = (
+            c.airspeed_mps
+            * np.stack(
+                [-sg * gd * cx - cg * sx * xd, -sg * gd * sx + cg * cx * xd, -cg * gd], axis=-1
+            )
+            + wind_dot
+        )
         # body rates: wind frame relative to NED (3-2-1 Euler kinematics of mu, gamma_a, chi_a),
         # then body relative to the wind frame (alpha about j^s, -beta about k^w)
         cm, sm = np.cos(mu), np.sin(mu)

@@ -46,26 +46,50 @@ from mavframes.sim.flight import Truth
 #: restricted to the messages this simulator sends. REQUEST_DATA_STREAM sets a group's rate.
 STREAM_GROUPS: dict[int, tuple[str, ...]] = {
     mavlink2.MAV_DATA_STREAM_RAW_SENSORS: (
-        "RAW_IMU", "SCALED_IMU2", "SCALED_IMU3", "SCALED_PRESSURE", "SCALED_PRESSURE2",
+        "RAW_IMU",
+        "SCALED_IMU2",
+        "SCALED_IMU3",
+        "SCALED_PRESSURE",
+        "SCALED_PRESSURE2",
     ),
     mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        "SYS_STATUS", "POWER_STATUS", "MEMINFO", "MISSION_CURRENT", "GPS_RAW_INT",
-        "NAV_CONTROLLER_OUTPUT", "POSITION_TARGET_GLOBAL_INT",
+        "SYS_STATUS",
+        "POWER_STATUS",
+        "MEMINFO",
+        "MISSION_CURRENT",
+        "GPS_RAW_INT",
+        "NAV_CONTROLLER_OUTPUT",
+        "POSITION_TARGET_GLOBAL_INT",
     ),
     mavlink2.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),
     mavlink2.MAV_DATA_STREAM_RC_CHANNELS: ("SERVO_OUTPUT_RAW", "RC_CHANNELS"),
     mavlink2.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE", "AHRS2", "AOA_SSA"),
     mavlink2.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
     mavlink2.MAV_DATA_STREAM_EXTRA3: (
-        "AHRS", "HWSTATUS", "WIND", "SYSTEM_TIME", "TERRAIN_REPORT", "BATTERY_STATUS",
-        "EKF_STATUS_REPORT", "VIBRATION",
+        "AHRS",
+        "HWSTATUS",
+        "WIND",
+        "SYSTEM_TIME",
+        "TERRAIN_REPORT",
+        "BATTERY_STATUS",
+        "EKF_STATUS_REPORT",
+        "VIBRATION",
     ),
 }
 
 #: The messages the frames monitor reads (always sent unless their rate is 0).
 PRIMARY_MESSAGES: tuple[str, ...] = (
-    "HEARTBEAT", "ATTITUDE", "ATTITUDE_QUATERNION", "AOA_SSA", "VFR_HUD", "GLOBAL_POSITION_INT",
-    "LOCAL_POSITION_NED", "GPS_RAW_INT", "SCALED_PRESSURE", "WIND", "SYSTEM_TIME",
+    "HEARTBEAT",
+    "ATTITUDE",
+    "ATTITUDE_QUATERNION",
+    "AOA_SSA",
+    "VFR_HUD",
+    "GLOBAL_POSITION_INT",
+    "LOCAL_POSITION_NED",
+    "GPS_RAW_INT",
+    "SCALED_PRESSURE",
+    "WIND",
+    "SYSTEM_TIME",
 )
 
 #: Default rates [Hz], as a GCS usually asks ArduPlane for them: EXTRA1, EXTRA2 and POSITION at
@@ -200,16 +224,28 @@ def _heartbeat(tr: Truth, ctx: BuildContext) -> Columns:
 def _attitude(tr: Truth, ctx: BuildContext) -> Columns:
     w = tr.omega_body
     return [
-        ctx.t_boot_ms.tolist(), _fl(tr.roll), _fl(tr.pitch), _fl(tr.yaw),
-        _fl(w[:, 0]), _fl(w[:, 1]), _fl(w[:, 2]),
+        ctx.t_boot_ms.tolist(),
+        _fl(tr.roll),
+        _fl(tr.pitch),
+        _fl(tr.yaw),
+        _fl(w[:, 0]),
+        _fl(w[:, 1]),
+        _fl(w[:, 2]),
     ]
 
 
 def _attitude_quaternion(tr: Truth, ctx: BuildContext) -> Columns:
     q, w = tr.q_wxyz, tr.omega_body
     return [
-        ctx.t_boot_ms.tolist(), _fl(q[:, 0]), _fl(q[:, 1]), _fl(q[:, 2]), _fl(q[:, 3]),
-        _fl(w[:, 0]), _fl(w[:, 1]), _fl(w[:, 2]), _rep((0.0, 0.0, 0.0, 0.0)),
+        ctx.t_boot_ms.tolist(),
+        _fl(q[:, 0]),
+        _fl(q[:, 1]),
+        _fl(q[:, 2]),
+        _fl(q[:, 3]),
+        _fl(w[:, 0]),
+        _fl(w[:, 1]),
+        _fl(w[:, 2]),
+        _rep((0.0, 0.0, 0.0, 0.0)),
     ]
 
 
@@ -234,9 +270,14 @@ def _global_position_int(tr: Truth, ctx: BuildContext) -> Columns:
     rel = (tr.alt_amsl_m - ctx.config.home_alt_amsl_m) * 1000.0
     big = 2**31 - 1
     return [
-        ctx.t_boot_ms.tolist(), lat, lon,
-        _i(tr.alt_amsl_m * 1000.0, -big, big), _i(rel, -big, big),
-        _i(v[:, 0], -32768, 32767), _i(v[:, 1], -32768, 32767), _i(v[:, 2], -32768, 32767),
+        ctx.t_boot_ms.tolist(),
+        lat,
+        lon,
+        _i(tr.alt_amsl_m * 1000.0, -big, big),
+        _i(rel, -big, big),
+        _i(v[:, 0], -32768, 32767),
+        _i(v[:, 1], -32768, 32767),
+        _i(v[:, 2], -32768, 32767),
         _cdeg(tr.yaw).tolist(),
     ]
 
@@ -244,8 +285,13 @@ def _global_position_int(tr: Truth, ctx: BuildContext) -> Columns:
 def _local_position_ned(tr: Truth, ctx: BuildContext) -> Columns:
     p, v = tr.position_ned, tr.v_ground_ned
     return [
-        ctx.t_boot_ms.tolist(), _fl(p[:, 0]), _fl(p[:, 1]), _fl(p[:, 2]),
-        _fl(v[:, 0]), _fl(v[:, 1]), _fl(v[:, 2]),
+        ctx.t_boot_ms.tolist(),
+        _fl(p[:, 0]),
+        _fl(p[:, 1]),
+        _fl(p[:, 2]),
+        _fl(v[:, 0]),
+        _fl(v[:, 1]),
+        _fl(v[:, 2]),
     ]
 
 
@@ -255,9 +301,22 @@ def _gps_raw_int(tr: Truth, ctx: BuildContext) -> Columns:
     cog = np.where(vel >= 100.0 * frames.MIN_GROUNDSPEED_MPS, _cdeg(tr.course), 65535)
     alt_mm = _i(tr.alt_amsl_m * 1000.0, -(2**31), 2**31 - 1)
     return [
-        _unix_us(ctx).tolist(), _rep(mavlink2.GPS_FIX_TYPE_3D_FIX), lat, lon, alt_mm,
-        _rep(121), _rep(200), _i(vel, 0, 65534), cog.tolist(), _rep(12),
-        alt_mm, _rep(800), _rep(1200), _rep(300), _rep(0), _rep(0),
+        _unix_us(ctx).tolist(),
+        _rep(mavlink2.GPS_FIX_TYPE_3D_FIX),
+        lat,
+        lon,
+        alt_mm,
+        _rep(121),
+        _rep(200),
+        _i(vel, 0, 65534),
+        cog.tolist(),
+        _rep(12),
+        alt_mm,
+        _rep(800),
+        _rep(1200),
+        _rep(300),
+        _rep(0),
+        _rep(0),
     ]
 
 
@@ -269,8 +328,9 @@ def _wind(tr: Truth, ctx: BuildContext) -> Columns:
     return [_fl(direction), _fl(np.linalg.norm(w, axis=-1)), _fl(w[:, 2])]
 
 
-def _scaled_pressure(tr: Truth, ctx: BuildContext, offset_pa: float = 0.0, pitot: bool = True
-                     ) -> Columns:
+def _scaled_pressure(
+    tr: Truth, ctx: BuildContext, offset_pa: float = 0.0, pitot: bool = True
+) -> Columns:
     q_pa = 0.5 * RHO0_KGPM3 * tr.eas**2 if pitot else np.zeros(len(tr))
     return [
         ctx.t_boot_ms.tolist(),
@@ -292,10 +352,19 @@ def _system_time(tr: Truth, ctx: BuildContext) -> Columns:
 def _sys_status(tr: Truth, ctx: BuildContext) -> Columns:
     current_a, _, voltage_mv, remaining = _battery(tr)
     return [
-        _rep(SENSORS_PRESENT), _rep(SENSORS_ENABLED), _rep(SENSORS_ENABLED),
+        _rep(SENSORS_PRESENT),
+        _rep(SENSORS_ENABLED),
+        _rep(SENSORS_ENABLED),
         _i(180.0 + 20.0 * ctx.rng.random(len(tr)), 0, 1000),
-        _i(voltage_mv, 0, 65535), _i(current_a * 100.0, -1, 32767), _i(remaining, 0, 100),
-        _rep(0), _rep(0), _rep(0), _rep(0), _rep(0), _rep(0),
+        _i(voltage_mv, 0, 65535),
+        _i(current_a * 100.0, -1, 32767),
+        _i(remaining, 0, 100),
+        _rep(0),
+        _rep(0),
+        _rep(0),
+        _rep(0),
+        _rep(0),
+        _rep(0),
     ]
 
 
@@ -324,8 +393,16 @@ def _servo_output_raw(tr: Truth, ctx: BuildContext) -> Columns:
     rudder = -2500.0 * tr.beta
     throttle = _i(1000.0 + 10.0 * throttle_pct(tr), 1000, 2000)
     return [
-        us32.tolist(), _rep(0), _pwm(aileron), _pwm(elevator), throttle, _pwm(rudder),
-        _rep(0), _rep(0), _rep(0), _rep(0),
+        us32.tolist(),
+        _rep(0),
+        _pwm(aileron),
+        _pwm(elevator),
+        throttle,
+        _pwm(rudder),
+        _rep(0),
+        _rep(0),
+        _rep(0),
+        _rep(0),
     ]
 
 
@@ -337,15 +414,22 @@ def _rc_channels(tr: Truth, ctx: BuildContext) -> Columns:
 def _nav_controller_output(tr: Truth, ctx: BuildContext) -> Columns:
     course = np.where(np.isfinite(tr.course), tr.course, tr.yaw)
     return [
-        _fl(np.rad2deg(tr.roll)), _fl(np.rad2deg(tr.pitch)),
-        _i(np.rad2deg(tr.yaw), -180, 180), _i(np.rad2deg(course), -180, 180),
-        _rep(350), _rep(0.0), _rep(0.0), _rep(0.0),
+        _fl(np.rad2deg(tr.roll)),
+        _fl(np.rad2deg(tr.pitch)),
+        _i(np.rad2deg(tr.yaw), -180, 180),
+        _i(np.rad2deg(course), -180, 180),
+        _rep(350),
+        _rep(0.0),
+        _rep(0.0),
+        _rep(0.0),
     ]
 
 
 def _mission_current(tr: Truth, ctx: BuildContext) -> Columns:
     return [
-        (tr.segment + 1).tolist(), _rep(ctx.n_segments + 1), _rep(mavlink2.MISSION_STATE_ACTIVE),
+        (tr.segment + 1).tolist(),
+        _rep(ctx.n_segments + 1),
+        _rep(mavlink2.MISSION_STATE_ACTIVE),
         _rep(1),
     ]
 
@@ -363,8 +447,13 @@ def _ahrs(tr: Truth, ctx: BuildContext) -> Columns:
     n = len(tr)
     err = 0.002 + 0.001 * ctx.rng.random((n, 2))
     return [
-        [1.0e-4] * n, _rep(-2.0e-4), _rep(5.0e-5), _rep(0.0), _rep(0.0),
-        _fl(err[:, 0]), _fl(err[:, 1]),
+        [1.0e-4] * n,
+        _rep(-2.0e-4),
+        _rep(5.0e-5),
+        _rep(0.0),
+        _rep(0.0),
+        _fl(err[:, 0]),
+        _fl(err[:, 1]),
     ]
 
 
@@ -373,8 +462,12 @@ def _ahrs2(tr: Truth, ctx: BuildContext) -> Columns:
     lat, lon = _lat_lon_e7(tr)
     e = np.deg2rad(0.3) * np.sin(0.05 * tr.t_boot_s)
     return [
-        _fl(tr.roll + e), _fl(tr.pitch - 0.5 * e), _fl(frames.wrap_pi(tr.yaw + e)),
-        _fl(tr.alt_amsl_m), lat, lon,
+        _fl(tr.roll + e),
+        _fl(tr.pitch - 0.5 * e),
+        _fl(frames.wrap_pi(tr.yaw + e)),
+        _fl(tr.alt_amsl_m),
+        lat,
+        lon,
     ]
 
 
@@ -384,21 +477,34 @@ def _hwstatus(tr: Truth, ctx: BuildContext) -> Columns:
 
 def _ekf_status_report(tr: Truth, ctx: BuildContext) -> Columns:
     flags = (
-        mavlink2.EKF_ATTITUDE | mavlink2.EKF_VELOCITY_HORIZ | mavlink2.EKF_VELOCITY_VERT
-        | mavlink2.EKF_POS_HORIZ_REL | mavlink2.EKF_POS_HORIZ_ABS | mavlink2.EKF_POS_VERT_ABS
-        | mavlink2.EKF_PRED_POS_HORIZ_REL | mavlink2.EKF_PRED_POS_HORIZ_ABS
+        mavlink2.EKF_ATTITUDE
+        | mavlink2.EKF_VELOCITY_HORIZ
+        | mavlink2.EKF_VELOCITY_VERT
+        | mavlink2.EKF_POS_HORIZ_REL
+        | mavlink2.EKF_POS_HORIZ_ABS
+        | mavlink2.EKF_POS_VERT_ABS
+        | mavlink2.EKF_PRED_POS_HORIZ_REL
+        | mavlink2.EKF_PRED_POS_HORIZ_ABS
     )
     var = 0.02 + 0.03 * ctx.rng.random((len(tr), 5))
     return [
-        _rep(flags), *[_fl(var[:, k]) for k in range(4)], _rep(0.0), _fl(var[:, 4]),
+        _rep(flags),
+        *[_fl(var[:, k]) for k in range(4)],
+        _rep(0.0),
+        _fl(var[:, 4]),
     ]
 
 
 def _vibration(tr: Truth, ctx: BuildContext) -> Columns:
     vib = np.abs(ctx.rng.normal(1.5, 0.4, (len(tr), 3)))
     return [
-        _boot_us(ctx), _fl(vib[:, 0]), _fl(vib[:, 1]), _fl(vib[:, 2]),
-        _rep(0), _rep(0), _rep(0),
+        _boot_us(ctx),
+        _fl(vib[:, 0]),
+        _fl(vib[:, 1]),
+        _fl(vib[:, 2]),
+        _rep(0),
+        _rep(0),
+        _rep(0),
     ]
 
 
@@ -408,9 +514,16 @@ def _battery_status(tr: Truth, ctx: BuildContext) -> Columns:
     cells = [(v, *([65535] * 9)) for v in volts]
     energy_hj = consumed * 11.5 * 3.6 / 100.0  # mAh * V -> hJ
     return [
-        _rep(0), _rep(0), _rep(mavlink2.MAV_BATTERY_TYPE_LIPO), _rep(32767), cells,
-        _i(current_a * 100.0, -1, 32767), _i(consumed, 0, 2**31 - 1),
-        _i(energy_hj, 0, 2**31 - 1), _i(remaining, 0, 100), _rep(0),
+        _rep(0),
+        _rep(0),
+        _rep(mavlink2.MAV_BATTERY_TYPE_LIPO),
+        _rep(32767),
+        cells,
+        _i(current_a * 100.0, -1, 32767),
+        _i(consumed, 0, 2**31 - 1),
+        _i(energy_hj, 0, 2**31 - 1),
+        _i(remaining, 0, 100),
+        _rep(0),
         _rep(mavlink2.MAV_BATTERY_CHARGE_STATE_OK),
     ]
 
@@ -430,9 +543,20 @@ def _position_target_global_int(tr: Truth, ctx: BuildContext) -> Columns:
     )
     z = _rep(0.0)
     return [
-        ctx.t_boot_ms.tolist(), _rep(mavlink2.MAV_FRAME_GLOBAL), _rep(65016),
-        _i(lat * 1e7, -900_000_000, 900_000_000), _i(lon * 1e7, -1_800_000_000, 1_800_000_000),
-        _fl(tr.alt_amsl_m), z, z, z, z, z, z, z, z,
+        ctx.t_boot_ms.tolist(),
+        _rep(mavlink2.MAV_FRAME_GLOBAL),
+        _rep(65016),
+        _i(lat * 1e7, -900_000_000, 900_000_000),
+        _i(lon * 1e7, -1_800_000_000, 1_800_000_000),
+        _fl(tr.alt_amsl_m),
+        z,
+        z,
+        z,
+        z,
+        z,
+        z,
+        z,
+        z,
     ]
 
 
@@ -501,9 +625,7 @@ def effective_rates(
 
     Raises ``ValueError`` naming an unknown message or a negative or non-finite rate.
     """
-    rates = {
-        n: r for n, r in DEFAULT_RATES_HZ.items() if extra_streams or n in PRIMARY_MESSAGES
-    }
+    rates = {n: r for n, r in DEFAULT_RATES_HZ.items() if extra_streams or n in PRIMARY_MESSAGES}
     for name, hz in (overrides or {}).items():
         if name not in MESSAGES:
             raise ValueError(f"unknown message {name!r} in rates_hz; known: {sorted(MESSAGES)}")

@@ -174,8 +174,11 @@ class Profile:
         self.period_s = float(dur.sum())
         cur = np.array(
             [
-                [math.tan(math.radians(s.bank_deg)), math.radians(s.beta_deg),
-                 math.radians(s.gamma_a_deg)]
+                [
+                    math.tan(math.radians(s.bank_deg)),
+                    math.radians(s.beta_deg),
+                    math.radians(s.gamma_a_deg),
+                ]
                 for s in segments
             ]
         )

@@ -29,11 +29,17 @@ ATTITUDE_ID = MESSAGES["ATTITUDE"].msg_id
 REPLAY_LOGS: dict[str, SimConfig] = {
     "calm": SimConfig(duration_s=300.0, wind_speed_mps=0.0, plan="tour"),
     "crosswind": SimConfig(
-        duration_s=120.0, wind_speed_mps=8.0, wind_from_deg=270.0, start_heading_deg=0.0,
+        duration_s=120.0,
+        wind_speed_mps=8.0,
+        wind_from_deg=270.0,
+        start_heading_deg=0.0,
         plan="straight",
     ),
     "turns": SimConfig(
-        duration_s=180.0, wind_speed_mps=6.0, wind_from_deg=200.0, wind_veer_deg_per_min=10.0,
+        duration_s=180.0,
+        wind_speed_mps=6.0,
+        wind_from_deg=200.0,
+        wind_veer_deg_per_min=10.0,
         plan="orbits",
     ),
 }

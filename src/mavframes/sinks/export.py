@@ -3,7 +3,10 @@
 Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column names why).
 ``yaw_deg``, ``course_deg`` and ``wind_from_deg`` are in [0, 360); ``crab_deg`` in (-180, 180];
 ``wind_*_mps`` is the NED vector the air moves toward; ``airspeed_mps`` is |V_g - V_w|;
-``wind_source`` names the message the wind came from, or ``none``.
+``wind_source`` names the message the wind came from, or ``none``. After these: theta - alpha,
+the TAS of the reported airspeed, the cross-check residuals (alpha - AOA, beta - SSA,
+|V_g - V_w| - TAS, |estimate - autopilot wind|), the independent wind estimate with its mode and
+quality figures (heading spread in its window, fit residual, airspeed scale), and ``undefined``.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from mavframes import frames
+from mavframes.frames.wind_estimate import WIND_ESTIMATE_MODES
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
 #: The export's leading columns, in order (more may follow).
@@ -72,8 +76,23 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
         "ssa_autopilot_deg": deg(a.ssa_autopilot),
     }
     cols["theta_minus_alpha_deg"] = deg(d.air_flight_path_wings_level)
-    if "airspeed_tas" in d.extra:
-        cols["airspeed_tas_mps"] = d.extra["airspeed_tas"]
+    x, nan = d.extra, np.full(n, np.nan)
+    cols["airspeed_tas_mps"] = x.get("airspeed_tas", nan)
+    # The cross-checks: derived minus the autopilot's own, and the independent wind estimate
+    # with its quality figures.
+    cols["alpha_minus_aoa_deg"] = deg(x.get("alpha_minus_aoa", nan))
+    cols["beta_minus_ssa_deg"] = deg(x.get("beta_minus_ssa", nan))
+    cols["airspeed_residual_mps"] = x.get("airspeed_residual", nan)
+    est = x.get("wind_estimate_ned", np.full((n, 3), np.nan))
+    cols["wind_estimate_n_mps"] = est[:, 0]
+    cols["wind_estimate_e_mps"] = est[:, 1]
+    cols["wind_estimate_mode"] = np.asarray(WIND_ESTIMATE_MODES, dtype=object)[
+        x.get("wind_estimate_mode", np.zeros(n, np.int8))
+    ]
+    cols["wind_estimate_heading_spread_deg"] = x.get("wind_estimate_heading_spread_deg", nan)
+    cols["wind_estimate_residual_mps"] = x.get("wind_estimate_residual_mps", nan)
+    cols["wind_estimate_airspeed_scale"] = x.get("wind_estimate_airspeed_scale", nan)
+    cols["wind_estimate_minus_autopilot_mps"] = x.get("wind_estimate_minus_autopilot", nan)
     cols["undefined"] = _describe_masks(d.undefined)
     return cols
 

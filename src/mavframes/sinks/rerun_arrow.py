@@ -56,8 +56,9 @@ def strips_array(strips: np.ndarray) -> pa.Array:
     """``(k, m, 3)`` points as k line strips of m points each [scene units] (k may be 0)."""
     k, m = strips.shape[0], strips.shape[1]
     offsets = pa.array(np.arange(k + 1, dtype=np.int32) * m)
-    return pa.ListArray.from_arrays(offsets, fixed_list_array(strips.reshape(-1, 3), 3),
-                                    type=_STRIP)
+    return pa.ListArray.from_arrays(
+        offsets, fixed_list_array(strips.reshape(-1, 3), 3), type=_STRIP
+    )
 
 
 def text_array(texts: list[str]) -> pa.Array:

@@ -171,8 +171,10 @@ def _send_rows(
 
     ev = rows.event[idx]
     if ev.any():
-        texts = [event_text(p.key, int(u), int(w))
-                 for u, w in zip(rows.undefined[idx][ev], rows.wind_source[idx][ev], strict=True)]
+        texts = [
+            event_text(p.key, int(u), int(w))
+            for u, w in zip(rows.undefined[idx][ev], rows.wind_source[idx][ev], strict=True)
+        ]
         rec.send_columns(
             p.events,
             indexes=times.columns(ev),
@@ -252,6 +254,7 @@ def log_columns(
     for d in derived_list:
         index = keys.index(d.vehicle.key)
         rows = scene_rows(d, style)
-        logged += send_scene_rows(rec, paths(d.vehicle), rows, style, arrow_colors(index, style),
-                                  chunk_rows)
+        logged += send_scene_rows(
+            rec, paths(d.vehicle), rows, style, arrow_colors(index, style), chunk_rows
+        )
     return logged

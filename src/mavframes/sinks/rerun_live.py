@@ -95,7 +95,7 @@ class _Vehicle:
 #: Live, the cross-check plots (slow quantities: 60 s estimate windows) are logged at most at
 #: this rate; everything else, every row.
 CHECK_PLOT_HZ = 5.0
-CHECK_PLOTS = ("checks", "wind_speed/check", "wind_from/check")
+CHECK_PLOTS = ("checks", "estimate", "wind_speed/check", "wind_from/check")
 
 
 @dataclass
@@ -159,8 +159,11 @@ class LiveLogger:
         self._camera: Camera | None = None
         self._oldest_buffered: float | None = None  # time.monotonic() of the first buffered row
         self._air = {
-            name: (axis_length_m(name, self.style), label_position(name, self.style),
-                   frame_label(name))
+            name: (
+                axis_length_m(name, self.style),
+                label_position(name, self.style),
+                frame_label(name),
+            )
             for name in AIR_FRAMES
         }
         rec.set_log_time_enabled(False)

@@ -272,10 +272,20 @@ def open_recording(
 def _start_web_viewer(opened: OpenRecording, bind: str, web_port: int) -> None:
     """Host the web viewer's files on ``bind:web_port`` with the rerun executable."""
     assert opened.grpc_url is not None
-    cmd = [str(rerun_executable()), "--serve-web", "--bind", bind,
-           "--web-viewer-port", str(web_port), opened.grpc_url]
+    cmd = [
+        str(rerun_executable()),
+        "--serve-web",
+        "--bind",
+        bind,
+        "--web-viewer-port",
+        str(web_port),
+        opened.grpc_url,
+    ]
     proc = subprocess.Popen(
-        cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
         env={**os.environ, "RERUN_APP_ONLY": "true"},
     )
     opened.children.append(proc)

@@ -203,23 +203,29 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     est = x.get("wind_estimate_ned")
     if est is not None:
         est_speed, est_from = frames.meteo_from_wind_ned(est)
-        ap = a.extra.get("wind_autopilot_ned")
-        est_vs_ap = nan if ap is None else np.linalg.norm(est[:, :2] - ap[:, :2], axis=1)
     else:
-        est_speed = est_from = est_vs_ap = nan
+        est_speed = est_from = nan
+    est_vs_ap = x.get("wind_estimate_minus_autopilot", nan)
     tas = x.get("airspeed_tas", nan)
     scalars = {
         "airspeed": np.stack([d.airspeed, a.airspeed_reported, tas], axis=1),
         "groundspeed": np.stack([d.groundspeed, a.groundspeed_reported], axis=1),
         "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
         "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
-        "flight_path": deg(np.stack(
-            [d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)),
+        "flight_path": deg(
+            np.stack([d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)
+        ),
         "wind_speed/check": est_speed[:, None],
         "wind_from/check": est_from[:, None],
         "checks": np.stack(
-            [d.airspeed - tas, est_vs_ap, x.get("wind_estimate_residual_mps", nan)], axis=1
+            [
+                x.get("airspeed_residual", d.airspeed - tas),
+                est_vs_ap,
+                x.get("wind_estimate_residual_mps", nan),
+            ],
+            axis=1,
         ),
+        "estimate": x.get("wind_estimate_heading_spread_deg", nan)[:, None],
     }
     source_scalars = {
         "wind_speed": np.where(is_src, d.wind_speed[:, None], np.nan),
@@ -262,8 +268,10 @@ def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:
     order; the labels come out in C order of the ``ok`` entries.
     """
     symbols = np.broadcast_to(np.array([sym for _, sym, _ in ARROWS]), np.shape(ok))[ok]
-    return [f"{sym} {v:.1f} m/s" for sym, v in zip(symbols.tolist(), speeds_mps[ok].tolist(),
-                                                   strict=True)]
+    return [
+        f"{sym} {v:.1f} m/s"
+        for sym, v in zip(symbols.tolist(), speeds_mps[ok].tolist(), strict=True)
+    ]
 
 
 def event_text(vehicle_key: str, undefined: int, wind_source: int) -> str:

@@ -47,6 +47,7 @@ WORLD = "/world"
 PLOTS = "/plots"
 EVENTS = "/events"
 
+
 @dataclass(frozen=True)
 class FrameSpec:
     """One frame of the chain: entity name under its parent, triad label and relative length.
@@ -125,37 +126,47 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     PlotSpec(
         "airspeed",
         "Airspeed V_a [m/s]",
-        (SeriesSpec("V_a", (255, 200, 60), 2.0),
-         SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W),
-         SeriesSpec("TAS from VFR_HUD", (255, 120, 60), _REPORTED_W)),
+        (
+            SeriesSpec("V_a", (255, 200, 60), 2.0),
+            SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W),
+            SeriesSpec("TAS from VFR_HUD", (255, 120, 60), _REPORTED_W),
+        ),
     ),
     PlotSpec(
         "groundspeed",
         "Ground speed V_g [m/s]",
-        (SeriesSpec("V_g", (80, 200, 120), 2.0),
-         SeriesSpec("V_g VFR_HUD", (200, 200, 200), _REPORTED_W)),
+        (
+            SeriesSpec("V_g", (80, 200, 120), 2.0),
+            SeriesSpec("V_g VFR_HUD", (200, 200, 200), _REPORTED_W),
+        ),
     ),
     PlotSpec(
         "alpha_beta",
         "alpha, beta [deg]",
-        (SeriesSpec("alpha", (255, 120, 60), 2.0),
-         SeriesSpec("beta", (90, 160, 255), 2.0),
-         SeriesSpec("alpha AOA_SSA", (255, 190, 150), _REPORTED_W),
-         SeriesSpec("beta AOA_SSA", (170, 210, 255), _REPORTED_W)),
+        (
+            SeriesSpec("alpha", (255, 120, 60), 2.0),
+            SeriesSpec("beta", (90, 160, 255), 2.0),
+            SeriesSpec("alpha AOA_SSA", (255, 190, 150), _REPORTED_W),
+            SeriesSpec("beta AOA_SSA", (170, 210, 255), _REPORTED_W),
+        ),
     ),
     PlotSpec(
         "heading",
         "Heading psi, course chi, crab chi_c [deg]",
-        (SeriesSpec("psi", (235, 235, 235), 1.5),
-         SeriesSpec("chi", (80, 200, 120), 2.0),
-         SeriesSpec("chi_c", (255, 120, 200), 1.5)),
+        (
+            SeriesSpec("psi", (235, 235, 235), 1.5),
+            SeriesSpec("chi", (80, 200, 120), 2.0),
+            SeriesSpec("chi_c", (255, 120, 200), 1.5),
+        ),
     ),
     PlotSpec(
         "flight_path",
         "Flight path gamma, gamma_a, theta - alpha [deg]",
-        (SeriesSpec("gamma", (80, 200, 120), 2.0),
-         SeriesSpec("gamma_a", (255, 200, 60), 2.0),
-         SeriesSpec("theta - alpha", (200, 200, 200), _REPORTED_W)),
+        (
+            SeriesSpec("gamma", (80, 200, 120), 2.0),
+            SeriesSpec("gamma_a", (255, 200, 60), 2.0),
+            SeriesSpec("theta - alpha", (200, 200, 200), _REPORTED_W),
+        ),
     ),
     PlotSpec(
         "wind_speed",
@@ -181,11 +192,18 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
         (SeriesSpec("wind from (estimate, check)", _CHECK_RGB, _REPORTED_W),),
     ),
     PlotSpec(
+        "estimate",
+        "Wind estimate: heading spread in its window [deg]",
+        (SeriesSpec("heading spread", _CHECK_RGB, 1.5),),
+    ),
+    PlotSpec(
         "checks",
         "Cross-checks [m/s]",
-        (SeriesSpec("|V_g - V_w| - TAS", (255, 200, 60), 1.5),
-         SeriesSpec("|V_w estimate - V_w autopilot|", _CHECK_RGB, 1.5),
-         SeriesSpec("estimate fit residual", (200, 200, 200), _REPORTED_W)),
+        (
+            SeriesSpec("|V_g - V_w| - TAS", (255, 200, 60), 1.5),
+            SeriesSpec("|V_w estimate - V_w autopilot|", _CHECK_RGB, 1.5),
+            SeriesSpec("estimate fit residual", (200, 200, 200), _REPORTED_W),
+        ),
     ),
 )
 #: The wind sources that have a series (all but "none"), in the order of PlotSpec.series.
@@ -247,10 +265,15 @@ class VehiclePaths:
         set_(self, "triangle", f"{chain['vehicle']}/wind_triangle")
         plots = {p.key: f"{PLOTS}/{p.key}/{self.key}" for p in PLOT_SPECS}
         set_(self, "plots", plots)
-        set_(self, "source_plots", {
-            p.key: tuple(f"{plots[p.key]}/{src}" for src in SERIES_SOURCES)
-            for p in PLOT_SPECS if p.by_wind_source
-        })
+        set_(
+            self,
+            "source_plots",
+            {
+                p.key: tuple(f"{plots[p.key]}/{src}" for src in SERIES_SOURCES)
+                for p in PLOT_SPECS
+                if p.by_wind_source
+            },
+        )
         set_(self, "events", f"{EVENTS}/{self.key}")
 
 
@@ -291,8 +314,11 @@ def log_vehicle_static(
                 p.axes[spec.name],
                 rr.TransformAxes3D(length, show_frame=False),
                 rr.Points3D(
-                    positions=[label_position(spec.name, style)], labels=[spec.label],
-                    radii=_LABEL_RADIUS, colors=[_LABEL_RGB], show_labels=True,
+                    positions=[label_position(spec.name, style)],
+                    labels=[spec.label],
+                    radii=_LABEL_RADIUS,
+                    colors=[_LABEL_RGB],
+                    show_labels=True,
                 ),
                 static=True,
             )

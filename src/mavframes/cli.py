@@ -674,6 +674,8 @@ def _demo_live(sim_cfg, cfg, rrd, spawn, serve, bind, connect, speedup) -> None:
             session.feed(t, msg)
         stop.set()
         pilot.join(timeout=5.0)
+        session.finish()
+        _serve_until_interrupted(guard, serve)
     summarise(session.tables(), session.flags(), "live demo")
     if opened.rrd_path:
         print_written(opened.rrd_path)

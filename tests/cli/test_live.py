@@ -192,34 +192,59 @@ def test_serve_listens_on_loopback_only_until_interrupted(sim_log):
     assert any("web viewer at http://127.0.0.1" in x for x in lines)
 
 
-def test_connect_streams_to_a_running_viewer(sim_log, tmp_path):
+def _viewer_receiving(saved):
+    """A real Rerun viewer process on a free port on 127.0.0.1 saving what it gets; its URL."""
     from mavframes.sinks.rerun_open import rerun_executable
 
-    path, res = sim_log
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    saved = tmp_path / "viewer.rrd"
     viewer = subprocess.Popen(
         [str(rerun_executable()), "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         env={**os.environ, "RERUN_APP_ONLY": "true"},
     )  # fmt: skip
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        with socket.socket() as c:
+            if c.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.1)
+    return viewer, f"rerun+http://127.0.0.1:{port}/proxy"
+
+
+def _stop(viewer) -> None:
+    time.sleep(1.0)  # let the viewer write what it received
+    viewer.send_signal(signal.SIGINT)
+    viewer.wait(timeout=20)
+
+
+def test_connect_streams_to_a_running_viewer(sim_log, tmp_path):
+    path, res = sim_log
+    saved = tmp_path / "viewer.rrd"
+    viewer, url = _viewer_receiving(saved)
     try:
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:
-            with socket.socket() as c:
-                if c.connect_ex(("127.0.0.1", port)) == 0:
-                    break
-            time.sleep(0.1)
-        r = mavframes("replay", path, "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
+        r = mavframes("replay", path, "--connect", url)
         assert r.returncode == 0, r.stderr
-        time.sleep(1.0)
     finally:
-        viewer.send_signal(signal.SIGINT)
-        viewer.wait(timeout=20)
+        _stop(viewer)
     body = Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")
     assert len(body) == res.counts[1]["ATTITUDE"]
     # A URL that is not Rerun's is a one-line error.
     bad = mavframes("replay", path, "--connect", "http://127.0.0.1:1")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
+def test_the_live_demo_flies_the_simulator_into_a_viewer(tmp_path):
+    saved = tmp_path / "demo_viewer.rrd"
+    viewer, url = _viewer_receiving(saved)
+    try:
+        r = mavframes("demo", "--connect", url, "--duration", "20", "--speedup", "5",
+                      "--rrd", tmp_path / "demo_live.rrd")  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    finally:
+        _stop(viewer)
+    n = int(r.stdout.split(" attitude samples")[0].rsplit(",", 1)[1])
+    assert n > 0.9 * 25 * 20  # the monitor asked for 25 Hz and the simulator obliged
+    assert len(Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")) == n
+    assert len(Recording(tmp_path / "demo_live.rrd").column(BODY, "Transform3D:quaternion")) == n

@@ -16,7 +16,7 @@ from support.rrd import Recording
 
 BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
 
-#: The export's leading columns, as the issue lists them (written out here on purpose).
+#: The export's leading columns as the README documents them (written out here on purpose).
 EXPORT_COLUMNS = [
     "time_unix_s", "time_boot_s", "sysid", "compid", "roll_deg", "pitch_deg", "yaw_deg",
     "vn_mps", "ve_mps", "vd_mps", "groundspeed_mps", "wind_n_mps", "wind_e_mps", "wind_d_mps",

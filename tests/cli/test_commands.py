@@ -7,11 +7,10 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from mavframes import frames
 from mavframes.ingest.tlog import decode_tlog
 from mavframes.sim import Flight
 
-from support.cli import SIM, mavframes
+from support.cli import SIM, export_angle_errors_deg, mavframes
 from support.rrd import Recording
 
 BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
@@ -96,17 +95,8 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     t = table.to_pydict()
     truth = Flight(SIM).truth(np.asarray(t["time_boot_s"]) - SIM.boot_offset_s)
     assert len(t["time_boot_s"]) == res.counts[1]["ATTITUDE"]
-    for col, true in [
-        ("alpha_deg", np.rad2deg(truth.alpha)),
-        ("beta_deg", np.rad2deg(truth.beta)),
-        ("course_deg", np.rad2deg(truth.course)),
-        ("crab_deg", np.rad2deg(truth.crab)),
-        ("flight_path_deg", np.rad2deg(truth.flight_path)),
-        ("air_flight_path_deg", np.rad2deg(truth.air_flight_path)),
-        ("wind_from_deg", truth.wind_from_deg),
-    ]:
-        err = frames.wrap_180_deg(np.asarray(t[col]) - true)
-        assert np.max(np.abs(err)) < 0.01, col
+    for col, err in export_angle_errors_deg(t, truth).items():
+        assert err < 0.01, col
     np.testing.assert_allclose(t["airspeed_mps"], truth.airspeed, atol=0.005)
     np.testing.assert_allclose(t["airspeed_tas_mps"], truth.airspeed, atol=0.01)
     np.testing.assert_allclose(

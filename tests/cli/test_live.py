@@ -29,7 +29,7 @@ import pytest
 from mavframes import frames
 from mavframes.sim import Flight, SimConfig
 
-from support.cli import free_udp_port, mavframes, spawn
+from support.cli import export_angle_errors_deg, free_udp_port, mavframes, spawn
 from support.rrd import Recording
 
 BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
@@ -85,17 +85,8 @@ def test_live_export_matches_the_simulators_truth(live_run):
     ok &= tb <= tb[-1] - 0.2
     turning = np.abs(np.rad2deg(truth.bank_wind)) > 10.0
     assert (ok & turning).sum() > 100  # the comparison covers a coordinated turn
-    for col, true in [
-        ("alpha_deg", np.rad2deg(truth.alpha)),
-        ("beta_deg", np.rad2deg(truth.beta)),
-        ("course_deg", np.rad2deg(truth.course)),
-        ("crab_deg", np.rad2deg(truth.crab)),
-        ("flight_path_deg", np.rad2deg(truth.flight_path)),
-        ("air_flight_path_deg", np.rad2deg(truth.air_flight_path)),
-        ("wind_from_deg", truth.wind_from_deg),
-    ]:
-        err = frames.wrap_180_deg(np.asarray(t[col])[ok] - true[ok])
-        assert np.max(np.abs(err)) < 0.02, col
+    for col, err in export_angle_errors_deg(t, truth, ok).items():
+        assert err < 0.02, col
     np.testing.assert_allclose(np.asarray(t["airspeed_mps"])[ok], truth.airspeed[ok], atol=0.01)
     wind = np.stack([t["wind_n_mps"], t["wind_e_mps"], t["wind_d_mps"]], axis=1)[ok]
     np.testing.assert_allclose(wind, truth.wind_ned[ok], atol=0.01)

@@ -54,3 +54,27 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def export_angle_errors_deg(t: dict, truth, rows=slice(None)) -> dict[str, float]:
+    """Largest |export - truth| [deg] of each angle column of an export, over ``rows``.
+
+    ``t`` is the export as a column dict, ``truth`` the simulator's Truth at its boot times.
+    """
+    import numpy as np
+
+    from mavframes import frames
+
+    pairs = {
+        "alpha_deg": np.rad2deg(truth.alpha),
+        "beta_deg": np.rad2deg(truth.beta),
+        "course_deg": np.rad2deg(truth.course),
+        "crab_deg": np.rad2deg(truth.crab),
+        "flight_path_deg": np.rad2deg(truth.flight_path),
+        "air_flight_path_deg": np.rad2deg(truth.air_flight_path),
+        "wind_from_deg": truth.wind_from_deg,
+    }
+    return {
+        col: float(np.max(np.abs(frames.wrap_180_deg(np.asarray(t[col])[rows] - true[rows]))))
+        for col, true in pairs.items()
+    }

@@ -58,7 +58,16 @@ from mavframes.ingest.link_requests import (
     plan_requests,
     request_messages,
 )
-from mavframes.ingest.link_transport import LinkDown, Transport, open_transport
+from mavframes.ingest.link_transport import (
+    CLIENT_TTL_S,
+    RCVBUF_BYTES,
+    TCP_CONNECT_TIMEOUT_S,
+    LinkDown,
+    LinkOpenError,
+    Transport,
+    open_transport,
+)
+from mavframes.ingest.receiver import QUEUE_CAPACITY, Event, Receiver
 
 __all__ = [
     "ARDUPILOT_STREAM_GROUP",
@@ -68,6 +77,7 @@ __all__ = [
     "Gap",
     "Link",
     "LinkConfig",
+    "LinkOpenError",
     "LinkStats",
     "parse_connection",
 ]
@@ -103,6 +113,21 @@ class LinkConfig:
     reconnect_max_s: float = 10.0
     silence_gap_s: float = 3.0
     request_retry_s: float = 5.0
+    #: MAVLink 2 signing: the 32-byte secret key (:func:`~mavframes.ingest.link_signing.signing_key`
+    #: reads it from the command line), and whether unsigned frames are dropped.
+    signing_key: bytes | None = field(default=None, repr=False)
+    require_signing: bool = False
+    #: Autopilots served with stream requests at once, and how long one stays served after its
+    #: last message [s] (a vehicle that went quiet frees its place).
+    max_targets: int = 8
+    target_ttl_s: float = 30.0
+    #: The receiver: UDP receive buffer asked for [bytes], queue length [items], how long a
+    #: udpin sender keeps getting our heartbeats after its last datagram [s], TCP connect
+    #: timeout [s].
+    rcvbuf_bytes: int = RCVBUF_BYTES
+    queue_capacity: int = QUEUE_CAPACITY
+    client_ttl_s: float = CLIENT_TTL_S
+    connect_timeout_s: float = TCP_CONNECT_TIMEOUT_S
 
     def __post_init__(self) -> None:
         spec = self.spec  # raises ConnectionStringError
@@ -116,8 +141,19 @@ class LinkConfig:
             "reconnect_max_s",
             "silence_gap_s",
             "request_retry_s",
+            "target_ttl_s",
+            "client_ttl_s",
+            "connect_timeout_s",
         ):
             _positive(name, getattr(self, name))
+        for name in ("max_targets", "rcvbuf_bytes", "queue_capacity"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if self.signing_key is not None and len(self.signing_key) != 32:
+            raise ValueError("signing_key must be 32 bytes")
+        if self.require_signing and self.signing_key is None:
+            raise ValueError("require_signing needs a signing key")
         if self.reconnect_max_s < self.reconnect_initial_s:
             raise ValueError(
                 f"reconnect_max_s ({self.reconnect_max_s}) is below reconnect_initial_s "
@@ -159,22 +195,80 @@ class Gap:
 
 @dataclass
 class LinkStats:
-    """Counters since the link was made.
+    """Counters since the link was made: what arrived, and every way a frame was lost.
 
     ``received``: messages yielded (HEARTBEAT included); ``bad_frames``: pymavlink ``BAD_DATA``
-    results (a frame failing its CRC or length check, or a run of bytes between frames) and
-    ``bad_bytes`` their length; ``requests_sent``: REQUEST_DATA_STREAM + SET_MESSAGE_INTERVAL
-    messages sent; ``reconnects``: times the transport came back after a drop.
+    results (a frame failing its CRC, length or signature check, a run of bytes between frames,
+    or a datagram's unfinished last frame) and ``bad_bytes`` their length; of these
+    ``bad_crc`` failed their CRC, ``truncated`` were cut short at the end of a datagram,
+    ``bad_signature`` carried a MAVLink 2 signature that does not verify (wrong key, or a
+    timestamp that is old or replayed) and ``unsigned_rejected`` carried none while signing is
+    required. ``signed_frames``/``unsigned_frames``: MAVLink 2 frames with and without a
+    signature that parsed. ``kernel_drops``: datagrams the kernel dropped because the socket's
+    buffer was full (Linux ``SO_RXQ_OVFL``; UDP); ``queue_overflow``: datagrams (or byte runs)
+    dropped because the receiver's queue was full; ``queue_peak``: the most waiting at once;
+    ``seq_lost``: frames missing from the MAVLink sequence numbers, summed over senders
+    (:attr:`Link.seq_lost_by_sender` per sender); ``rcvbuf_bytes``: the UDP receive buffer the
+    kernel granted. ``requests_sent``: REQUEST_DATA_STREAM + SET_MESSAGE_INTERVAL messages
+    sent; ``reconnects``: times the transport came back after a drop; ``targets_ignored``:
+    autopilot heartbeats not asked for streams because ``max_targets`` were being served.
     """
 
     received: int = 0
     bad_frames: int = 0
     bad_bytes: int = 0
+    bad_crc: int = 0
+    truncated: int = 0
+    bad_signature: int = 0
+    unsigned_rejected: int = 0
+    signed_frames: int = 0
+    unsigned_frames: int = 0
+    kernel_drops: int = 0
+    queue_overflow: int = 0
+    queue_peak: int = 0
+    seq_lost: int = 0
+    rcvbuf_bytes: int = 0
+    datagrams: int = 0
     bytes_received: int = 0
     bytes_sent: int = 0
     heartbeats_sent: int = 0
     requests_sent: int = 0
     reconnects: int = 0
+    targets_ignored: int = 0
+
+    @property
+    def lost(self) -> int:
+        """Frames (or datagrams) lost in any way counted here."""
+        return (
+            self.kernel_drops + self.queue_overflow + self.bad_crc + self.truncated + self.seq_lost
+        )
+
+    def losses(self) -> dict[str, int]:
+        """The loss counters by name (for the status line, summary, recording and export)."""
+        return {
+            "kernel_drops": self.kernel_drops,
+            "queue_overflow": self.queue_overflow,
+            "bad_crc": self.bad_crc,
+            "truncated": self.truncated,
+            "bad_frames": self.bad_frames,
+            "seq_lost": self.seq_lost,
+            "bad_signature": self.bad_signature,
+            "unsigned_rejected": self.unsigned_rejected,
+        }
+
+    def summary(self) -> str:
+        """One line: what arrived and what was lost."""
+        return (
+            f"{self.received} messages, {self.bad_frames} bad frames ({self.bad_crc} bad CRC,"
+            f" {self.truncated} truncated), {self.kernel_drops} kernel drops,"
+            f" {self.queue_overflow} queue overflow, {self.seq_lost} lost in sequence"
+            + (
+                f", {self.signed_frames} signed / {self.unsigned_frames} unsigned,"
+                f" {self.bad_signature} bad signature, {self.unsigned_rejected} unsigned rejected"
+                if self.signed_frames or self.bad_signature or self.unsigned_rejected
+                else ""
+            )
+        )
 
 
 @dataclass
@@ -182,17 +276,22 @@ class _Target:
     """An autopilot that has been asked for messages."""
 
     requested_mono_s: float
+    last_seen_mono_s: float
     data_seen: bool = False
 
 
 class _Writer:
-    """The ``file`` of the pymavlink parser: its ``send`` writes here."""
+    """The ``file`` of the pymavlink sender: its ``send`` writes here."""
 
     def __init__(self, link: Link) -> None:
         self._link = link
 
     def write(self, buf: bytes) -> None:
         self._link._write_bytes(buf)
+
+
+#: Most queued items handled between two runs of the heartbeat/retry/silence service.
+TAKE_BATCH = 4096
 
 
 class Link:
@@ -205,6 +304,8 @@ class Link:
     gaps : list of Gap
         Every gap so far, oldest first; the last one may still be open.
     stats : LinkStats
+    seq_lost_by_sender : dict
+        ``(sysid, compid) -> frames`` missing from that sender's sequence numbers.
     """
 
     def __init__(self, config: LinkConfig) -> None:
@@ -214,20 +315,35 @@ class Link:
         self._plan = plan_requests(config.stream_rates_hz, self.dialect)
         self.gaps: list[Gap] = []
         self.stats = LinkStats()
+        self.seq_lost_by_sender: dict[tuple[int, int], int] = {}
+        self._last_seq: dict[tuple[int, int], int] = {}
         d = self.dialect
         self._not_autopilot_types = frozenset(
             (d.MAV_TYPE_GCS, d.MAV_TYPE_GIMBAL, d.MAV_TYPE_ADSB, d.MAV_TYPE_ONBOARD_CONTROLLER)
         )
         self._hb_period_s = 1.0 / config.heartbeat_hz
         self._force_mavlink1 = not config.mavlink2
+        self._signing = None
+        self._parser_class = d.MAVLink
+        if config.signing_key is not None:
+            from mavframes.ingest.link_signing import signing_parser_class, signing_state
+
+            self._signing = signing_state(d, config.signing_key, config.require_signing)
+            self._parser_class = signing_parser_class(d)
+        self._datagrams = self.spec.kind in ("udpin", "udpout")
         self._transport: Transport | None = None
-        self._mav: Any = None
+        self._receiver: Receiver | None = None
+        self._dead_overflow = 0  # overflow and drops of receivers and transports already gone
+        self._dead_drops = 0
+        self._sender = self._new_mavlink()
+        self._mav: Any = self._new_mavlink()  # the stream parser (TCP, serial)
         self._lock = threading.Lock()
         self._closed = False
         self._shut = False
         self._running = False
         self._executing = False
         self._ever_attached = False
+        self._attached = False  # the transport has a peer (as its receiver last reported)
         self._gap_index: int | None = None
         self._next_open_mono_s = 0.0
         self._backoff_s = config.reconnect_initial_s
@@ -242,13 +358,18 @@ class Link:
 
     # -- public -----------------------------------------------------------------------------
 
-    def open(self) -> bool:
-        """Try to open the transport now; False (and a retry later) if it cannot be opened."""
+    def open(self, strict: bool = False) -> bool:
+        """Try to open the transport now; False (and a retry later) if it cannot be opened.
+
+        With ``strict``, a reason that trying again cannot help (a host that does not resolve,
+        an address that is not this machine's, a port in use, a serial device that does not
+        exist) raises :class:`LinkOpenError` instead: check a link before anything else starts.
+        """
         if self._closed:
             raise RuntimeError("the link is closed")
         if self._transport is not None:
             return True
-        return self._try_open(time.monotonic())
+        return self._try_open(time.monotonic(), strict=strict)
 
     @property
     def is_open(self) -> bool:
@@ -258,12 +379,33 @@ class Link:
     @property
     def connected(self) -> bool:
         """True while the transport is open and has a peer to send to (see ``Transport``)."""
-        return self._transport is not None and self._transport.attached
+        return self._transport is not None and self._attached
 
     @property
     def autopilots(self) -> tuple[tuple[int, int], ...]:
         """``(system id, component id)`` of the autopilots asked for messages on this connection."""
         return tuple(self._targets)
+
+    def destinations(self) -> list[tuple[str, int]]:
+        """Where a UDP link's heartbeats go now (senders heard from lately, or udpout's host)."""
+        t = self._transport
+        return t.destinations() if t is not None and hasattr(t, "destinations") else []
+
+    def refresh_stats(self) -> LinkStats:
+        """Bring the receiver's counters (kernel drops, queue overflow) into :attr:`stats`."""
+        s = self.stats
+        t, r = self._transport, self._receiver
+        s.kernel_drops = self._dead_drops + (t.kernel_drops if t is not None else 0)
+        s.queue_overflow = self._dead_overflow + (r.overflow if r is not None else 0)
+        if r is not None:
+            s.queue_peak = max(s.queue_peak, r.peak)
+        if t is not None and t.rcvbuf_bytes:
+            s.rcvbuf_bytes = t.rcvbuf_bytes
+        if self._signing is not None:
+            sig = self._signing
+            s.bad_signature = sig.badsig_count
+            s.unsigned_rejected = max(0, sig.reject_count - sig.badsig_count)
+        return s
 
     def messages(self, duration_s: float | None = None) -> Iterator[tuple[float, Any]]:
         """Receive: yield ``(t_recv_unix_s, msg)`` until :meth:`close`, or ``duration_s`` [s].
@@ -311,41 +453,78 @@ class Link:
                 return
             self._running = True
             self._executing = True
+        pending: list[tuple[float, Any]] = []
         try:
             while not self._closed:
                 now = time.monotonic()
                 if deadline is not None and now >= deadline:
                     return
                 timeout = self._service(now)
+                if pending:
+                    timeout = 0.0
                 if deadline is not None:
                     timeout = min(timeout, deadline - now)
-                transport = self._transport
+                receiver = self._receiver
                 rlist = [self._wake_r]
-                fd = -1
-                if transport is not None:
-                    fd = transport.fileno()
-                    rlist.append(fd)
+                if receiver is not None:
+                    rlist.append(receiver.notify_fd)
                 ready, _, _ = select.select(rlist, [], [], max(0.0, timeout))
                 if self._closed:
                     return
                 if self._wake_r in ready:
                     self._drain_wake()
-                if fd < 0 or fd not in ready:
+                if receiver is not None and (receiver.notify_fd in ready or not pending):
+                    pending.extend(receiver.take())
+                if not pending:
                     continue
-                t_recv, batch = self._read_batch(transport)
-                now = time.monotonic()
-                for msg in batch:
-                    if self._on_message(msg, t_recv, now):
-                        self._executing = False
-                        yield t_recv, msg
-                        self._executing = True
-                        if self._closed:
-                            return
+                batch, pending = pending[:TAKE_BATCH], pending[TAKE_BATCH:]
+                for t_recv, item in batch:
+                    if isinstance(item, Event):
+                        self._on_event(item, receiver)
+                        continue
+                    now = time.monotonic()
+                    for msg in self._parse(item):
+                        if self._on_message(msg, t_recv, now):
+                            self._executing = False
+                            yield t_recv, msg
+                            self._executing = True
+                            if self._closed:
+                                return
+                if self._receiver is not receiver:
+                    pending = []  # the transport went away: what was queued behind it is moot
         finally:
             self._executing = False
             self._running = False
             if self._closed:
                 self._shutdown()
+
+    def _parse(self, data: bytes) -> list[Any]:
+        """The frames of one datagram (parsed on its own) or of the next run of a stream."""
+        s = self.stats
+        s.bytes_received += len(data)
+        if not self._datagrams:
+            return self._mav.parse_buffer(data) or []
+        s.datagrams += 1
+        mav = self._new_mavlink()  # nothing carries over from one datagram to the next
+        msgs = mav.parse_buffer(data) or []
+        rest = len(mav.buf) - mav.buf_index
+        if rest > 0:  # an unfinished frame at the end of the datagram: it will never finish
+            msgs.append(self.dialect.MAVLink_bad_data(mav.buf[mav.buf_index :], "truncated"))
+        return msgs
+
+    def _on_event(self, event: Event, receiver: Receiver | None) -> None:
+        transport = self._transport
+        if receiver is None or receiver is not self._receiver or transport is None:
+            return
+        if event.kind == "attached":
+            self._on_attached()
+        elif event.kind == "detached":
+            self._on_detached()
+        elif event.kind == "open_failed":
+            self._stop_transport()
+            self._open_failed(event.reason, time.monotonic())
+        elif event.kind == "down":
+            self._drop(event.reason)
 
     def _service(self, now: float) -> float:
         """Run what is due (open, heartbeat, request retry, silence); seconds until the next."""
@@ -355,9 +534,10 @@ class Link:
                 self._try_open(now)
             if self._transport is None:
                 return self._next_open_mono_s - now
-        transport = self._transport
         due = now + 1.0
-        if not cfg.passive and transport.attached:
+        if self._targets:
+            self._expire_targets(now)
+        if not cfg.passive and self._attached:
             if now >= self._next_hb_mono_s:
                 self._send_heartbeat()
                 nxt = self._next_hb_mono_s + self._hb_period_s
@@ -385,33 +565,44 @@ class Link:
                 due = min(due, silence_due)
         return max(0.0, due - now)
 
-    def _read_batch(self, transport: Transport) -> tuple[float, list[Any]]:
-        was_attached = transport.attached
-        try:
-            data = transport.read()
-        except LinkDown as e:
-            self._drop(str(e))
-            return 0.0, []
-        t_recv = time.time()
-        if transport.attached != was_attached:
-            if transport.attached:
-                self._on_attached()
-            else:
-                self._on_detached()
-        if not data:
-            return t_recv, []
-        self.stats.bytes_received += len(data)
-        return t_recv, self._mav.parse_buffer(data) or []
+    def _expire_targets(self, now: float) -> None:
+        horizon = now - self.config.target_ttl_s
+        for key, target in list(self._targets.items()):
+            if target.last_seen_mono_s < horizon:
+                del self._targets[key]
+                if not target.data_seen:
+                    self._awaiting -= 1
+                log.info("%s: autopilot %d/%d silent, no longer served", self.spec, *key)
 
     def _on_message(self, msg: Any, t_recv: float, now: float) -> bool:
         """Book-keeping for one parsed frame; True if it is to be yielded."""
         mtype = msg.get_type()
+        s = self.stats
         if mtype == "BAD_DATA":
-            self.stats.bad_frames += 1
-            self.stats.bad_bytes += len(msg.data)
-            log.debug("%s: bad frame skipped (%s)", self.spec, msg.reason)
+            s.bad_frames += 1
+            s.bad_bytes += len(msg.data)
+            reason = str(msg.reason)
+            if reason == "truncated":
+                s.truncated += 1
+            elif "CRC" in reason:
+                s.bad_crc += 1
+            log.debug("%s: bad frame skipped (%s)", self.spec, reason)
             return False
-        self.stats.received += 1
+        header = msg.get_header()
+        key = (header.srcSystem, header.srcComponent)
+        last = self._last_seq.get(key)
+        self._last_seq[key] = header.seq
+        if last is not None:
+            lost = (header.seq - last - 1) & 0xFF
+            if lost:
+                s.seq_lost += lost
+                self.seq_lost_by_sender[key] = self.seq_lost_by_sender.get(key, 0) + lost
+        if msg.get_msgbuf()[0] == 0xFD:
+            if header.incompat_flags & 1:
+                s.signed_frames += 1
+            else:
+                s.unsigned_frames += 1
+        s.received += 1
         self._last_rx_mono_s = now
         self._last_rx_unix_s = t_recv
         msg._timestamp = t_recv  # as pymavlink's own connections stamp their messages
@@ -420,18 +611,27 @@ class Link:
             self._forget_autopilots()  # it may have rebooted: ask again on its next HEARTBEAT
         if mtype == "HEARTBEAT":
             self._on_heartbeat(msg, now)
-        elif self._awaiting and mtype in self._plan.names:
-            target = self._targets.get((msg.get_srcSystem(), msg.get_srcComponent()))
-            if target is not None and not target.data_seen:
-                target.data_seen = True
-                self._awaiting -= 1
+        elif self._targets:
+            target = self._targets.get(key)
+            if target is not None:
+                target.last_seen_mono_s = now
+                if self._awaiting and not target.data_seen and mtype in self._plan.names:
+                    target.data_seen = True
+                    self._awaiting -= 1
         return True
 
     def _on_heartbeat(self, msg: Any, now: float) -> None:
         key = (msg.get_srcSystem(), msg.get_srcComponent())
-        if key in self._targets or not self._is_autopilot(msg):
+        target = self._targets.get(key)
+        if target is not None:
+            target.last_seen_mono_s = now
             return
-        self._targets[key] = _Target(requested_mono_s=now)
+        if not self._is_autopilot(msg):
+            return
+        if len(self._targets) >= self.config.max_targets:
+            self.stats.targets_ignored += 1
+            return
+        self._targets[key] = _Target(requested_mono_s=now, last_seen_mono_s=now)
         self._awaiting += 1
         if not self.config.passive:
             self._send_requests(key)
@@ -447,10 +647,10 @@ class Link:
     # -- sending ----------------------------------------------------------------------------
 
     def _send(self, msg: Any) -> bool:
-        if self.config.passive or self._transport is None or not self._transport.attached:
+        if self.config.passive or self._transport is None or not self._attached:
             return False
         try:
-            self._mav.send(msg, force_mavlink1=self._force_mavlink1)
+            self._sender.send(msg, force_mavlink1=self._force_mavlink1)
         except LinkDown as e:
             self._drop(str(e))
             return False
@@ -464,7 +664,7 @@ class Link:
 
     def _send_heartbeat(self) -> None:
         d = self.dialect
-        msg = self._mav.heartbeat_encode(
+        msg = self._sender.heartbeat_encode(
             d.MAV_TYPE_GCS, d.MAV_AUTOPILOT_INVALID, 0, 0, d.MAV_STATE_ACTIVE
         )
         if self._send(msg):
@@ -472,7 +672,7 @@ class Link:
 
     def _send_requests(self, key: tuple[int, int]) -> None:
         sent = 0
-        for msg in request_messages(self._mav, self._plan, key[0], key[1]):
+        for msg in request_messages(self._sender, self._plan, key[0], key[1]):
             if not self._send(msg):
                 break
             sent += 1
@@ -489,38 +689,55 @@ class Link:
 
     # -- transport state --------------------------------------------------------------------
 
-    def _try_open(self, now: float) -> bool:
+    def _try_open(self, now: float, strict: bool = False) -> bool:
         cfg = self.config
         try:
-            transport = open_transport(self.spec, cfg.source_system, cfg.source_component)
-        except OSError as e:
-            reason = f"cannot open {self.spec}: {e}".replace("\n", " ")
-            if self._gap_index is None:
-                self._start_gap("disconnect", reason, time.time())
-            log.debug("%s: open failed, retry in %.3g s", self.spec, self._backoff_s)
-            self._schedule_reopen(now)
+            transport = open_transport(
+                self.spec, cfg.source_system, cfg.source_component,
+                rcvbuf_bytes=cfg.rcvbuf_bytes, client_ttl_s=cfg.client_ttl_s,
+                connect_timeout_s=cfg.connect_timeout_s,
+            )  # fmt: skip
+        except LinkOpenError as e:
+            if strict and e.permanent:
+                raise
+            self._open_failed(str(e), now)
             return False
         self._transport = transport
+        if transport.rcvbuf_bytes:
+            self.stats.rcvbuf_bytes = transport.rcvbuf_bytes
         if self._gap_index is not None and self.gaps[self._gap_index].kind == "disconnect":
-            self._end_gap(time.time())  # open again (udpin/tcpin: listening, perhaps no peer yet)
-        self._new_parser()
-        self._backoff_s = cfg.reconnect_initial_s
+            if self.spec.kind != "tcp":  # TCP: once connected (the "attached" event)
+                self._end_gap(time.time())  # open again (udpin/tcpin: listening, perhaps no peer)
+        self._mav = self._new_mavlink()
         self._last_rx_mono_s = now
         self._last_rx_unix_s = time.time()
         if transport.attached:
             self._on_attached()
+        self._receiver = Receiver(transport, capacity=cfg.queue_capacity)
         return True
+
+    def _open_failed(self, reason: str, now: float) -> None:
+        reason = reason.replace("\n", " ")
+        if not reason.startswith("cannot") and str(self.spec) not in reason:
+            reason = f"cannot open {self.spec}: {reason}"
+        if self._gap_index is None:
+            self._start_gap("disconnect", reason, time.time())
+        log.debug("%s: open failed, retry in %.3g s", self.spec, self._backoff_s)
+        self._schedule_reopen(now)
 
     def _schedule_reopen(self, now: float) -> None:
         self._next_open_mono_s = now + self._backoff_s
         self._backoff_s = min(self._backoff_s * 2.0, self.config.reconnect_max_s)
 
-    def _new_parser(self) -> None:
+    def _new_mavlink(self) -> Any:
         cfg = self.config
-        self._mav = self.dialect.MAVLink(
+        mav = self._parser_class(
             _Writer(self), srcSystem=cfg.source_system, srcComponent=cfg.source_component
         )
-        self._mav.robust_parsing = True  # bad frames become BAD_DATA instead of exceptions
+        mav.robust_parsing = True  # bad frames become BAD_DATA instead of exceptions
+        if self._signing is not None:
+            mav.signing = self._signing
+        return mav
 
     def _on_attached(self) -> None:
         t = time.time()
@@ -530,20 +747,33 @@ class Link:
             self.stats.reconnects += 1
             log.info("%s: reconnected", self.spec)
         self._ever_attached = True
-        self._new_parser()
+        self._attached = True
+        self._backoff_s = self.config.reconnect_initial_s
+        self._mav = self._new_mavlink()
         self._forget_autopilots()
         self._next_hb_mono_s = time.monotonic()
         self._last_rx_mono_s = time.monotonic()
         self._last_rx_unix_s = t
 
     def _on_detached(self) -> None:
+        self._attached = False
         self._start_gap("disconnect", "TCP client disconnected", time.time())
         self._forget_autopilots()
 
+    def _stop_transport(self) -> None:
+        receiver, transport = self._receiver, self._transport
+        self._receiver = self._transport = None
+        self._attached = False
+        if receiver is not None:
+            receiver.stop()
+            self._dead_overflow += receiver.overflow
+            self.stats.queue_peak = max(self.stats.queue_peak, receiver.peak)
+        if transport is not None:
+            self._dead_drops += transport.kernel_drops
+            transport.close()
+
     def _drop(self, reason: str) -> None:
-        if self._transport is not None:
-            self._transport.close()
-        self._transport = None
+        self._stop_transport()
         self._forget_autopilots()
         self._start_gap("disconnect", reason, time.time())
         self._backoff_s = self.config.reconnect_initial_s
@@ -583,9 +813,9 @@ class Link:
             self._shut = True
         if self._gap_index is not None:
             self._end_gap(time.time())
-        if self._transport is not None:
-            self._transport.close()
-            self._transport = None
+        self.refresh_stats()
+        self._stop_transport()
+        self.refresh_stats()
         for fd in (self._wake_r, self._wake_w):
             try:
                 os.close(fd)

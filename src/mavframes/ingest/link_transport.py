@@ -1,22 +1,36 @@
-"""Byte transports of a live link, opened with pymavlink's ``mavutil``.
+"""Byte transports of a live link: UDP, TCP and serial, read by the receiver thread.
 
-The network kinds are opened by ``mavutil.mavlink_connection`` with a prefix
-:func:`~mavframes.ingest.link_connection.parse_connection` has already checked; a serial device is
-opened by ``mavutil.mavserial`` directly (``mavlink_connection`` would turn a device path holding a
-``:`` into UDP). No dialect is passed: ``mavlink_connection(dialect=...)`` rebinds pymavlink's
-process-wide dialect, and the link parses with its own parser anyway.
+The network kinds are plain non-blocking sockets opened here (pymavlink's ``mavudp``/``mavtcp``
+read one datagram per call, bind ``udpin`` with ``SO_REUSEADDR`` and connect TCP without a
+timeout); a serial device is opened by ``mavutil.mavserial`` (pyserial underneath).
 
-Reading and writing go to the socket or serial port underneath, not to ``mavfile.recv``/``write``:
-those print to stdout, retry on their own, and hide a TCP end of stream (an empty read) among
-"no data yet". Here every failure raises :class:`LinkDown` with a one-line reason, and the link
-decides what to do. All sockets and ports are non-blocking; :meth:`Transport.fileno` is what the
-link waits on with ``select``.
+* **UDP** asks the kernel for a receive buffer of :data:`RCVBUF_BYTES` (``SO_RCVBUFFORCE`` when
+  allowed, else ``SO_RCVBUF``, which the kernel caps at ``net.core.rmem_max``) and reports what
+  it granted (:attr:`Transport.rcvbuf_bytes`); on Linux it turns on ``SO_RXQ_OVFL``, so every
+  datagram carries the count of datagrams the kernel dropped on this socket because its buffer
+  was full (:attr:`Transport.kernel_drops`). :meth:`Transport.drain` reads every datagram waiting
+  (``recvmsg`` until ``EAGAIN``), each kept apart with its own receive time. ``udpin`` binds
+  without ``SO_REUSEADDR``: a port another program holds is refused ("in use") instead of shared,
+  so another ground station's traffic is never taken from it. Replies of a ``udpin`` link go to
+  the senders heard from in the last :data:`CLIENT_TTL_S`, at most :data:`MAX_CLIENTS` of them.
+* **TCP** connects from the receiver thread (:meth:`Transport.connect`) with a timeout of
+  :data:`TCP_CONNECT_TIMEOUT_S`, waiting in ``select`` on the socket and the receiver's stop pipe,
+  so nothing (signals included) waits on it.
+* Every failure raises :class:`LinkDown` (the transport failed or its peer went away) or
+  :class:`LinkOpenError` (it cannot be opened: :attr:`LinkOpenError.permanent` when trying again
+  cannot help - a host that does not resolve, an address that is not this machine's, a port in
+  use, a device that does not exist), each with a one-line reason.
 """
 
 from __future__ import annotations
 
 import errno
+import os
+import select
 import socket
+import struct
+import sys
+import time
 from typing import Any
 
 from mavframes.ingest.link_connection import ConnectionSpec
@@ -25,34 +39,70 @@ from mavframes.ingest.link_connection import ConnectionSpec
 READ_SIZE = 65536
 #: Longest a serial write may block [s] before its bytes are dropped (a stalled radio).
 SERIAL_WRITE_TIMEOUT_S = 0.1
+#: UDP receive buffer asked for [bytes] (the kernel may grant less; see ``rcvbuf_bytes``).
+RCVBUF_BYTES = 8 * 1024 * 1024
+#: How long a ``udpin`` sender stays a destination of replies after its last datagram [s], and
+#: the most senders replied to at once (the most recent).
+CLIENT_TTL_S = 10.0
+MAX_CLIENTS = 8
+#: Senders remembered at most (older ones are forgotten first).
+MAX_TRACKED_CLIENTS = 256
+#: TCP connect timeout [s].
+TCP_CONNECT_TIMEOUT_S = 5.0
+#: Reads of a stream per wake-up at most (the rest waits for the next wake-up).
+STREAM_READS_PER_WAKE = 64
+
+#: Linux's SO_RXQ_OVFL option (not exported by every Python build).
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40 if sys.platform.startswith("linux") else None)
+SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33 if sys.platform.startswith("linux") else None)
 
 _WOULD_BLOCK = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR)
+_CMSG_SPACE = socket.CMSG_SPACE(4) if hasattr(socket, "CMSG_SPACE") else 0
 
 
 class LinkDown(Exception):
     """The transport failed or its peer went away; the message is the one-line reason."""
 
 
+class LinkOpenError(OSError):
+    """The transport cannot be opened; ``permanent`` when trying again cannot help."""
+
+    def __init__(self, reason: str, permanent: bool) -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.permanent = permanent
+
+    def __str__(self) -> str:
+        return self.reason
+
+
 class Transport:
     """One open transport.
 
-    ``attached`` is True when there is someone to send to: always for ``tcp``, serial and
-    ``udpout``; for ``udpin`` once a datagram has arrived (replies go to its sender); for
-    ``tcpin`` while a client is connected.
+    ``attached`` is True when there is someone to send to: always for serial and ``udpout``; for
+    ``tcp`` once connected; for ``udpin`` once a datagram has arrived; for ``tcpin`` while a
+    client is connected. ``rcvbuf_bytes`` is the receive buffer the kernel granted (UDP);
+    ``kernel_drops`` the datagrams the kernel dropped on a full buffer (Linux, UDP).
     """
 
     attached: bool = True
+    #: True when :meth:`connect` does the opening (TCP): attached once it returns.
+    connects_later: bool = False
+    rcvbuf_bytes: int = 0
+    kernel_drops: int = 0
 
-    def __init__(self, spec: ConnectionSpec, conn: Any) -> None:
+    def __init__(self, spec: ConnectionSpec) -> None:
         self.spec = spec
-        self.conn = conn
 
     def fileno(self) -> int:
         """The descriptor to wait on for reading."""
-        return int(self.conn.port.fileno())
+        raise NotImplementedError
 
-    def read(self) -> bytes:
-        """Whatever bytes are waiting (possibly none); :class:`LinkDown` on failure."""
+    def connect(self, stop_fd: int) -> None:
+        """Finish opening (the receiver thread calls it first); :class:`LinkOpenError`."""
+
+    def drain(self, out: list[tuple[float, bytes]]) -> None:
+        """Append ``(t_recv_unix_s, bytes)`` for what is waiting; :class:`LinkDown` on failure."""
         raise NotImplementedError
 
     def write(self, buf: bytes) -> None:
@@ -60,113 +110,284 @@ class Transport:
         raise NotImplementedError
 
     def close(self) -> None:
-        try:
-            self.conn.close()
-        except OSError:
-            pass
+        raise NotImplementedError
+
+
+def _resolve(spec: ConnectionSpec, kind: int) -> tuple[str, int]:
+    try:
+        infos = socket.getaddrinfo(spec.host, spec.port, socket.AF_INET, kind)
+    except socket.gaierror as e:
+        raise LinkOpenError(
+            f"host {spec.host!r} of {spec} does not resolve ({e.strerror})", permanent=True
+        ) from None
+    addr = infos[0][4]
+    return str(addr[0]), int(addr[1])
+
+
+def _bind_error(spec: ConnectionSpec, proto: str, e: OSError) -> LinkOpenError:
+    if e.errno == errno.EADDRINUSE:
+        return LinkOpenError(
+            f"{proto} port {spec.port} on {spec.host} is in use by another program", True
+        )
+    if e.errno == errno.EADDRNOTAVAIL:
+        return LinkOpenError(f"{spec.host} is not an address of this machine ({spec})", True)
+    if e.errno == errno.EACCES:
+        return LinkOpenError(f"no permission to listen on {proto} port {spec.port}", True)
+    return LinkOpenError(f"cannot open {spec}: {e.strerror or e}", False)
 
 
 class _Udp(Transport):
-    @property
-    def attached(self) -> bool:  # type: ignore[override]
-        return not self.conn.udp_server or bool(self.conn.clients)
-
-    def read(self) -> bytes:
-        # mavudp.recv reads one datagram, remembers its sender (udpin replies go to every sender
-        # heard from), and returns "" for "nothing waiting" and for ECONNREFUSED (an ICMP
-        # "port unreachable" answering an earlier udpout send).
+    def __init__(
+        self, spec: ConnectionSpec, rcvbuf_bytes: int = RCVBUF_BYTES,
+        client_ttl_s: float = CLIENT_TTL_S,
+    ) -> None:  # fmt: skip
+        super().__init__(spec)
+        self.client_ttl_s = client_ttl_s
+        addr = _resolve(spec, socket.SOCK_DGRAM)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            data = self.conn.recv()
-        except OSError as e:
-            raise LinkDown(f"UDP receive failed: {e}") from e
-        return bytes(data) if data else b""
+            sock.setblocking(False)
+            self.rcvbuf_bytes = _grow_rcvbuf(sock, rcvbuf_bytes)
+            self._ovfl = False
+            if SO_RXQ_OVFL is not None:
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+                    self._ovfl = True
+                except OSError:
+                    pass
+            self.server = spec.kind == "udpin"
+            if self.server:
+                try:
+                    sock.bind(addr)  # no SO_REUSEADDR: a port in use is refused, not shared
+                except OSError as e:
+                    raise _bind_error(spec, "UDP", e) from None
+                self._dest: tuple[str, int] | None = None
+            else:
+                self._dest = addr
+        except BaseException:
+            sock.close()
+            raise
+        self.sock = sock
+        self.clients: dict[tuple[str, int], float] = {}  # sender -> monotonic time last heard
+        self.attached = not self.server
+        self.datagrams = 0
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def drain(self, out: list[tuple[float, bytes]]) -> None:
+        recvmsg, ovfl, clients = self.sock.recvmsg, self._ovfl, self.clients
+        n0 = len(out)
+        while True:
+            try:
+                data, anc, _flags, addr = recvmsg(READ_SIZE, _CMSG_SPACE if ovfl else 0)
+            except OSError as e:
+                if e.errno in _WOULD_BLOCK or e.errno == errno.ECONNREFUSED:
+                    break  # ECONNREFUSED: an ICMP "port unreachable" answering a udpout send
+                raise LinkDown(f"UDP receive failed: {e}") from e
+            out.append((time.time(), data))
+            for level, kind, value in anc:
+                if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
+                    self.kernel_drops = struct.unpack("=I", value[:4])[0]
+            if self.server:
+                clients[addr] = time.monotonic()
+        got = len(out) - n0
+        if got and self.server:
+            self.attached = True
+            if len(clients) > MAX_TRACKED_CLIENTS:
+                keep = sorted(clients.items(), key=lambda kv: kv[1])[-MAX_CLIENTS:]
+                clients.clear()
+                clients.update(keep)
+        self.datagrams += got
+
+    def destinations(self) -> list[tuple[str, int]]:
+        """Where replies go: ``udpout``'s host, or the senders heard from lately (newest first)."""
+        if not self.server:
+            return [self._dest] if self._dest else []
+        horizon = time.monotonic() - self.client_ttl_s
+        live = sorted(((t, a) for a, t in list(self.clients.items()) if t >= horizon), reverse=True)
+        return [a for _t, a in live[:MAX_CLIENTS]]
 
     def write(self, buf: bytes) -> None:
-        self.conn.write(buf)  # mavudp swallows send errors: a UDP send failure is not a drop
+        for dest in self.destinations():
+            try:
+                self.sock.sendto(buf, dest)
+            except OSError:
+                pass  # a UDP send failure (no route, ICMP refusal) is not a drop
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _grow_rcvbuf(sock: socket.socket, want: int) -> int:
+    """Ask for a receive buffer of ``want`` bytes; returns what the kernel granted."""
+    for opt in (SO_RCVBUFFORCE, socket.SO_RCVBUF):
+        if opt is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, opt, want)
+        except OSError:
+            continue
+        break
+    return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
+
+
+def _recv_stream(sock: socket.socket, out: list[tuple[float, bytes]], what: str) -> bool:
+    """Read what a stream socket holds; False at the end of the stream."""
+    for _ in range(STREAM_READS_PER_WAKE):
+        try:
+            data = sock.recv(READ_SIZE)
+        except OSError as e:
+            if e.errno in _WOULD_BLOCK:
+                return True
+            raise LinkDown(f"{what} receive failed: {e}") from e
+        if not data:
+            return False
+        out.append((time.time(), data))
+        if len(data) < READ_SIZE:
+            return True
+    return True
 
 
 class _Tcp(Transport):
-    def read(self) -> bytes:
-        try:
-            data = self.conn.port.recv(READ_SIZE)
-        except OSError as e:
-            if e.errno in _WOULD_BLOCK:
-                return b""
-            raise LinkDown(f"TCP receive failed: {e}") from e
-        if not data:
+    attached = False
+    connects_later = True
+
+    def __init__(self, spec: ConnectionSpec, timeout_s: float = TCP_CONNECT_TIMEOUT_S) -> None:
+        super().__init__(spec)
+        self.addr = _resolve(spec, socket.SOCK_STREAM)
+        self.timeout_s = timeout_s
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.setblocking(False)
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def connect(self, stop_fd: int) -> None:
+        err = self.sock.connect_ex(self.addr)
+        if err not in (0, errno.EINPROGRESS, errno.EWOULDBLOCK):
+            raise LinkOpenError(f"cannot connect to {self.spec}: {os.strerror(err)}", False)
+        if err:
+            ready, writable, _ = select.select([stop_fd], [self.sock], [], self.timeout_s)
+            if stop_fd in ready:
+                raise LinkOpenError(f"connecting to {self.spec} was stopped", False)
+            if not writable:
+                raise LinkOpenError(
+                    f"cannot connect to {self.spec}: no answer in {self.timeout_s:g} s", False
+                )
+            err = self.sock.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)
+            if err:
+                raise LinkOpenError(f"cannot connect to {self.spec}: {os.strerror(err)}", False)
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.attached = True
+
+    def drain(self, out: list[tuple[float, bytes]]) -> None:
+        if not _recv_stream(self.sock, out, "TCP"):
             raise LinkDown("TCP connection closed by the peer")
-        return data
 
     def write(self, buf: bytes) -> None:
+        if not self.attached:
+            return
         try:
-            self.conn.port.send(buf)
+            self.sock.send(buf)
         except OSError as e:
             if e.errno in _WOULD_BLOCK:
                 return
             raise LinkDown(f"TCP send failed: {e}") from e
 
+    def close(self) -> None:
+        self.sock.close()
+
 
 class _TcpIn(Transport):
-    """A listening socket that serves one client at a time (``conn.port`` while attached)."""
+    """A listening socket that serves one client at a time (``client`` while attached)."""
 
     attached = False
 
-    def fileno(self) -> int:
-        sock = self.conn.port if self.conn.port is not None else self.conn.listen
-        return int(sock.fileno())
-
-    def read(self) -> bytes:
-        if self.conn.port is None:
+    def __init__(self, spec: ConnectionSpec) -> None:
+        super().__init__(spec)
+        addr = _resolve(spec, socket.SOCK_STREAM)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            # SO_REUSEADDR on a TCP listener only allows rebinding over TIME_WAIT connections;
+            # it never lets two programs listen on one port.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             try:
-                sock, _addr = self.conn.listen.accept()
+                sock.bind(addr)
+            except OSError as e:
+                raise _bind_error(spec, "TCP", e) from None
+            sock.listen(1)
+            sock.setblocking(False)
+        except BaseException:
+            sock.close()
+            raise
+        self.listen = sock
+        self.client: socket.socket | None = None
+
+    def fileno(self) -> int:
+        sock = self.client if self.client is not None else self.listen
+        return sock.fileno()
+
+    def drain(self, out: list[tuple[float, bytes]]) -> None:
+        if self.client is None:
+            try:
+                sock, _addr = self.listen.accept()
             except OSError as e:
                 if e.errno in _WOULD_BLOCK or e.errno == errno.ECONNABORTED:
-                    return b""
+                    return
                 raise LinkDown(f"TCP accept failed: {e}") from e
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.conn.port = sock
-            self.conn.fd = sock.fileno()
+            self.client = sock
             self.attached = True
-            return b""
+            return
         try:
-            data = self.conn.port.recv(READ_SIZE)
-        except OSError as e:
-            if e.errno in _WOULD_BLOCK:
-                return b""
+            more = _recv_stream(self.client, out, "TCP")
+        except LinkDown:
+            more = False
+        if not more:
             self.detach()
-            return b""
-        if not data:
-            self.detach()
-        return data
 
     def detach(self) -> None:
         """Drop the client and listen for the next one."""
-        if self.conn.port is not None:
+        client, self.client = self.client, None
+        self.attached = False
+        if client is not None:
             try:
-                self.conn.port.close()
+                client.close()
             except OSError:
                 pass
-        self.conn.port = None
-        self.conn.fd = self.conn.listen.fileno()
-        self.attached = False
 
     def write(self, buf: bytes) -> None:
-        if self.conn.port is None:
+        client = self.client
+        if client is None:
             return
         try:
-            self.conn.port.send(buf)
+            client.send(buf)
         except OSError as e:
             if e.errno not in _WOULD_BLOCK:
                 self.detach()
 
+    def close(self) -> None:
+        self.detach()
+        self.listen.close()
+
 
 class _Serial(Transport):
-    def read(self) -> bytes:
+    def __init__(self, spec: ConnectionSpec, conn: Any) -> None:
+        super().__init__(spec)
+        self.conn = conn
+
+    def fileno(self) -> int:
+        return int(self.conn.port.fileno())
+
+    def drain(self, out: list[tuple[float, bytes]]) -> None:
         try:
-            return bytes(self.conn.port.read(READ_SIZE))
+            data = bytes(self.conn.port.read(READ_SIZE))
         except OSError as e:  # serial.SerialException is an OSError
             raise LinkDown(f"serial read failed: {e}") from e
+        if data:
+            out.append((time.time(), data))
 
     def write(self, buf: bytes) -> None:
         import serial
@@ -178,20 +399,53 @@ class _Serial(Transport):
         except OSError as e:
             raise LinkDown(f"serial write failed: {e}") from e
 
+    def close(self) -> None:
+        try:
+            self.conn.close()
+        except OSError:
+            pass
 
-def open_transport(spec: ConnectionSpec, source_system: int, source_component: int) -> Transport:
-    """Open ``spec``; raises ``OSError`` (socket or serial errors) when it cannot be opened now."""
+
+def _open_serial(spec: ConnectionSpec, source_system: int, source_component: int) -> _Serial:
     from pymavlink import mavutil
 
-    ids = {"source_system": source_system, "source_component": source_component}
+    assert spec.device is not None
+    if not os.path.exists(spec.device):
+        raise LinkOpenError(f"serial device {spec.device} does not exist", permanent=True)
+    try:
+        conn = mavutil.mavserial(
+            spec.device, baud=spec.baud, autoreconnect=False,
+            source_system=source_system, source_component=source_component,
+        )  # fmt: skip
+    except OSError as e:
+        permanent = isinstance(e, PermissionError) or not os.path.exists(spec.device)
+        reason = str(e).replace("\n", " ")
+        raise LinkOpenError(f"cannot open serial device {spec.device}: {reason}", permanent) from e
+    conn.port.write_timeout = SERIAL_WRITE_TIMEOUT_S
+    return _Serial(spec, conn)
+
+
+def open_transport(
+    spec: ConnectionSpec,
+    source_system: int,
+    source_component: int,
+    rcvbuf_bytes: int = RCVBUF_BYTES,
+    client_ttl_s: float = CLIENT_TTL_S,
+    connect_timeout_s: float = TCP_CONNECT_TIMEOUT_S,
+) -> Transport:
+    """Open ``spec`` (TCP: the connect follows in :meth:`Transport.connect`).
+
+    Raises :class:`LinkOpenError` when it cannot be opened now.
+    """
     if spec.kind == "serial":
-        conn = mavutil.mavserial(spec.device, baud=spec.baud, autoreconnect=False, **ids)
-        conn.port.write_timeout = SERIAL_WRITE_TIMEOUT_S
-        return _Serial(spec, conn)
-    # retries=0: a single connection attempt (the link does its own back-off).
-    conn = mavutil.mavlink_connection(spec.mavutil_device, retries=0, autoreconnect=False, **ids)
-    if spec.kind == "tcp":
-        return _Tcp(spec, conn)
-    if spec.kind == "tcpin":
-        return _TcpIn(spec, conn)
-    return _Udp(spec, conn)
+        return _open_serial(spec, source_system, source_component)
+    try:
+        if spec.kind == "tcp":
+            return _Tcp(spec, timeout_s=connect_timeout_s)
+        if spec.kind == "tcpin":
+            return _TcpIn(spec)
+        return _Udp(spec, rcvbuf_bytes=rcvbuf_bytes, client_ttl_s=client_ttl_s)
+    except LinkOpenError:
+        raise
+    except OSError as e:
+        raise LinkOpenError(f"cannot open {spec}: {e.strerror or e}", False) from e

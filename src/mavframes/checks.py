@@ -174,3 +174,10 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         lambda s: Undefined.describe(int(np.bitwise_or.reduce(d.undefined[s]) & needed)),
     )
     return sorted(flags, key=lambda f: f.t_start_s)
+
+
+def check_vehicles(
+    vehicles: list[Derived], config: CheckConfig | None = None
+) -> dict[str, list[Flag]]:
+    """The flags of every vehicle's table, keyed by :attr:`~mavframes.tables.Vehicle.key`."""
+    return {d.vehicle.key: check(d, config) for d in vehicles}

@@ -165,3 +165,45 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
                 f"  [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s"
                 f" ({f.duration_s:.1f} s): {f.detail}"
             )
+
+
+def summary(
+    console: Console,
+    vehicles: list[Derived],
+    flags: dict[str, list[Flag]] | None = None,
+    title: str | None = None,
+) -> None:
+    """A short table per vehicle: rows, time span, what could be derived, the flags."""
+    if title:
+        console.print(title)
+    if not vehicles:
+        console.print("  no vehicle sent attitude messages: nothing to derive")
+    for d in vehicles:
+        v, a = d.vehicle, d.aligned
+        t = a.t_boot_s if np.isfinite(a.t_boot_s).all() else a.t_unix_s
+        span = float(t[-1] - t[0]) if len(d) else 0.0
+        console.print(
+            f"  {v.key}: {v.type_name} / {v.autopilot_name}, {len(d)} attitude samples over"
+            f" {span:.1f} s"
+        )
+        if not v.flies:
+            console.print(
+                f"    {v.type_name} does not fly: no air data (V_a, alpha, beta, gamma_a)"
+            )
+        else:
+            ok = np.isfinite(d.alpha)
+            console.print(
+                f"    alpha/beta defined on {100 * ok.mean():.0f}% of samples"
+                + (f" (median V_a {np.nanmedian(d.airspeed[ok]):.1f} m/s)" if ok.any() else "")
+            )
+        counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
+        used = ", ".join(
+            f"{name} {100 * c / max(len(d), 1):.0f}%"
+            for name, c in zip(WIND_SOURCES, counts, strict=True)
+            if c
+        )
+        console.print(f"    wind source: {used}")
+        for f in (flags or {}).get(v.key, []):
+            console.print(
+                f"    [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s: {f.detail}"
+            )

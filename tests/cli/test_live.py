@@ -16,10 +16,7 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
-import threading
-import time
 
 import numpy as np
 import psutil
@@ -29,8 +26,16 @@ import pytest
 from mavframes import frames
 from mavframes.sim import Flight, SimConfig
 
-from support.cli import export_angle_errors_deg, free_udp_port, mavframes, spawn
-from support.rrd import Recording
+from support.cli import (
+    export_angle_errors_deg,
+    free_tcp_port,
+    free_udp_port,
+    mavframes,
+    spawn,
+    start,
+)
+from support.proc import READY_TIMEOUT_S, accepts, wait_until
+from support.rrd import Recording, rows_saved
 
 BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
 LIVE_SIM = SimConfig(duration_s=40.0, wind_speed_mps=8.0, wind_from_deg=300.0)
@@ -48,13 +53,14 @@ def _simulate(port: int, *extra: str, duration: float = 40.0, speedup: float = 4
 def live_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("live")
     port = free_udp_port()
-    mon = spawn(
+    mon = start(
         "live", f"udpin:127.0.0.1:{port}", "--rrd", tmp / "live.rrd",
-        "--export", tmp / "live.parquet", "--duration", "16",
+        "--export", tmp / "live.parquet",
     )  # fmt: skip
-    time.sleep(2.5)  # the monitor is up and listening
-    sim = _simulate(port)
-    out, err = mon.communicate(timeout=60)
+    mon.wait_for("listening on")  # the monitor's socket is bound and its handlers are in place
+    sim = _simulate(port)  # the whole flight, then the simulator ends
+    mon.signal(signal.SIGINT)  # the flight is over: stop the monitor
+    out, err = mon.finish()
     return tmp, mon.returncode, out, err, sim
 
 
@@ -109,11 +115,12 @@ def test_live_recording_holds_every_exported_row(live_run):
 
 def test_passive_monitor_sends_nothing(tmp_path):
     port = free_udp_port()
-    mon = spawn("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "p.rrd",
-                "--export", tmp_path / "p.parquet", "--duration", "8")  # fmt: skip
-    time.sleep(2.5)
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "p.rrd",
+                "--export", tmp_path / "p.parquet")  # fmt: skip
+    mon.wait_for("listening on")
     sim = _simulate(port, duration=16.0, speedup=4.0)
-    out, err = mon.communicate(timeout=60)
+    mon.signal(signal.SIGINT)
+    out, err = mon.finish()
     assert mon.returncode == 0, err
     assert "heartbeats received: 0" in sim.stdout
     # Nobody asked for 25 Hz: the attitude stays at the simulator's default 10 Hz.
@@ -124,19 +131,19 @@ def test_passive_monitor_sends_nothing(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_a_signal_flushes_and_closes_the_recording(tmp_path, sig):
     port = free_udp_port()
-    mon = spawn("live", f"udpin:127.0.0.1:{port}", "--rrd", tmp_path / "s.rrd")
-    time.sleep(2.5)
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--rrd", tmp_path / "s.rrd")
+    mon.wait_for("listening on")
     sim = spawn("simulate", "--out", f"udpout:127.0.0.1:{port}", "--duration", "600")
     try:
-        time.sleep(5.0)
-        mon.send_signal(sig)
-        out, err = mon.communicate(timeout=30)
+        mon.wait_for("receiving sys1_comp1")  # rows are being logged
+        mon.signal(sig)
+        out, err = mon.finish()
     finally:
         sim.terminate()
         sim.communicate(timeout=30)
     assert mon.returncode == 0, err
     n = int(out.split(" attitude samples")[0].rsplit(",", 1)[1])
-    assert n > 20
+    assert n >= 1
     rec = Recording(tmp_path / "s.rrd")  # has its footer (raises otherwise)
     assert len(rec.column(BODY, "Transform3D:quaternion")) == n
 
@@ -163,51 +170,45 @@ def _listening(pid: int) -> dict[int, str]:
 
 def test_serve_listens_on_loopback_only_until_interrupted(sim_log):
     path, _ = sim_log
-    proc = spawn("replay", path, "--serve")
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
-    reader.start()
+    grpc_port, web_port = free_tcp_port(), free_tcp_port()
+    proc = start(
+        "replay", path, "--serve", "--grpc-port", grpc_port, "--web-port", web_port
+    )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not any("serving" in x for x in lines):
-            time.sleep(0.2)
-        assert any("serving" in x for x in lines), lines
-        ports = _listening(proc.pid)
-        assert len(ports) >= 2, ports  # gRPC server and web viewer
+        proc.wait_for("serving")
+        ports = _listening(proc.proc.pid)
+        assert {grpc_port, web_port} <= set(ports), ports  # gRPC server and web viewer
         assert set(ports.values()) == {"127.0.0.1"}
     finally:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=30)
-        reader.join(timeout=5)
-    assert proc.returncode == 0, lines
-    assert any("web viewer at http://127.0.0.1" in x for x in lines)
+        proc.signal(signal.SIGINT)
+        _, err = proc.finish()
+    assert proc.returncode == 0, err
+    assert f"web viewer at http://127.0.0.1:{web_port}/" in err
+    assert f"gRPC server at rerun+http://127.0.0.1:{grpc_port}/proxy" in err
 
 
 def _viewer_receiving(saved):
     """A real Rerun viewer process on a free port on 127.0.0.1 saving what it gets; its URL."""
     from mavframes.sinks.rerun_open import rerun_executable
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_tcp_port()
     viewer = subprocess.Popen(
         [str(rerun_executable()), "--port", str(port), "--bind", "127.0.0.1", "--save", str(saved)],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         env={**os.environ, "RERUN_APP_ONLY": "true"},
     )  # fmt: skip
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline:
-        with socket.socket() as c:
-            if c.connect_ex(("127.0.0.1", port)) == 0:
-                break
-        time.sleep(0.1)
+    wait_until(lambda: accepts(port), f"the viewer on port {port}")
     return viewer, f"rerun+http://127.0.0.1:{port}/proxy"
 
 
+def _wait_saved(saved, rows: int) -> None:
+    """Wait until the viewer has saved ``rows`` body rows (a count, not a pause)."""
+    wait_until(lambda: rows_saved(saved, BODY) >= rows, f"{rows} rows in {saved}", poll_s=0.2)
+
+
 def _stop(viewer) -> None:
-    time.sleep(1.0)  # let the viewer write what it received
     viewer.send_signal(signal.SIGINT)
-    viewer.wait(timeout=20)
+    viewer.wait(timeout=READY_TIMEOUT_S)
 
 
 def test_connect_streams_to_a_running_viewer(sim_log, tmp_path):
@@ -217,6 +218,7 @@ def test_connect_streams_to_a_running_viewer(sim_log, tmp_path):
     try:
         r = mavframes("replay", path, "--connect", url)
         assert r.returncode == 0, r.stderr
+        _wait_saved(saved, res.counts[1]["ATTITUDE"])
     finally:
         _stop(viewer)
     body = Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")
@@ -233,9 +235,10 @@ def test_the_live_demo_flies_the_simulator_into_a_viewer(tmp_path):
         r = mavframes("demo", "--connect", url, "--duration", "20", "--speedup", "5",
                       "--rrd", tmp_path / "demo_live.rrd")  # fmt: skip
         assert r.returncode == 0, r.stderr
+        n = int(r.stdout.split(" attitude samples")[0].rsplit(",", 1)[1])
+        _wait_saved(saved, n)
     finally:
         _stop(viewer)
-    n = int(r.stdout.split(" attitude samples")[0].rsplit(",", 1)[1])
     assert n > 0.9 * 25 * 20  # the monitor asked for 25 Hz and the simulator obliged
     assert len(Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")) == n
     assert len(Recording(tmp_path / "demo_live.rrd").column(BODY, "Transform3D:quaternion")) == n

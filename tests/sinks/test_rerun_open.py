@@ -26,6 +26,9 @@ from mavframes.sinks.rerun_open import (
 )
 from mavframes.sinks.rerun_scene import paths
 
+from support.proc import accepts, wait_until
+from support.rrd import rows_saved
+
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
     return subprocess.Popen(
@@ -47,15 +50,8 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
-def _wait_port(port: int, timeout_s: float = 15.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)
-    raise AssertionError(f"nothing listens on 127.0.0.1:{port}")
+def _wait_port(port: int) -> None:
+    wait_until(lambda: accepts(port), f"a listener on 127.0.0.1:{port}")
 
 
 def _listen_addresses(pid: int) -> dict[int, str]:
@@ -158,10 +154,8 @@ def test_serve_binds_loopback_and_a_real_viewer_receives(
             ],
             tmp_path / "client.log",
         )
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and not (saved.is_file() and saved.stat().st_size > 1e5):
-            time.sleep(0.2)
-        time.sleep(0.5)
+        body = paths("sys1_comp1").frames["body"]
+        wait_until(lambda: rows_saved(saved, body) >= len(flight1[0]), "the client's rows")
         _stop(client)
         assert _body_rows(read_rrd(saved, footer=False)) == len(flight1[0])
     finally:
@@ -196,7 +190,8 @@ def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_
         ) as opened:
             assert opened.viewer_url == url
             log_columns(opened.rec, [flight1[0]])
-        time.sleep(0.5)
+        body = paths("sys1_comp1").frames["body"]
+        wait_until(lambda: rows_saved(saved, body) >= len(flight1[0]), "the viewer's rows")
     finally:
         _stop(viewer)
     assert _body_rows(read_rrd(saved, footer=False)) == len(flight1[0])

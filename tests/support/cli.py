@@ -50,6 +50,19 @@ def spawn(*args: str, cwd: Path | None = None, env=None) -> subprocess.Popen:
     )
 
 
+def start(*args: str, cwd: Path | None = None, env=None):
+    """Start ``python -m mavframes ARGS``; a :class:`support.proc.Running` to wait on its lines."""
+    from support.proc import Running
+
+    return Running(spawn(*args, cwd=cwd, env=env))
+
+
+def free_tcp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -125,3 +125,12 @@ class Recording:
         lt_all, bt_all = np.concatenate(log_t), np.concatenate(boot_t)
         order = np.lexsort((bt_all, lt_all))
         return Column([cells[i] for i in order], lt_all[order], bt_all[order])
+
+
+def rows_saved(path: Path, entity: str, component: str = "Transform3D:quaternion") -> int:
+    """Rows of ``entity`` a receiver has saved in ``path`` so far (0 while it is not readable):
+    what a test waits on instead of pausing while a viewer writes what it received."""
+    try:
+        return len(Recording(Path(path), footer=False).column(entity, component))
+    except Exception:  # not written yet, or a chunk still being written
+        return 0

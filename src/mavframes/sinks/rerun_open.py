@@ -40,11 +40,9 @@ from urllib.parse import quote, urlparse
 
 import rerun as rr
 
+from mavframes.sinks import GRPC_PORT, WEB_PORT
 from mavframes.sinks.rerun_blueprint import default_blueprint
 
-#: Rerun's default ports: the gRPC server and the web viewer.
-GRPC_PORT = 9876
-WEB_PORT = 9090
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
 FLUSH_TIMEOUT_S = 60.0
 START_TIMEOUT_S = 10.0

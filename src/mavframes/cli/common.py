@@ -1,0 +1,239 @@
+"""What the commands share: the consoles, one-line errors, progress, options and sinks.
+
+Every command exits 0 on success and 2 on bad input, with a one-line reason on stderr; long
+work shows a progress bar with ETA on stderr and ends with a short summary on stdout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TaskProgressColumn,
+    TextColumn,
+    TimeRemainingColumn,
+)
+
+from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
+from mavframes.sinks import GRPC_PORT, WEB_PORT
+
+if TYPE_CHECKING:
+    from mavframes.pipeline import Flight
+    from mavframes.sim import SimConfig
+    from mavframes.sinks.rerun_open import OpenRecording
+    from mavframes.tables import Derived
+
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+out = Console(highlight=False, soft_wrap=True)
+
+
+class BadInput(Exception):
+    """Input the user can fix: reported in one line, exit status 2."""
+
+
+def fail(message: str) -> NoReturn:
+    err.print(f"[bold red]mavframes:[/] {message}", soft_wrap=True)
+    raise typer.Exit(2)
+
+
+@contextmanager
+def user_errors() -> Iterator[None]:
+    """Turn the project's known input errors into one line and exit status 2."""
+    from mavframes.ingest.link_connection import ConnectionStringError
+    from mavframes.ingest.tlog import TlogError
+    from mavframes.sinks.rerun_open import SinkError
+
+    try:
+        yield
+    except (BadInput, ConfigError, TlogError, ConnectionStringError, SinkError) as e:
+        fail(str(e))
+    except FileNotFoundError as e:
+        fail(f"no such file: {e.filename}")
+    except IsADirectoryError as e:
+        fail(f"is a directory, not a file: {e.filename}")
+    except PermissionError as e:
+        fail(f"permission denied: {e.filename}")
+
+
+def say(line: str) -> None:
+    """A progress line on stderr (e.g. "listening on ...", "serving ...")."""
+    err.print(line)
+
+
+def progress_bar() -> Progress:
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        transient=True,
+    )
+
+
+# -- options shared by several commands ------------------------------------------------------
+
+Rrd = Annotated[Path | None, typer.Option("--rrd", help="Record to this .rrd file (headless).")]
+Spawn = Annotated[bool, typer.Option("--spawn", help="Start the Rerun viewer and stream to it.")]
+Serve = Annotated[
+    bool, typer.Option("--serve", help="Serve Rerun's gRPC server and web viewer (see --bind).")
+]
+Bind = Annotated[
+    str, typer.Option("--bind", help="Address --serve listens on (0.0.0.0: the whole network).")
+]
+GrpcPort = Annotated[
+    int, typer.Option("--grpc-port", help="Port of --serve's gRPC server.", min=1, max=65535)
+]
+WebPort = Annotated[
+    int, typer.Option("--web-port", help="Port of --serve's web viewer.", min=1, max=65535)
+]
+Connect = Annotated[
+    str | None,
+    typer.Option(
+        "--connect", help="Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy."
+    ),
+]
+ConfigOpt = Annotated[
+    Path | None,
+    typer.Option("--config", help="Settings file (TOML); default configs/default.toml."),
+]
+WindSource = Annotated[
+    str | None,
+    typer.Option(
+        "--wind-source",
+        help="auto (the autopilot's WIND / WIND_COV, else the estimate), WIND, WIND_COV,"
+        " estimate or none.",
+    ),
+]
+Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
+
+SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].")]
+WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].")]
+WindFrom = Annotated[
+    float, typer.Option("--wind-from", help="Direction the wind comes FROM [deg, 0 = north].")
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class Sinks:
+    """Where a command's recording goes (the ``--rrd/--spawn/--serve/--connect`` options)."""
+
+    rrd: Path | None = None
+    spawn: bool = False
+    serve: bool = False
+    bind: str = "127.0.0.1"
+    grpc_port: int = GRPC_PORT
+    web_port: int = WEB_PORT
+    connect: str | None = None
+
+    @property
+    def any(self) -> bool:
+        return bool(self.rrd or self.spawn or self.serve or self.connect)
+
+
+def settings(config: Path | None, wind_source: str | None = None) -> Config:
+    """The configuration file (or the defaults) with command-line overrides applied."""
+    cfg = load_config(config)
+    if wind_source is not None:
+        if wind_source not in WIND_SOURCE_CHOICES:
+            raise BadInput(
+                f"--wind-source must be one of {', '.join(WIND_SOURCE_CHOICES)},"
+                f" not {wind_source!r}"
+            )
+        cfg = dataclasses.replace(
+            cfg, align=dataclasses.replace(cfg.align, wind_source=wind_source)
+        )
+    return cfg
+
+
+def open_sinks(sinks: Sinks) -> OpenRecording:
+    """Open the recording and say where it goes."""
+    from mavframes.sinks.rerun_open import open_recording
+
+    opened = open_recording(
+        "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
+        grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
+        stderr=sys.stderr,
+    )  # fmt: skip
+    for what, where in (
+        ("recording to", opened.rrd_path),
+        ("web viewer at", opened.web_url),
+        ("gRPC server at", opened.grpc_url if sinks.serve else None),
+    ):
+        if where:
+            say(f"{what} {where}")
+    return opened
+
+
+def rerun_command() -> str:
+    """How to start the viewer from here: ``rerun`` if on PATH, else the one beside Python."""
+    import shutil
+
+    beside = Path(sys.executable).parent / "rerun"
+    found = shutil.which("rerun")
+    if found and Path(found).resolve() == beside.resolve():
+        return "rerun"
+    return str(beside) if beside.exists() else "rerun"
+
+
+def print_written(opened: OpenRecording) -> None:
+    if opened.rrd_path:
+        out.print(f"wrote {opened.rrd_path}\nopen it with:  {rerun_command()} {opened.rrd_path}")
+
+
+def check_tlog(path: Path) -> None:
+    if not path.exists():
+        raise BadInput(f"no such file: {path}")
+    if path.is_dir():
+        raise BadInput(f"{path} is a directory, not a .tlog")
+
+
+def check_table_path(path: Path, option: str) -> None:
+    if path.suffix.lower() not in (".parquet", ".csv"):
+        raise BadInput(f"{option} {path}: use a .parquet or .csv file name")
+
+
+def positive(value: float | None, option: str, what: str = "number") -> None:
+    if value is not None and not value > 0:
+        raise BadInput(f"{option} must be a positive {what}")
+
+
+def read_flight(tlog: Path, cfg: Config) -> Flight:
+    """Decode, align and derive a log, with a progress bar on stderr."""
+    from mavframes.pipeline import read_tlog
+
+    check_tlog(tlog)
+    with progress_bar() as bar:
+        task = bar.add_task(f"reading {tlog.name}", total=max(tlog.stat().st_size, 1))
+        return read_tlog(tlog, cfg, progress=lambda done, total: bar.update(task, completed=done))
+
+
+def write_export(tables: list[Derived], path: Path) -> None:
+    from mavframes.sinks.export import write_table
+
+    table = write_table(tables, path)
+    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns")
+
+
+def sim_config(
+    duration: float, wind_speed: float, wind_from: float, veer: float, plan: str, sysid: int
+) -> SimConfig:
+    """The simulator's settings from the command line; a bad value is :class:`BadInput`."""
+    from mavframes.sim import SimConfig
+
+    try:
+        return SimConfig(
+            duration_s=duration, wind_speed_mps=wind_speed, wind_from_deg=wind_from,
+            wind_veer_deg_per_min=veer, plan=plan, sysid=sysid,
+        )  # fmt: skip
+    except ValueError as e:
+        raise BadInput(str(e)) from None

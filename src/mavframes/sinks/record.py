@@ -1,0 +1,44 @@
+"""Recording a whole flight read from a log: the scene, the plots and the flags, once."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+from mavframes.checks import Flag
+from mavframes.sinks.rerun_columns import log_columns
+from mavframes.sinks.rerun_flags import log_flags
+from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
+from mavframes.sinks.style import SceneStyle
+from mavframes.tables import Derived
+
+
+def serve_until_stopped(stop: threading.Event, say: Callable[[str], None]) -> None:
+    """Keep a served recording up (for viewers yet to connect) until ``stop`` is set."""
+    say("serving; press Ctrl-C to stop")
+    while not stop.wait(0.5):
+        pass
+
+
+def record_flight(
+    opened: OpenRecording,
+    vehicles: list[Derived],
+    flags: dict[str, list[Flag]],
+    style: SceneStyle,
+    *,
+    keep_serving: bool = False,
+    on_logged: Callable[[int], None] = lambda rows: None,
+    say: Callable[[str], None] = lambda line: None,
+) -> int:
+    """Log every vehicle's table and flags into ``opened``, then flush and close it.
+
+    ``on_logged(rows)`` runs once everything is logged (before serving); with ``keep_serving``
+    the recording stays open until SIGINT/SIGTERM. Returns the number of rows logged.
+    """
+    with StopOnSignals(opened) as guard:
+        rows = log_columns(opened.rec, vehicles, style=style)
+        log_flags(opened.rec, vehicles, flags)
+        on_logged(rows)
+        if keep_serving:
+            serve_until_stopped(guard.stop, say)
+    return rows

@@ -51,7 +51,25 @@ def _sentinel(a: np.ndarray, scale: float, unknown: int = UINT16_UNKNOWN) -> np.
 
 
 def _heartbeat(raw: Mapping[str, np.ndarray]) -> Columns:
-    return {k: np.asarray(raw[k]) for k in ("type", "autopilot", "base_mode", "system_status")}
+    # custom_mode: the autopilot's own mode number (named in mavframes.ingest.story).
+    keys = ("type", "autopilot", "base_mode", "custom_mode", "system_status")
+    return {k: np.asarray(raw[k]) for k in keys}
+
+
+def _statustext(raw: Mapping[str, np.ndarray]) -> Columns:
+    """STATUSTEXT: ``text`` as str (cut at the first NUL), ``severity`` (MAV_SEVERITY), and the
+    chunking extension fields ``id`` / ``chunk_seq`` (0 when absent, as in MAVLink 1)."""
+    text = np.asarray(raw["text"])
+    if text.dtype.kind == "S":  # older pymavlink: bytes with trailing NULs stripped
+        text = np.char.decode(text, "ascii", errors="replace")
+    n = len(text)
+    zeros = np.zeros(n, dtype=np.uint16)
+    return {
+        "text": text.astype(str),
+        "severity": np.asarray(raw["severity"], dtype=np.uint8),
+        "id": np.asarray(raw["id"], dtype=np.uint16) if "id" in raw else zeros,
+        "chunk_seq": np.asarray(raw["chunk_seq"], dtype=np.uint8) if "chunk_seq" in raw else zeros,
+    }
 
 
 def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
@@ -187,6 +205,7 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "SYSTEM_TIME": _system_time,
     "AIRSPEED": _airspeed,
     "SIMSTATE": _simstate,
+    "STATUSTEXT": _statustext,
 }
 
 

@@ -41,6 +41,7 @@ WANTED: tuple[str, ...] = (
     "SYSTEM_TIME",
     "AIRSPEED",
     "SIMSTATE",
+    "STATUSTEXT",
 )
 
 DEFAULT_DIALECT = "ardupilotmega"

@@ -56,12 +56,12 @@ def fail(message: str) -> NoReturn:
 def user_errors() -> Iterator[None]:
     """Turn the project's known input errors into one line and exit status 2."""
     from mavframes.ingest.link_connection import ConnectionStringError
-    from mavframes.ingest.tlog import TlogError
+    from mavframes.ingest.sources import SourceError
     from mavframes.sinks.rerun_open import SinkError
 
     try:
         yield
-    except (BadInput, ConfigError, TlogError, ConnectionStringError, SinkError) as e:
+    except (BadInput, ConfigError, SourceError, ConnectionStringError, SinkError) as e:
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -258,7 +258,7 @@ def replay(
         with StopOnSignals(opened) as guard:
             rows = log_columns(opened.rec, flight.vehicles, style=cfg.view)
             log_flags(opened.rec, flight.vehicles, flags)
-            summarise(flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
+            summarise(flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
             out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
             _serve_until_interrupted(guard, serve)
         if opened.rrd_path:
@@ -453,7 +453,7 @@ def export(
         flight = read_flight(tlog, cfg)
         flags = _checks(flight.vehicles, cfg)
         _write_export(flight.vehicles, out_path)
-        summarise(flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
+        summarise(flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
 
 
 @app.command(epilog="Example: mavframes info flight.tlog")

@@ -1,7 +1,8 @@
-"""The replay pipeline, one way: decode -> SI columns -> align -> derive.
+"""The replay pipeline, one way: read (any format) -> SI columns -> align -> derive.
 
-:func:`read_tlog` is what ``replay``, ``export`` and ``info`` share; sinks receive its
-:class:`Flight` and only present it.
+:func:`read_log` is what ``replay``, ``export`` and ``info`` share: it reads a log of any
+registered format through :func:`mavframes.ingest.sources.read_source`, then aligns and derives;
+sinks receive its :class:`Flight` and only present it.
 """
 
 from __future__ import annotations
@@ -14,20 +15,24 @@ from pathlib import Path
 from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive
 from mavframes.ingest.align import align
-from mavframes.ingest.columns import Columns, to_si
-from mavframes.ingest.dialect import load_dialect, wanted_types
-from mavframes.ingest.tlog import DecodeStats, decode_tlog
+from mavframes.ingest.columns import Columns
+from mavframes.ingest.dialect import load_dialect
+from mavframes.ingest.sources import SourceLog, read_source
 from mavframes.tables import Derived
 
 
 @dataclass
 class Flight:
-    """Everything read from one log: per-vehicle derived tables and the decoder's counts."""
+    """Everything read from one log: per-vehicle derived tables and what the reader gave."""
 
     path: Path
-    stats: DecodeStats
-    messages: dict[str, Columns]  # SI columns of every wanted type, all senders
+    source: SourceLog  # the reader's SI columns, damage and provenance
     vehicles: list[Derived]
+
+    @property
+    def messages(self) -> dict[str, Columns]:
+        """SI columns of every message type read, all senders."""
+        return self.source.messages
 
 
 @functools.lru_cache(maxsize=8)
@@ -60,21 +65,34 @@ def derive_config(config: Config) -> DeriveConfig:
     )
 
 
+def read_log(
+    path: str | Path,
+    config: Config | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Flight:
+    """Read (any registered format, by content), align and derive one log.
+
+    ``start_s`` / ``end_s`` cut it to seconds from the log's start. Raises
+    :class:`~mavframes.ingest.sources.SourceError` for a file that cannot be read.
+    """
+    config = config or Config()
+    log = read_source(path, config, start_s=start_s, end_s=end_s, progress=progress)
+    aligned = align(
+        log.messages,
+        names=enum_names(config.link.dialect),
+        stale_s=config.align.stale_s,
+        wind_source=config.align.wind_source,
+    )
+    dcfg = derive_config(config)
+    return Flight(Path(path), log, [derive(a, dcfg) for a in aligned])
+
+
 def read_tlog(
     path: str | Path,
     config: Config | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Flight:
-    """Decode, align and derive a ``.tlog``; raises ``TlogError`` for a file that is not one."""
-    config = config or Config()
-    dialect = config.link.dialect
-    log = decode_tlog(path, types=wanted_types(dialect), dialect=dialect, progress=progress)
-    si = {name: to_si(name, cols) for name, cols in log.messages.items() if len(cols["t_unix_s"])}
-    aligned = align(
-        si,
-        names=enum_names(dialect),
-        stale_s=config.align.stale_s,
-        wind_source=config.align.wind_source,
-    )
-    dcfg = derive_config(config)
-    return Flight(Path(path), log.stats, si, [derive(a, dcfg) for a in aligned])
+    """:func:`read_log` of a whole file (any format; the name predates the other formats)."""
+    return read_log(path, config, progress=progress)

@@ -41,10 +41,10 @@ def _senders(flight: Flight) -> Table:
 
 
 def _rates(flight: Flight) -> Table:
-    s = flight.stats
-    span = max((s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0), 1e-9)
+    s = flight.source
+    span = s.duration_s if np.isfinite(s.duration_s) and s.duration_s > 0 else 1e-9
     table = Table("message", "frames", "rate [Hz]", title="Messages (good frames, all senders)")
-    for name, count in sorted(s.per_type.items(), key=lambda kv: -kv[1]):
+    for name, count in sorted(s.records.items(), key=lambda kv: -kv[1]):
         table.add_row(name, str(count), f"{count / span:.2f}")
     return table
 
@@ -147,8 +147,8 @@ def _cross_checks(d: Derived) -> list[str]:
 
 def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> None:
     """Print the report of one log."""
-    s = flight.stats
-    span = (s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0)
+    s = flight.source
+    span = s.duration_s if np.isfinite(s.duration_s) else 0.0
     console.print(f"[bold]{flight.path.name}[/]: {s.summary()}")
     console.print(f"duration {span:.1f} s on the log clock")
     console.print(_senders(flight))

@@ -59,6 +59,7 @@ from mavframes.ingest.dialect import (
     layouts,
     load_dialect,
 )
+from mavframes.ingest.sources import Damage, DamageCount, SourceError, SourceLog
 from mavframes.ingest.tlog_replay import Parsed, ReaderModel, Replayed, replay
 
 #: Message types pymavlink's ``mavmmaplog.recv_match`` always visits besides the requested ones.
@@ -72,7 +73,7 @@ SCAN_WINDOW_BYTES = 2 << 20
 MIN_VALID_FRACTION = 0.01
 
 
-class TlogError(ValueError):
+class TlogError(SourceError):
     """The file is not a readable telemetry log; the message says why and at which byte offset."""
 
 
@@ -448,3 +449,55 @@ def _assemble(names, by_name, index: _Index, replayed: Replayed, wire: tf.Wire):
             cols[f.name] = tf.text_column(col) if f.dtype.kind == "S" and lay.chars_as_str else col
         messages[name] = cols
     return messages
+
+
+# --- the source interface ---------------------------------------------------------------------
+
+
+def damage_of(stats: DecodeStats) -> Damage:
+    """The decode counts in the format-neutral form of :class:`~mavframes.ingest.sources.Damage`."""
+    counts = [
+        DamageCount(kind, "any", n)
+        for kind, n in (
+            ("bad_crc", stats.bad_crc),
+            ("unknown_id", stats.unknown_id),
+            ("bad_flags", stats.bad_flags),
+        )
+        if n
+    ]
+    return Damage(
+        bytes_total=stats.bytes_total,
+        records_kept=stats.frames_kept,
+        records_damaged=stats.bad_crc + stats.unknown_id + stats.bad_flags,
+        bytes_skipped=stats.skipped_bytes,
+        truncated_bytes=stats.truncated_bytes,
+        counts=counts,
+        warnings=list(stats.warnings),
+    )
+
+
+def source_log(
+    path: str | Path,
+    dialect: str = DEFAULT_DIALECT,
+    progress: Callable[[int, int], None] | None = None,
+) -> SourceLog:
+    """A ``.tlog`` as a :class:`~mavframes.ingest.sources.SourceLog`: SI columns of every wanted
+    type that has frames, placed in time by the record timestamps (``t_unix_s``)."""
+    from mavframes.ingest.columns import to_si
+    from mavframes.ingest.dialect import layouts_by_name, wanted_types
+
+    log = decode_tlog(path, types=wanted_types(dialect), dialect=dialect, progress=progress)
+    by_name = layouts_by_name(dialect)
+    si = {name: to_si(name, cols) for name, cols in log.messages.items() if len(cols["t_unix_s"])}
+    s = log.stats
+    return SourceLog(
+        path=Path(path),
+        format="tlog",
+        messages=si,
+        damage=damage_of(s),
+        provenance={name: f"MAVLink {name} ({by_name[name].msgid})" for name in si},
+        records=dict(s.per_type),
+        clock="t_unix_s",
+        t_first_s=s.t_first_unix_s,
+        t_last_s=s.t_last_unix_s,
+    )

@@ -49,12 +49,12 @@ def fail(message: str) -> NoReturn:
 def user_errors() -> Iterator[None]:
     """Turn the project's known input errors into one line and exit status 2."""
     from mavframes.ingest.link_connection import ConnectionStringError
-    from mavframes.ingest.tlog import TlogError
+    from mavframes.ingest.sources import SourceError
     from mavframes.sinks.rerun_open import SinkError
 
     try:
         yield
-    except (BadInput, ConfigError, TlogError, ConnectionStringError, SinkError) as e:
+    except (BadInput, ConfigError, SourceError, ConnectionStringError, SinkError) as e:
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")

@@ -41,4 +41,4 @@ def export(
 
         flags = check_vehicles(flight.vehicles, cfg.checks)
         write_export(flight.vehicles, out_path)
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
+        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")

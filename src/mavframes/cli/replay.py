@@ -82,7 +82,7 @@ def _whole(tlog: Path, cfg, sinks: Sinks) -> None:
     t0 = time.perf_counter()
 
     def logged(rows: int) -> None:
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.stats.summary()}")
+        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
     record_flight(

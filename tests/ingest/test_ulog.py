@@ -1,0 +1,190 @@
+"""The ULog reader on the real PX4 log (a VTOL on the bench, never flying): counts as pyulog
+reads them, SI units, senses held to independent quantities in the same log, and derive saying
+why the air data is undefined."""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from pyulog import ULog
+
+from mavframes import frames
+from mavframes.derive import DeriveConfig, derive
+from mavframes.ingest.align import align
+from mavframes.ingest.columns import to_si
+from mavframes.ingest.ulog import UlogError, is_ulog, read_ulog
+from mavframes.tables import Undefined
+
+from support.shared import SHARED_TLOGS
+
+SHARED_ULOG = SHARED_TLOGS.parent / "ulog"
+BENCH = "px4_vtol_bench_cubeorange.ulg"
+
+
+@pytest.fixture(scope="module")
+def bench_path() -> Path:
+    p = SHARED_ULOG / BENCH
+    if not p.is_file():
+        msg = f"real PX4 log not found at {p}"
+        if os.environ.get("CI"):
+            pytest.fail(msg + " (CI must provide ../shared/data/ulog)")
+        pytest.skip(msg)
+    return p
+
+
+@pytest.fixture(scope="module")
+def bench(bench_path):
+    return read_ulog(bench_path)
+
+
+@pytest.fixture(scope="module")
+def pyulog_bench(bench_path):
+    return ULog(str(bench_path))
+
+
+def test_counts_are_pyulogs_and_the_manifests(bench, pyulog_bench):
+    counts = {(d.name, d.multi_id): len(d.data["timestamp"]) for d in pyulog_bench.data_list}
+    assert counts[("vehicle_attitude", 0)] == 1298  # MANIFEST.md
+    assert counts[("vehicle_local_position", 0)] == 636
+    m = bench.messages
+    assert len(m["ATTITUDE"]["t_boot_s"]) == 1298
+    assert len(m["ATTITUDE_QUATERNION"]["t_boot_s"]) == 1298
+    assert len(m["LOCAL_POSITION_NED"]["t_boot_s"]) == 636
+    assert len(m["VFR_HUD"]["t_boot_s"]) == counts[("airspeed_validated", 0)] == 8
+    assert len(m["WIND_COV"]["t_boot_s"]) == counts[("wind_estimate", 0)] == 8
+    assert len(m["SCALED_PRESSURE"]["t_boot_s"]) == counts[("vehicle_air_data", 0)]
+    assert len(m["HEARTBEAT"]["t_boot_s"]) == counts[("vehicle_status", 0)]
+    assert len(m["STATUSTEXT"]["text"]) == len(pyulog_bench.logged_messages) == 3
+    assert bench.topics["vehicle_attitude"] == 1298
+    assert bench.topics["wind_estimate/1"] == 8
+    assert bench.topics_read["VFR_HUD"] == "airspeed_validated.equivalent_airspeed_m_s"
+    assert "GLOBAL_POSITION_INT" not in m  # PX4 had no global position on the bench
+
+
+def test_same_keys_as_the_tlog_path(bench):
+    """Each entry carries every key ``to_si`` gives for that message from a tlog."""
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    for name, cols in bench.messages.items():
+        if name == "STATUSTEXT":
+            continue
+        cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
+        raw = {f: np.zeros(2) for f in cls.fieldnames}
+        raw.update({"t_unix_s": np.zeros(2), "sysid": np.ones(2), "compid": np.ones(2)})
+        for f, n in zip(cls.fieldnames, cls.array_lengths, strict=True):
+            if n:
+                raw[f] = np.zeros((2, n))
+        assert set(to_si(name, raw)) <= set(cols), name
+
+
+def test_clocks(bench, pyulog_bench):
+    att = bench.messages["ATTITUDE"]
+    ts = pyulog_bench.get_dataset("vehicle_attitude").data["timestamp"]
+    np.testing.assert_array_equal(att["t_boot_s"], ts.astype(np.float64) * 1e-6)
+    assert 20.0 < att["t_boot_s"][0] < att["t_boot_s"][-1] < 27.0  # 6.5 s on the bench
+    # Wall clock from the GPS: its own UTC time at its own samples, to a millisecond.
+    gps = pyulog_bench.get_dataset("vehicle_gps_position").data
+    g = bench.messages["GPS_RAW_INT"]
+    np.testing.assert_allclose(g["t_unix_s"], gps["time_utc_usec"] * 1e-6, atol=1e-3)
+    day = dt.datetime.fromtimestamp(att["t_unix_s"][0], dt.UTC).date()
+    assert day == dt.date(2021, 4, 21)
+
+
+def test_attitude_is_si_and_sense_correct(bench, pyulog_bench):
+    att, aq = bench.messages["ATTITUDE"], bench.messages["ATTITUDE_QUATERNION"]
+    np.testing.assert_allclose(np.linalg.norm(aq["q_wxyz"], axis=-1), 1.0, atol=1e-6)
+    # Euler angles and quaternion describe one rotation.
+    R_q = frames.rot_body_from_ned_from_quat(aq["q_wxyz"])
+    R_e = frames.rot_body_from_ned(att["roll"], att["pitch"], att["yaw"])
+    np.testing.assert_allclose(R_q, R_e, atol=1e-9)
+    # On the bench: nearly level. The yaw from q agrees with the estimator's heading (an
+    # independent field of vehicle_local_position), so q is read as body -> NED, w first.
+    assert np.all(np.abs(att["roll"]) < np.radians(5)) and np.all(np.abs(att["pitch"]) < 0.1)
+    lp = pyulog_bench.get_dataset("vehicle_local_position").data
+    heading = np.interp(att["t_boot_s"], lp["timestamp"] * 1e-6, np.unwrap(lp["heading"]))
+    err = frames.wrap_pi(att["yaw"] - heading)
+    assert np.max(np.abs(err)) < np.radians(1.0)
+    # Body rates [rad/s] from vehicle_angular_velocity: the yaw rate follows the yaw's own
+    # change (the heading still settles while the estimator learns the gyro bias, so the two
+    # agree in sign and shape, not in size).
+    yaw_rate = np.gradient(np.unwrap(att["yaw"]), att["t_boot_s"])
+    assert np.corrcoef(yaw_rate, att["omega_body"][:, 2])[0, 1] > 0.8
+    assert np.all(np.abs(att["omega_body"]) < 0.2)  # rad/s, not deg/s
+
+
+def test_air_data_and_wind_are_si(bench, pyulog_bench):
+    sp = bench.messages["SCALED_PRESSURE"]
+    assert np.all((sp["press_abs_pa"] > 95_000) & (sp["press_abs_pa"] < 105_000))  # Pa, not hPa
+    ad = pyulog_bench.get_dataset("vehicle_air_data").data
+    np.testing.assert_allclose(sp["temperature_k"] - 273.15, ad["baro_temp_celcius"], atol=1e-4)
+    hud = bench.messages["VFR_HUD"]
+    av = pyulog_bench.get_dataset("airspeed_validated").data
+    np.testing.assert_array_equal(hud["airspeed_mps"], av["equivalent_airspeed_m_s"])
+    np.testing.assert_array_equal(hud["tas_autopilot_mps"], av["true_airspeed_m_s"])
+    assert np.all(np.abs(hud["airspeed_mps"]) < 5)  # pitot noise on the bench, m/s
+    assert np.all((hud["heading"] >= 0) & (hud["heading"] < 2 * np.pi))
+    wind = bench.messages["WIND_COV"]["wind_ned"]
+    assert wind.shape == (8, 3) and np.all(wind == 0)  # PX4 estimates no wind on the ground
+
+
+def test_position_honours_px4s_validity(bench, pyulog_bench):
+    lp = bench.messages["LOCAL_POSITION_NED"]
+    raw = pyulog_bench.get_dataset("vehicle_local_position").data
+    assert not raw["xy_valid"].any()  # no horizontal reference on the bench
+    assert np.isnan(lp["position_ned"][:, :2]).all()
+    np.testing.assert_array_equal(lp["position_ned"][:, 2], raw["z"])
+    np.testing.assert_array_equal(lp["v_ground_ned"][:, 2], raw["vz"])
+    assert not lp["v_xy_valid"].any() and lp["v_z_valid"].all()
+
+
+def test_modes_arming_and_messages(bench):
+    hb = bench.messages["HEARTBEAT"]
+    assert set(hb["autopilot"]) == {mavutil.mavlink.MAV_AUTOPILOT_PX4}
+    assert set(hb["type"]) == {22}  # the MAV_TYPE parameter: VTOL
+    modes = zip(hb["base_mode"], hb["custom_mode"], strict=True)
+    names = {mavutil.interpret_px4_mode(b, c) for b, c in modes}
+    assert names == {"MANUAL"}
+    armed = (hb["base_mode"] & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED) != 0
+    assert armed[0] and not armed[-1]  # "Disarmed by landing" at the end
+    st = bench.messages["STATUSTEXT"]
+    assert list(st["text"]) == [
+        "[commander] Takeoff detected",
+        "[commander] Landing detected",
+        "[commander] Disarmed by landing",
+    ]
+    assert set(st["severity"]) == {mavutil.mavlink.MAV_SEVERITY_INFO}
+    disarm_t = st["t_boot_s"][2]
+    assert hb["t_boot_s"][armed][-1] < disarm_t < hb["t_boot_s"][~armed][0] + 1.0
+
+
+def test_derive_says_why_air_data_is_undefined(bench):
+    (aligned,) = align(bench.messages)
+    assert aligned.vehicle.autopilot == mavutil.mavlink.MAV_AUTOPILOT_PX4
+    d = derive(aligned, DeriveConfig())
+    assert len(d.alpha) == 1298
+    assert np.isnan(d.alpha).all() and np.isnan(d.beta).all()
+    # Not flying: the air-relative speed is far below the threshold on every row, and that
+    # (not a missing wind or velocity) is the reason given.
+    assert np.nanmax(d.airspeed) < 1.0
+    assert np.all(d.undefined & Undefined.LOW_AIRSPEED)
+    assert not np.any(d.undefined & (Undefined.NO_WIND | Undefined.NO_VELOCITY))
+
+
+def test_sniffing_and_bad_files(tmp_path, bench_path):
+    assert is_ulog(bench_path.read_bytes()[:16])
+    assert not is_ulog(b"\xfe\x09\x00\x01")
+    text = tmp_path / "notes.ulg"
+    text.write_text("not a log\n")
+    with pytest.raises(UlogError, match="not a ULog"):
+        read_ulog(text)
+    short = tmp_path / "short.ulg"
+    short.write_bytes(bench_path.read_bytes()[:10])
+    with pytest.raises(UlogError, match="cut short"):
+        read_ulog(short)
+    with pytest.raises(UlogError, match="cannot read"):
+        read_ulog(tmp_path / "missing.ulg")

@@ -188,3 +188,19 @@ def test_sniffing_and_bad_files(tmp_path, bench_path):
         read_ulog(short)
     with pytest.raises(UlogError, match="cannot read"):
         read_ulog(tmp_path / "missing.ulg")
+
+
+def test_registered_by_content(tmp_path, bench_path):
+    from mavframes.ingest.sources import read_source, sniff
+
+    misnamed = tmp_path / "flight.tlog"
+    misnamed.symlink_to(bench_path)  # the name says tlog; the content is a ULog
+    assert sniff(misnamed).name == "ulog"
+    whole = read_source(misnamed)
+    log = read_source(misnamed, start_s=1.0, end_s=3.0)
+    assert log.format == "ulog" and log.clock == "t_unix_s"
+    assert log.provenance["ATTITUDE"] == "ULog vehicle_attitude"
+    assert log.records["vehicle_attitude"] == 1298
+    t = log.messages["ATTITUDE"]["t_unix_s"]
+    assert 1.0 <= t[0] - whole.t_first_s < 1.01 and 2.99 < t[-1] - whole.t_first_s <= 3.0
+    assert any("dropout" in w for w in log.damage.warnings)

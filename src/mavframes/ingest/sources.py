@@ -228,6 +228,12 @@ class Format:
 #: Every format, tried in this order; the first whose sniffer accepts the file's head reads it.
 FORMATS: tuple[Format, ...] = (
     Format(
+        "ulog",
+        "mavframes.ingest.ulog_format:sniff",
+        "mavframes.ingest.ulog_format:read",
+        "PX4 ULog (.ulg)",
+    ),
+    Format(
         "tlog",
         "mavframes.ingest.tlog_format:sniff",
         "mavframes.ingest.tlog_format:read",

@@ -50,9 +50,9 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.ingest.columns import EARTH_RADIUS_M, Columns
+from mavframes.ingest.sources import Damage, Progress, SourceError, SourceLog, time_span
+from mavframes.ingest.ulog_format import sniff
 
-#: The first 7 bytes of every ULog file (then a version byte and the start timestamp).
-ULOG_MAGIC = b"ULog\x01\x12\x35"
 MAV_AUTOPILOT_PX4 = 12
 MAV_TYPE_FIXED_WING = 1
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
@@ -101,7 +101,7 @@ NAV_STATE_CUSTOM_MODE: dict[int, tuple[int, int]] = {
 }
 
 
-class UlogError(ValueError):
+class UlogError(SourceError):
     """The file is not a readable ULog; the message says why."""
 
 
@@ -123,13 +123,14 @@ class UlogLog:
     parameters: dict[str, float]
     unix_offset_s: float  # t_unix_s - t_boot_s (NaN without a GPS time)
     dropouts: int
+    dropout_ms: int  # their total duration
+    bytes_total: int
     corrupt: bool
     warnings: list[str] = field(default_factory=list)
 
 
-def is_ulog(head: bytes) -> bool:
-    """Whether the first bytes of a file are the ULog magic (cheap: no import, no parse)."""
-    return head[: len(ULOG_MAGIC)] == ULOG_MAGIC
+#: Whether the first bytes of a file are the ULog magic (cheap: no import, no parse).
+is_ulog = sniff
 
 
 def _topic(ulog: Any, *names: str) -> tuple[str, dict[str, np.ndarray]] | None:
@@ -508,6 +509,43 @@ def read_ulog(path: str | Path) -> UlogLog:
         parameters=dict(ulog.initial_parameters),
         unix_offset_s=offset,
         dropouts=len(ulog.dropouts),
+        dropout_ms=int(sum(d.duration for d in ulog.dropouts)),
+        bytes_total=path.stat().st_size,
         corrupt=bool(ulog.file_corruption),
         warnings=warnings,
+    )
+
+
+def source_log(path: str | Path, progress: Progress | None = None) -> SourceLog:
+    """A ``.ulg`` as a :class:`~mavframes.ingest.sources.SourceLog`.
+
+    Placed in time by ``t_unix_s`` when the log has a GPS UTC time, else by ``t_boot_s``
+    (``clock_note`` says so). ``records`` counts the samples of every topic read; the damage
+    reports pyulog's corruption flag and the logger's dropouts as warnings.
+    """
+    log = read_ulog(path)
+    if progress is not None:
+        progress(log.bytes_total, log.bytes_total)
+    warnings = list(log.warnings)
+    if log.dropouts:
+        warnings.append(f"{log.dropouts} logger dropouts, {log.dropout_ms} ms in all")
+    if log.corrupt:
+        warnings.append("pyulog found corrupt data and skipped it")
+    clock = "t_unix_s" if np.isfinite(log.unix_offset_s) else "t_boot_s"
+    first, last = time_span(log.messages, clock)
+    return SourceLog(
+        path=log.path,
+        format="ulog",
+        messages=log.messages,
+        damage=Damage(
+            bytes_total=log.bytes_total,
+            records_kept=sum(log.topics.values()),
+            warnings=warnings,
+        ),
+        provenance={name: f"ULog {topic}" for name, topic in log.topics_read.items()},
+        records=dict(log.topics),
+        clock=clock,
+        clock_note="" if clock == "t_unix_s" else "no GPS UTC time in the log",
+        t_first_s=first,
+        t_last_s=last,
     )

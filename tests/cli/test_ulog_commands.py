@@ -1,0 +1,48 @@
+"""``info``, ``export`` and ``replay`` on a PX4 ``.ulg`` through the one source interface."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from support.cli import mavframes
+from support.rrd import Recording
+from support.shared import SHARED_TLOGS
+
+BENCH = SHARED_TLOGS.parent / "ulog" / "px4_vtol_bench_cubeorange.ulg"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    if not BENCH.is_file():
+        if os.environ.get("CI"):
+            pytest.fail(f"real PX4 log not found at {BENCH}")
+        pytest.skip(f"real PX4 log not found at {BENCH}")
+    return BENCH
+
+
+def test_info_shows_the_topics_read(bench):
+    r = mavframes("info", bench)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    assert "ulog" in out and "PX4" in out
+    for topic, n in (("vehicle_attitude", 1298), ("vehicle_local_position", 636)):
+        line = next(ln for ln in out.splitlines() if f" {topic} " in ln)
+        assert str(n) in line
+    assert "LOW_AIRSPEED 100%" in out  # a bench log: never flying
+
+
+def test_export_and_replay(bench, tmp_path):
+    r = mavframes("export", bench, "--out", tmp_path / "b.parquet")
+    assert r.returncode == 0, r.stderr
+    t = pq.read_table(tmp_path / "b.parquet").to_pydict()
+    assert len(t["time_boot_s"]) == 1298
+    assert np.isnan(np.asarray(t["alpha_deg"], dtype=float)).all()
+    r = mavframes("replay", bench, "--rrd", tmp_path / "b.rrd")
+    assert r.returncode == 0, r.stderr
+    rec = Recording(tmp_path / "b.rrd")
+    assert "/world/sys1_comp1/vehicle/v1/v2/body/axes" in rec.entities
+    assert "/events/sys1_comp1" in rec.entities

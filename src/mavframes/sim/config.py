@@ -31,6 +31,13 @@ class SimConfig:
         t = 0, and the vertical wind (NED down component, positive when the air sinks) [m/s].
     wind_veer_deg_per_min
         Linear veer of ``wind_from_deg`` [deg/min] (positive clockwise).
+    wind_swing_mps, wind_swing_period_s
+        The wind speed swings sinusoidally by +-``wind_swing_mps`` about ``wind_speed_mps``
+        with this period [s] (0: steady speed).
+    turbulence_mps, turbulence_seed
+        Light turbulence: a smooth random horizontal gust field of this RMS per axis [m/s]
+        (a sum of sinusoids of periods 2-60 s with random phases from ``turbulence_seed``),
+        added to the wind; part of the truth (0: none).
     home_lat_deg, home_lon_deg, home_alt_amsl_m
         Home (the local NED origin) position; the flight starts over home.
     start_alt_agl_m, start_heading_deg
@@ -58,6 +65,10 @@ class SimConfig:
     wind_from_deg: float = 270.0
     wind_veer_deg_per_min: float = 0.0
     wind_down_mps: float = 0.0
+    wind_swing_mps: float = 0.0
+    wind_swing_period_s: float = 120.0
+    turbulence_mps: float = 0.0
+    turbulence_seed: int = 0
     home_lat_deg: float = DEFAULT_HOME[0]
     home_lon_deg: float = DEFAULT_HOME[1]
     home_alt_amsl_m: float = DEFAULT_HOME[2]
@@ -80,6 +91,12 @@ class SimConfig:
             raise ValueError(
                 f"wind_speed_mps must be in [0, airspeed_mps), got {self.wind_speed_mps}"
             )
+        if not 0 <= self.wind_swing_mps <= self.wind_speed_mps:
+            raise ValueError(
+                f"wind_swing_mps must be in [0, wind_speed_mps], got {self.wind_swing_mps}"
+            )
+        if not self.wind_swing_period_s > 0 or not self.turbulence_mps >= 0:
+            raise ValueError("wind_swing_period_s must be positive and turbulence_mps >= 0")
         if not (1 <= self.sysid <= 255 and 0 <= self.compid <= 255):
             raise ValueError(
                 f"sysid must be 1..255 and compid 0..255, got {self.sysid}, {self.compid}"

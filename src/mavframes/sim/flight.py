@@ -160,16 +160,48 @@ class Flight:
         )
 
     def _wind(self, t: F64) -> tuple[F64, F64, F64]:
-        """Wind (toward, NED) [m/s], its time derivative, and the from-direction [deg]."""
+        """Wind (toward, NED) [m/s], its time derivative, and the from-direction [deg].
+
+        The mean wind veers linearly and its speed swings sinusoidally; the turbulence (a sum
+        of sinusoids, see :class:`~mavframes.sim.config.SimConfig`) is added to the horizontal
+        axes. ``from_deg`` is the mean wind's direction.
+        """
         c = self.config
         from_deg = c.wind_from_deg + c.wind_veer_deg_per_min * t / 60.0
-        wind = frames.wind_ned_from_meteo(c.wind_speed_mps, from_deg, c.wind_down_mps)
-        w = np.broadcast_to(wind, (t.shape[0], 3))
+        om = 2.0 * math.pi / c.wind_swing_period_s
+        s = c.wind_speed_mps + c.wind_swing_mps * np.sin(om * t)
+        s_dot = c.wind_swing_mps * om * np.cos(om * t)
+        wind = frames.wind_ned_from_meteo(s, from_deg, c.wind_down_mps)
+        w = np.array(np.broadcast_to(wind, (t.shape[0], 3)))
         rate = math.radians(c.wind_veer_deg_per_min) / 60.0  # d(from)/dt [rad/s]
         d = np.deg2rad(from_deg)
-        s = c.wind_speed_mps
-        w_dot = np.stack([s * np.sin(d) * rate, -s * np.cos(d) * rate, np.zeros_like(d)], axis=-1)
+        # toward = -s (cos d, sin d): its derivative by the speed and by the direction
+        w_dot = np.stack(
+            [
+                -s_dot * np.cos(d) + s * np.sin(d) * rate,
+                -s_dot * np.sin(d) - s * np.cos(d) * rate,
+                np.zeros_like(d),
+            ],
+            axis=-1,
+        )
+        if c.turbulence_mps > 0:
+            amp, omega, phase = self._gust_components
+            arg = omega[None, :, None] * t[:, None, None] + phase[None, :, :]
+            w[:, :2] += np.einsum("k,nkj->nj", amp, np.sin(arg))
+            w_dot[:, :2] += np.einsum("k,nkj->nj", amp * omega, np.cos(arg))
         return w, w_dot, from_deg
+
+    @property
+    def _gust_components(self) -> tuple[F64, F64, F64]:
+        """Amplitudes (K,), angular frequencies (K,) and phases (K, 2) of the gust field."""
+        c = self.config
+        periods = np.geomspace(2.0, 60.0, 12)
+        omega = 2.0 * np.pi / periods
+        # a spectrum falling with frequency (amplitude ~ sqrt(period)), scaled to the RMS
+        amp = np.sqrt(periods)
+        amp = amp * (c.turbulence_mps / np.sqrt(0.5 * np.sum(amp**2)))
+        phase = np.random.default_rng(c.turbulence_seed).uniform(0.0, 2.0 * np.pi, (12, 2))
+        return amp, omega, phase
 
     def _v_air_ned(self, chi_a: F64, gamma_a: F64) -> F64:
         va = self.config.airspeed_mps
@@ -268,6 +300,8 @@ class Flight:
         p_pa, t_k, rho = frames.isa(alt)
         course = frames.course(v_ground)
         wind_speed = np.hypot(wind[:, 0], wind[:, 1])
+        if c.turbulence_mps > 0:  # the direction of the wind as it blows, gusts included
+            from_deg = np.rad2deg(np.arctan2(-wind[:, 1], -wind[:, 0]))
         t_boot = c.boot_offset_ms / 1000.0 + t
         return Truth(
             t_s=t,

@@ -104,6 +104,55 @@ def tour(airspeed_mps: float) -> tuple[Segment, ...]:
     )
 
 
+def skid_turn(
+    heading_change_deg: float, bank_deg: float, beta_deg: float, airspeed_mps: float
+) -> Segment:
+    """An uncoordinated turn: :func:`turn` flown with a steady sideslip ``beta_deg`` (skidding
+    when the sideslip is toward the outside of the turn, slipping when inside)."""
+    base = turn(heading_change_deg, bank_deg, airspeed_mps)
+    return Segment(
+        base.name.replace("turn", "skid_turn"), base.duration_s, base.bank_deg, beta_deg=beta_deg
+    )
+
+
+def box(airspeed_mps: float) -> tuple[Segment, ...]:
+    """A survey box: four straight legs of 60-90 s joined by 90 deg right turns at 25 deg bank."""
+    return (
+        straight(75.0, "leg_1"),
+        turn(90.0, 25.0, airspeed_mps),
+        straight(60.0, "leg_2"),
+        turn(90.0, 25.0, airspeed_mps),
+        straight(90.0, "leg_3"),
+        turn(90.0, 25.0, airspeed_mps),
+        straight(70.0, "leg_4"),
+        turn(90.0, 25.0, airspeed_mps),
+    )
+
+
+def box_slips(airspeed_mps: float) -> tuple[Segment, ...]:
+    """The survey box with the model's failure cases flown into it.
+
+    Steady-heading sideslips of +6, -8 and +5 deg (20 s each, in the middle of legs 1-3) and
+    an uncoordinated 90 deg turn (a skid with 5 deg of sideslip) in place of the third turn.
+    """
+    return (
+        straight(30.0, "leg_1a"),
+        Segment("sideslip_right_6", 20.0, beta_deg=6.0),
+        straight(30.0, "leg_1b"),
+        turn(90.0, 25.0, airspeed_mps),
+        straight(25.0, "leg_2a"),
+        Segment("sideslip_left_8", 20.0, beta_deg=-8.0),
+        straight(25.0, "leg_2b"),
+        turn(90.0, 25.0, airspeed_mps),
+        straight(35.0, "leg_3a"),
+        Segment("sideslip_right_5", 20.0, beta_deg=5.0),
+        straight(35.0, "leg_3b"),
+        skid_turn(90.0, 25.0, -5.0, airspeed_mps),
+        straight(70.0, "leg_4"),
+        turn(90.0, 25.0, airspeed_mps),
+    )
+
+
 def straight_plan(airspeed_mps: float) -> tuple[Segment, ...]:
     """Straight and level only (for crosswind logs: the crab angle is steady)."""
     return (straight(60.0),)
@@ -124,6 +173,8 @@ PLANS: dict[str, Callable[[float], tuple[Segment, ...]]] = {
     "tour": tour,
     "straight": straight_plan,
     "orbits": orbits,
+    "box": box,
+    "box_slips": box_slips,
 }
 
 #: Fraction of the sideslip angle by which the wings bank into it, so the side force of the

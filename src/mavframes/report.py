@@ -41,10 +41,10 @@ def _senders(flight: Flight) -> Table:
 
 
 def _rates(flight: Flight) -> Table:
-    s = flight.stats
-    span = max((s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0), 1e-9)
+    s = flight.source
+    span = s.duration_s if np.isfinite(s.duration_s) and s.duration_s > 0 else 1e-9
     table = Table("message", "frames", "rate [Hz]", title="Messages (good frames, all senders)")
-    for name, count in sorted(s.per_type.items(), key=lambda kv: -kv[1]):
+    for name, count in sorted(s.records.items(), key=lambda kv: -kv[1]):
         table.add_row(name, str(count), f"{count / span:.2f}")
     return table
 
@@ -147,8 +147,8 @@ def _cross_checks(d: Derived) -> list[str]:
 
 def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> None:
     """Print the report of one log."""
-    s = flight.stats
-    span = (s.t_last_unix_s or 0.0) - (s.t_first_unix_s or 0.0)
+    s = flight.source
+    span = s.duration_s if np.isfinite(s.duration_s) else 0.0
     console.print(f"[bold]{flight.path.name}[/]: {s.summary()}")
     console.print(f"duration {span:.1f} s on the log clock")
     console.print(_senders(flight))
@@ -164,4 +164,46 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
             console.print(
                 f"  [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s"
                 f" ({f.duration_s:.1f} s): {f.detail}"
+            )
+
+
+def summary(
+    console: Console,
+    vehicles: list[Derived],
+    flags: dict[str, list[Flag]] | None = None,
+    title: str | None = None,
+) -> None:
+    """A short table per vehicle: rows, time span, what could be derived, the flags."""
+    if title:
+        console.print(title)
+    if not vehicles:
+        console.print("  no vehicle sent attitude messages: nothing to derive")
+    for d in vehicles:
+        v, a = d.vehicle, d.aligned
+        t = a.t_boot_s if np.isfinite(a.t_boot_s).all() else a.t_unix_s
+        span = float(t[-1] - t[0]) if len(d) else 0.0
+        console.print(
+            f"  {v.key}: {v.type_name} / {v.autopilot_name}, {len(d)} attitude samples over"
+            f" {span:.1f} s"
+        )
+        if not v.flies:
+            console.print(
+                f"    {v.type_name} does not fly: no air data (V_a, alpha, beta, gamma_a)"
+            )
+        else:
+            ok = np.isfinite(d.alpha)
+            console.print(
+                f"    alpha/beta defined on {100 * ok.mean():.0f}% of samples"
+                + (f" (median V_a {np.nanmedian(d.airspeed[ok]):.1f} m/s)" if ok.any() else "")
+            )
+        counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
+        used = ", ".join(
+            f"{name} {100 * c / max(len(d), 1):.0f}%"
+            for name, c in zip(WIND_SOURCES, counts, strict=True)
+            if c
+        )
+        console.print(f"    wind source: {used}")
+        for f in (flags or {}).get(v.key, []):
+            console.print(
+                f"    [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s: {f.detail}"
             )

@@ -64,12 +64,15 @@ def _whole_recording() -> rrb.VisibleTimeRanges:
 Camera = tuple[NDArray[np.float64], NDArray[np.float64]]  # eye position, look target [m, NED]
 
 
-def scene_view(vehicle_keys: Sequence[str], camera: Camera | None = None) -> rrb.Spatial3DView:
+def scene_view(
+    vehicle_keys: Sequence[str], camera: Camera | None = None, prefix: str = ""
+) -> rrb.Spatial3DView:
     """The 3D view of ``/world``: frames, aircraft, wind triangle and trails.
 
     The orbital camera follows the first vehicle's aircraft (Rerun tracks an entity with
     something drawn, so the mesh rather than the bare ``vehicle`` frame), starting from
     ``camera`` (see :func:`~mavframes.sinks.rerun_scene.chase_camera`); up is -z (NED).
+    ``prefix`` is put in front of every entity path (``"/flights/a"``; ``""``: none).
     """
     keys = list(vehicle_keys)
     eye = None
@@ -80,24 +83,24 @@ def scene_view(vehicle_keys: Sequence[str], camera: Camera | None = None) -> rrb
             position=position,
             look_target=target,
             eye_up=[0.0, 0.0, -1.0],
-            tracking_entity=paths(keys[0]).aircraft,
+            tracking_entity=prefix + paths(keys[0]).aircraft,
         )
     return rrb.Spatial3DView(
         name="Frames (NED)",
-        origin=WORLD,
-        contents=[f"{WORLD}/**"],
-        overrides={paths(k).trail: _whole_history() for k in keys},
+        origin=prefix + WORLD,
+        contents=[f"{prefix}{WORLD}/**"],
+        overrides={prefix + paths(k).trail: _whole_history() for k in keys},
         eye_controls=eye,
     )
 
 
-def plot_views() -> list[rrb.TimeSeriesView]:
+def plot_views(prefix: str = "") -> list[rrb.TimeSeriesView]:
     """One time-series view per plot; each shows that plot of every vehicle."""
     return [
         rrb.TimeSeriesView(
             name=spec.title,
-            origin=f"{PLOTS}/{spec.key}",
-            contents=[f"{PLOTS}/{spec.key}/**"],
+            origin=f"{prefix}{PLOTS}/{spec.key}",
+            contents=[f"{prefix}{PLOTS}/{spec.key}/**"],
             plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
             time_ranges=_whole_recording(),
             axis_x=rrb.TimeAxis(
@@ -112,14 +115,18 @@ def plot_views() -> list[rrb.TimeSeriesView]:
 
 
 def default_blueprint(
-    vehicle_keys: Sequence[str] = (), camera: Camera | None = None
+    vehicle_keys: Sequence[str] = (), camera: Camera | None = None, prefix: str = ""
 ) -> rrb.Blueprint:
-    """The layout: the 3D view (left) beside a grid of the plots and the event log (right)."""
-    plots: list[rrb.View] = [*plot_views()]
-    plots.append(rrb.TextLogView(name="Events", origin=EVENTS, contents=[f"{EVENTS}/**"]))
+    """The layout: the 3D view (left) beside a grid of the plots and the event log (right).
+
+    ``prefix``: every entity of the recording is under it (see :func:`scene_view`).
+    """
+    plots: list[rrb.View] = [*plot_views(prefix)]
+    events = prefix + EVENTS
+    plots.append(rrb.TextLogView(name="Events", origin=events, contents=[f"{events}/**"]))
     return rrb.Blueprint(
         rrb.Horizontal(
-            scene_view(vehicle_keys, camera),
+            scene_view(vehicle_keys, camera, prefix),
             rrb.Grid(*plots, grid_columns=2),
             column_shares=[5, 4],
         ),

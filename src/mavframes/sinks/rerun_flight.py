@@ -1,0 +1,78 @@
+"""A whole flight into a recording: the scene, the plots, the cross-check flags and the layout.
+
+What ``mavframes replay`` and the Rerun data loader (:mod:`mavframes.rerun_loader`) both send
+for one log: :func:`~mavframes.sinks.rerun_columns.log_columns` (scene and plots, with the
+default layout), :func:`~mavframes.sinks.rerun_flags.log_flags` (the flags of
+:mod:`mavframes.checks`).
+
+:func:`log_flight_prefixed` puts every entity under a prefix (the loader's
+``--entity-path-prefix``): the flight is recorded to a scratch file, its chunks are re-sent with
+the prefix in front of their entity paths (``Chunk.with_entity_path``), and the layout is built
+for the prefixed paths.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import rerun as rr
+
+from mavframes.checks import Flag
+from mavframes.sinks.rerun_blueprint import default_blueprint
+from mavframes.sinks.rerun_columns import log_columns
+from mavframes.sinks.rerun_flags import log_flags
+from mavframes.sinks.rerun_scene import chase_camera, vehicle_keys
+from mavframes.sinks.style import SceneStyle
+from mavframes.tables import Derived
+
+
+def log_flight(
+    rec: rr.RecordingStream,
+    derived: Sequence[Derived],
+    flags: Mapping[str, Sequence[Flag]],
+    style: SceneStyle | None = None,
+    *,
+    send_blueprint: bool = True,
+) -> int:
+    """Log one flight's tables, flags and (``send_blueprint``) layout; returns the rows logged."""
+    rows = log_columns(rec, derived, style=style, send_blueprint=send_blueprint)
+    log_flags(rec, derived, flags)
+    return rows
+
+
+def log_flight_prefixed(
+    rec: rr.RecordingStream,
+    derived: Sequence[Derived],
+    flags: Mapping[str, Sequence[Flag]],
+    prefix: str,
+    style: SceneStyle | None = None,
+) -> int:
+    """:func:`log_flight` with every entity path under ``prefix`` (e.g. ``"/flights/a"``)."""
+    from rerun.chunk import RrdReader
+
+    prefix = "/" + prefix.strip("/") if prefix.strip("/") else ""
+    style = style or SceneStyle()
+    with tempfile.TemporaryDirectory(prefix="mavframes-") as tmp:
+        scratch = Path(tmp) / "flight.rrd"
+        inner = rr.RecordingStream("mavframes-scratch")
+        inner.set_log_time_enabled(False)
+        inner.set_log_tick_enabled(False)
+        inner.save(str(scratch))
+        rows = log_flight(inner, derived, flags, style, send_blueprint=False)
+        inner.flush()
+        inner.disconnect()
+        reader = RrdReader(scratch)
+        chunks = (
+            c.with_entity_path(prefix + (c.entity_path if c.entity_path != "/" else ""))
+            for c in reader.stream()
+        )
+        rr.send_chunks(chunks, recording=rec)
+    camera = chase_camera(derived[0], style) if derived else None
+    rec.send_blueprint(
+        default_blueprint(vehicle_keys(derived), camera, prefix=prefix),
+        make_active=True,
+        make_default=True,
+    )
+    return rows

@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
 def _load(path: Path, args: argparse.Namespace) -> int:
     import rerun as rr
 
-    from mavframes.checks import check
+    from mavframes.checks import check_vehicles
     from mavframes.config import Config, ConfigError
     from mavframes.ingest.sources import SourceError
     from mavframes.pipeline import read_log
@@ -110,7 +110,7 @@ def _load(path: Path, args: argparse.Namespace) -> int:
     except (SourceError, ConfigError, OSError) as e:
         print(f"{LOADER_NAME}: {e}", file=sys.stderr)
         return 2
-    flags = {d.vehicle.key: check(d, cfg.checks) for d in flight.vehicles}
+    flags = check_vehicles(flight.vehicles, cfg.checks)
     rec = rr.RecordingStream(
         args.application_id or DEFAULT_APPLICATION_ID, recording_id=args.recording_id
     )

@@ -6,8 +6,7 @@ import threading
 from collections.abc import Callable
 
 from mavframes.checks import Flag
-from mavframes.sinks.rerun_columns import log_columns
-from mavframes.sinks.rerun_flags import log_flags
+from mavframes.sinks.rerun_flight import log_flight
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
 from mavframes.tables import Derived
@@ -36,8 +35,7 @@ def record_flight(
     the recording stays open until SIGINT/SIGTERM. Returns the number of rows logged.
     """
     with StopOnSignals(opened) as guard:
-        rows = log_columns(opened.rec, vehicles, style=style)
-        log_flags(opened.rec, vehicles, flags)
+        rows = log_flight(opened.rec, vehicles, flags, style)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)

@@ -1,9 +1,9 @@
 """A whole flight into a recording: the scene, the plots, the cross-check flags and the layout.
 
-What ``mavframes replay`` and the Rerun data loader (:mod:`mavframes.rerun_loader`) both send
-for one log: :func:`~mavframes.sinks.rerun_columns.log_columns` (scene and plots, with the
-default layout), :func:`~mavframes.sinks.rerun_flags.log_flags` (the flags of
-:mod:`mavframes.checks`).
+What ``mavframes replay`` and ``demo`` (through :func:`mavframes.sinks.record.record_flight`)
+and the Rerun data loader (:mod:`mavframes.rerun_loader`) send for one log:
+:func:`~mavframes.sinks.rerun_columns.log_columns` (scene and plots, with the default layout)
+and :func:`~mavframes.sinks.rerun_flags.log_flags` (the flags of :mod:`mavframes.checks`).
 
 :func:`log_flight_prefixed` puts every entity under a prefix (the loader's
 ``--entity-path-prefix``): the flight is recorded to a scratch file, its chunks are re-sent with

@@ -26,6 +26,8 @@ estimator and sensor selection.
   STANDBY; ``custom_mode``, ``nav_state`` and ``armed`` are extra columns.
 * ``vehicle_air_data`` -> SCALED_PRESSURE: baro_pressure_pa [Pa], baro_temp_celcius -> [K].
 * ``vehicle_gps_position`` (or ``sensor_gps``) -> GPS_RAW_INT: ground speed, course, fix type.
+* ``vehicle_attitude_groundtruth`` (and ``vehicle_global_position_groundtruth``) -> SIMSTATE:
+  the simulator's true attitude (and position), in SITL logs.
 * PX4's logged strings -> STATUSTEXT: ``severity`` (MAV_SEVERITY: PX4's log levels are the same
   syslog numbers, written as ASCII digits) and ``text``.
 
@@ -74,6 +76,8 @@ TOPICS: tuple[str, ...] = (
     "vehicle_air_data",
     "vehicle_gps_position",
     "sensor_gps",
+    "vehicle_attitude_groundtruth",
+    "vehicle_global_position_groundtruth",
 )
 
 #: PX4 custom main modes and AUTO / POSCTL sub modes (``px4_custom_mode.h``).
@@ -279,7 +283,10 @@ def _global_position(ulog: Any, build: _Builder, out: dict, read: dict, local: d
             heading = _at(local["t"], np.unwrap(local["heading"]), t)
         else:
             heading = np.full(len(t), np.nan)
-        rel = -_at(local["t"], local["pos"][:, 2], t) if local is not None else np.nan * t
+        if local is not None and "ref_alt" in local["raw"]:  # above the local origin (home)
+            rel = alt - _at(local["t"], _f(local["raw"]["ref_alt"]), t)
+        else:
+            rel = np.full(len(t), np.nan)
         source = found[0]
     elif local is not None and "xy_global" in local["raw"]:
         lp = local["raw"]
@@ -427,6 +434,25 @@ def _gps(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     read["GPS_RAW_INT"] = found[0]
 
 
+def _truth(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
+    found = _topic(ulog, "vehicle_attitude_groundtruth")
+    if found is None:
+        return
+    t = _boot_s(found[1])
+    roll, pitch, yaw = frames.euler_from_quat(_vec(found[1], "q", 4))
+    cols: Columns = {"roll": roll, "pitch": pitch, "yaw": yaw}
+    gp = _topic(ulog, "vehicle_global_position_groundtruth")
+    nan = np.full(len(t), np.nan)
+    if gp is not None:
+        tg = _boot_s(gp[1])
+        cols["lat_deg"] = np.interp(t, tg, _f(gp[1]["lat"]), left=np.nan, right=np.nan)
+        cols["lon_deg"] = np.interp(t, tg, _f(gp[1]["lon"]), left=np.nan, right=np.nan)
+    else:
+        cols["lat_deg"], cols["lon_deg"] = nan, nan.copy()
+    out["SIMSTATE"] = build(t, cols)
+    read["SIMSTATE"] = found[0]
+
+
 def _statustext(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     msgs = list(ulog.logged_messages)
     for tagged in ulog.logged_messages_tagged.values():
@@ -465,6 +491,7 @@ def to_mavlink(ulog: Any) -> tuple[dict[str, Columns], dict[str, str], float]:
     _wind(ulog, build, out, read)
     _air_data(ulog, build, out, read)
     _gps(ulog, build, out, read)
+    _truth(ulog, build, out, read)
     _statustext(ulog, build, out, read)
     return out, read, offset
 

@@ -49,12 +49,18 @@ def fail(message: str) -> NoReturn:
 def user_errors() -> Iterator[None]:
     """Turn the project's known input errors into one line and exit status 2."""
     from mavframes.ingest.link_connection import ConnectionStringError
+    from mavframes.ingest.link_signing import SigningKeyError
+    from mavframes.ingest.link_transport import LinkOpenError
     from mavframes.ingest.sources import SourceError
+    from mavframes.sinks.export import ExportError
     from mavframes.sinks.rerun_open import SinkError
 
     try:
         yield
-    except (BadInput, ConfigError, SourceError, ConnectionStringError, SinkError) as e:
+    except (
+        BadInput, ConfigError, SourceError, ConnectionStringError, SinkError, ExportError,
+        LinkOpenError, SigningKeyError,
+    ) as e:  # fmt: skip
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -198,8 +204,15 @@ def check_tlog(path: Path) -> None:
 
 
 def check_table_path(path: Path, option: str) -> None:
+    """Check an export path before the run (nothing is created or truncated)."""
+    from mavframes.sinks.export import ExportError, check_export_path
+
     if path.suffix.lower() not in (".parquet", ".csv"):
         raise BadInput(f"{option} {path}: use a .parquet or .csv file name")
+    try:
+        check_export_path(path)
+    except ExportError as e:
+        raise BadInput(f"{option}: {e}") from None
 
 
 def positive(value: float | None, option: str, what: str = "number") -> None:
@@ -217,11 +230,14 @@ def read_flight(tlog: Path, cfg: Config) -> Flight:
         return read_tlog(tlog, cfg, progress=lambda done, total: bar.update(task, completed=done))
 
 
-def write_export(tables: list[Derived], path: Path) -> None:
+def write_export(tables: list[Derived], path: Path, metadata: dict[str, str] | None = None) -> None:
+    """Write the export (atomically: see :func:`~mavframes.sinks.export.write_table`)."""
     from mavframes.sinks.export import write_table
 
-    table = write_table(tables, path)
-    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns")
+    existed = path.exists()
+    table = write_table(tables, path, metadata=metadata)
+    replaced = " (replaced the existing file)" if existed else ""
+    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
 
 
 def sim_config(

@@ -11,6 +11,7 @@ import typer
 from mavframes.cli.common import (
     GRPC_PORT,
     WEB_PORT,
+    BadInput,
     Bind,
     ConfigOpt,
     Connect,
@@ -70,6 +71,25 @@ def live(
     ] = None,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
+    signing_key: Annotated[
+        str | None,
+        typer.Option(
+            "--signing-key",
+            help="MAVLink 2 signing: a passphrase (hashed with SHA-256, as MAVProxy's `signing"
+            " setup`), 64 hex digits, or @FILE. Verifies what arrives, signs what is sent.",
+            show_default=False,
+        ),
+    ] = None,
+    require_signing: Annotated[
+        bool,
+        typer.Option("--require-signing", help="Drop (and count) unsigned frames too."),
+    ] = False,
+    max_vehicles: Annotated[
+        int,
+        typer.Option(
+            "--max-vehicles", help="Vehicles shown at once; others are counted and ignored."
+        ),
+    ] = 8,
 ) -> None:
     """Monitor a live MAVLink link: heartbeats and stream requests like a ground station."""
     with user_errors():
@@ -77,34 +97,161 @@ def live(
         if export is not None:
             check_table_path(export, "--export")
         positive(duration, "--duration", "number of seconds")
+        if max_vehicles < 1:
+            raise BadInput("--max-vehicles must be at least 1")
         from mavframes.ingest.link import Link
-        from mavframes.live import run_live
+        from mavframes.ingest.link_signing import signing_key as read_key
+        from mavframes.live import LiveSession, run_live
         from mavframes.report import summary
 
-        link_cfg = link_config(cfg, connection, passive, baud)
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
-        opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
-        with Link(link_cfg) as link:
+        key = read_key(signing_key) if signing_key is not None else None
+        if require_signing and key is None:
+            raise BadInput("--require-signing needs --signing-key")
+        link_cfg = link_config(cfg, connection, passive, baud, key, require_signing)
+        link = Link(link_cfg)
+        try:
+            link.open(strict=True)  # a link that cannot work fails before any output is opened
+        except BaseException:
+            link.close()
+            raise
+        with link:
+            sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
+            opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
+            if link.stats.rcvbuf_bytes:
+                say(f"UDP receive buffer: {link.stats.rcvbuf_bytes / 1e6:.1f} MB granted")
+            session = LiveSession(opened, cfg, say=say, max_vehicles=max_vehicles)
+            status = LinkStatus(link, session, opened.rec)
             session = run_live(
-                opened, cfg, lambda stop: link.messages(duration_s=duration), on_stop=link.close,
+                opened, cfg, lambda stop: status.watch(link.messages(duration_s=duration)),
+                on_stop=link.close, session=session,
                 ready=f"listening on {connection}" + (" (passive)" if passive else ""), say=say,
             )  # fmt: skip
-        s = link.stats
+        s = link.refresh_stats()
         summary(
             out,
             session.tables(),
             session.flags(),
-            f"{connection}: {s.received} messages, {s.bad_frames} bad frames,"
-            f" {s.reconnects} reconnects, {len(link.gaps)} gaps",
+            f"{connection}: {s.summary()}, {s.reconnects} reconnects, {len(link.gaps)} gaps"
+            + status.vehicles_text(),
         )
         for g in link.gaps:
             out.print(f"  gap ({g.kind}): {g.reason}")
         if export is not None:
-            write_export(session.tables(), export)
+            write_export(session.tables(), export, metadata=status.metadata())
         print_written(opened)
 
 
-def link_config(cfg: Config, connection: str, passive: bool = False, baud: int | None = None):
+#: Seconds between two status lines (stderr and the recording).
+STATUS_PERIOD_S = 5.0
+
+
+class LinkStatus:
+    """The live status line: rate and every loss counter, on stderr and in the recording."""
+
+    def __init__(self, link, session, rec) -> None:
+        self.link = link
+        self.session = session
+        self.rec = rec
+        self._next_s = 0.0
+        self._count = 0
+        self._last_lost = 0
+        self._t0: float | None = None
+
+    def watch(self, messages):
+        """Pass ``messages`` through, reporting every :data:`STATUS_PERIOD_S` and at the end."""
+        t = 0.0
+        try:
+            for t, msg in messages:
+                self._count += 1
+                if t >= self._next_s:
+                    self.report(t)
+                yield t, msg
+        finally:
+            self.report(t or None, final=True)
+
+    def report(self, t: float | None, final: bool = False) -> None:
+        import time
+
+        now = time.time() if t is None else t
+        if self._t0 is None:
+            self._t0, self._next_s = now, now + STATUS_PERIOD_S
+            return
+        if not final:
+            self._next_s = now + STATUS_PERIOD_S
+        s = self.link.refresh_stats()
+        rate = self._count / max(now - self._t0, 1e-9)
+        text = f"link: {rate:.0f} msg/s; {s.summary()}" + self.vehicles_text()
+        lost = s.lost + s.bad_signature + s.unsigned_rejected
+        warn = lost > self._last_lost
+        self._last_lost = lost
+        say(text)
+        try:
+            from mavframes.sinks.rerun_link import log_link_status
+
+            log_link_status(self.rec, now, self.losses(), text, warn)
+        except Exception:  # the recording may already be closed at the very end
+            pass
+
+    def vehicles_text(self) -> str:
+        m = self.session.monitor
+        if not (m.ignored_messages or m.refused_vehicles or m.expired_vehicles):
+            return ""
+        return (
+            f"; {len(m.refused_vehicles)} vehicles refused (--max-vehicles {m.max_vehicles}),"
+            f" {m.ignored_messages} messages of no vehicle ignored,"
+            f" {m.expired_vehicles} vehicles expired"
+        )
+
+    def losses(self) -> dict[str, int]:
+        s = self.link.refresh_stats()
+        m = self.session.monitor
+        return {
+            **s.losses(),
+            "ignored_messages": m.ignored_messages,
+            "refused_vehicles": len(m.refused_vehicles),
+        }
+
+    def metadata(self) -> dict[str, str]:
+        """The export's metadata: the link and every loss counter, as JSON."""
+        import json
+
+        s = self.link.refresh_stats()
+        return {
+            "mavframes.link": json.dumps(
+                {
+                    "connection": self.link.config.connection,
+                    "received": s.received,
+                    "datagrams": s.datagrams,
+                    "rcvbuf_bytes": s.rcvbuf_bytes,
+                    "unread_at_close": s.unread_at_close,
+                    "signed_frames": s.signed_frames,
+                    "unsigned_frames": s.unsigned_frames,
+                    "losses": self.losses(),
+                    "seq_lost_by_sender": {
+                        f"{k[0]}/{k[1]}": v for k, v in self.link.seq_lost_by_sender.items()
+                    },
+                    "gaps": [
+                        {
+                            "kind": g.kind,
+                            "start_unix_s": g.start_unix_s,
+                            "end_unix_s": g.end_unix_s,
+                            "reason": g.reason,
+                        }
+                        for g in self.link.gaps
+                    ],  # fmt: skip
+                }
+            )
+        }
+
+
+def link_config(
+    cfg: Config,
+    connection: str,
+    passive: bool = False,
+    baud: int | None = None,
+    signing_key: bytes | None = None,
+    require_signing: bool = False,
+):
     """The link's settings: the ``[link]`` section with the command line's overrides."""
     from mavframes.ingest.link import LinkConfig
 
@@ -112,4 +259,5 @@ def link_config(cfg: Config, connection: str, passive: bool = False, baud: int |
     link.update(connection=connection, passive=passive or cfg.link.passive)
     if baud is not None:
         link["baud"] = baud
+    link.update(signing_key=signing_key, require_signing=require_signing)
     return LinkConfig(**link)

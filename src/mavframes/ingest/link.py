@@ -211,7 +211,8 @@ class LinkStats:
     (:attr:`Link.seq_lost_by_sender` per sender); ``rcvbuf_bytes``: the UDP receive buffer the
     kernel granted. ``requests_sent``: REQUEST_DATA_STREAM + SET_MESSAGE_INTERVAL messages
     sent; ``reconnects``: times the transport came back after a drop; ``targets_ignored``:
-    autopilot heartbeats not asked for streams because ``max_targets`` were being served.
+    autopilot heartbeats not asked for streams because ``max_targets`` were being served;
+    ``unread_at_close``: datagrams (byte runs) received but still queued when the link closed.
     """
 
     received: int = 0
@@ -235,6 +236,7 @@ class LinkStats:
     requests_sent: int = 0
     reconnects: int = 0
     targets_ignored: int = 0
+    unread_at_close: int = 0
 
     @property
     def lost(self) -> int:
@@ -262,6 +264,7 @@ class LinkStats:
             f"{self.received} messages, {self.bad_frames} bad frames ({self.bad_crc} bad CRC,"
             f" {self.truncated} truncated), {self.kernel_drops} kernel drops,"
             f" {self.queue_overflow} queue overflow, {self.seq_lost} lost in sequence"
+            + (f", {self.unread_at_close} unread at close" if self.unread_at_close else "")
             + (
                 f", {self.signed_frames} signed / {self.unsigned_frames} unsigned,"
                 f" {self.bad_signature} bad signature, {self.unsigned_rejected} unsigned rejected"
@@ -352,6 +355,7 @@ class Link:
         self._last_rx_unix_s = time.time()
         self._targets: dict[tuple[int, int], _Target] = {}
         self._awaiting = 0
+        self._pending: list[tuple[float, Any]] = []  # taken from the receiver, not yet parsed
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
@@ -453,7 +457,7 @@ class Link:
                 return
             self._running = True
             self._executing = True
-        pending: list[tuple[float, Any]] = []
+        pending: list[tuple[float, Any]] = self._pending
         try:
             while not self._closed:
                 now = time.monotonic()
@@ -477,8 +481,9 @@ class Link:
                     pending.extend(receiver.take())
                 if not pending:
                     continue
-                batch, pending = pending[:TAKE_BATCH], pending[TAKE_BATCH:]
-                for t_recv, item in batch:
+                batch = pending[:TAKE_BATCH]
+                del pending[:TAKE_BATCH]
+                for i, (t_recv, item) in enumerate(batch):
                     if isinstance(item, Event):
                         self._on_event(item, receiver)
                         continue
@@ -486,12 +491,17 @@ class Link:
                     for msg in self._parse(item):
                         if self._on_message(msg, t_recv, now):
                             self._executing = False
-                            yield t_recv, msg
+                            try:
+                                yield t_recv, msg
+                            except GeneratorExit:
+                                pending[:0] = batch[i + 1 :]  # unread: counted at the close
+                                raise
                             self._executing = True
                             if self._closed:
+                                pending[:0] = batch[i + 1 :]
                                 return
                 if self._receiver is not receiver:
-                    pending = []  # the transport went away: what was queued behind it is moot
+                    pending.clear()  # the transport went away: what was queued behind it is moot
         finally:
             self._executing = False
             self._running = False
@@ -814,6 +824,12 @@ class Link:
         if self._gap_index is not None:
             self._end_gap(time.time())
         self.refresh_stats()
+        receiver = self._receiver
+        if receiver is not None:
+            receiver.stop()
+            left = self._pending + receiver.take()
+            self.stats.unread_at_close += sum(not isinstance(it, Event) for _t, it in left)
+            self._pending.clear()
         self._stop_transport()
         self.refresh_stats()
         for fd in (self._wake_r, self._wake_w):

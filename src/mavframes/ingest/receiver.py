@@ -62,11 +62,12 @@ class Receiver:
 
     def take(self) -> list[tuple[float, bytes | Event]]:
         """Everything queued, oldest first: ``(t_recv_unix_s, bytes or Event)``."""
-        try:
-            while os.read(self._notify_r, 4096):
+        if self._notify_r >= 0:
+            try:
+                while os.read(self._notify_r, 4096):
+                    pass
+            except OSError:
                 pass
-        except OSError:
-            pass
         with self._lock:
             items = list(self._queue)
             self._queue.clear()

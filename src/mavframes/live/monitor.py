@@ -47,6 +47,9 @@ BATCH_ROWS = 8
 #: long it waits at most [s] for a source that went quiet.
 COVERING = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION")
 MAX_WAIT_S = 0.3
+#: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
+MAX_VEHICLES = 8
+VEHICLE_TTL_S = 30.0
 
 
 class _History:
@@ -91,8 +94,18 @@ class LiveMonitor:
         derive_config: DeriveConfig,
         names: Callable[[int, int], tuple[str, str]],
         batch_s: float = BATCH_S,
+        max_vehicles: int = MAX_VEHICLES,
+        vehicle_ttl_s: float = VEHICLE_TTL_S,
     ) -> None:
         self.config = config
+        self.max_vehicles = int(max_vehicles)
+        self.vehicle_ttl_s = float(vehicle_ttl_s)
+        #: Messages of senders that are not (yet) vehicles: no HEARTBEAT heard, or
+        #: ``max_vehicles`` already present; and the heartbeats of vehicles refused for room.
+        self.ignored_messages = 0
+        self.refused_vehicles: set[tuple[int, int]] = set()
+        self.expired_vehicles = 0
+        self._last_heard: dict[tuple[int, int], float] = {}
         self.dcfg = dataclasses.replace(derive_config, workers=1, estimate_centred=False)
         self.names = names
         self.batch_s = float(batch_s)
@@ -111,9 +124,12 @@ class LiveMonitor:
         if key in self.ground_stations:
             return []
         if mtype == "HEARTBEAT":
-            return self._heartbeat(key, msg)
+            return self._heartbeat(key, msg, t_recv_unix_s)
+        state = self.vehicles.get(key)
+        if state is None:  # a vehicle exists only once its HEARTBEAT has been heard
+            self.ignored_messages += 1
+            return []
         self.seq += 1
-        state = self.vehicles.get(key) or self._state(key)
         out: list[Derived] = []
         if mtype == "ATTITUDE":
             row = to_si(mtype, raw_from_messages([msg], [t_recv_unix_s], [self.seq]))
@@ -159,19 +175,42 @@ class LiveMonitor:
         self.vehicles[key] = state
         return state
 
-    def _heartbeat(self, key: tuple[int, int], msg: Any) -> list[Derived]:
+    def _heartbeat(self, key: tuple[int, int], msg: Any, t_recv_unix_s: float) -> list[Derived]:
+        out: list[Derived] = []
         if msg.type == MAV_TYPE_GCS:
             self.ground_stations.add(key)
             self.vehicles.pop(key, None)
-            return []
-        state = self.vehicles.get(key) or self._state(key)
+            return out
+        state = self.vehicles.get(key)
+        if state is None:
+            out = self._expire(t_recv_unix_s)
+            if len(self.vehicles) >= self.max_vehicles:
+                self.refused_vehicles.add(key)
+                self.ignored_messages += 1
+                return out
+            self.refused_vehicles.discard(key)
+            state = self._state(key)
+        self._last_heard[key] = t_recv_unix_s
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
             type_name, ap_name = self.names(msg.type, msg.autopilot)
             state.vehicle = Vehicle(
                 key[0], key[1], msg.type, msg.autopilot, type_name, ap_name,
                 flies=msg.type not in NON_FLYING_TYPES,
             )  # fmt: skip
-        return []
+        return out
+
+    def _expire(self, now_unix_s: float) -> list[Derived]:
+        """Forget vehicles whose HEARTBEAT has not been heard for ``vehicle_ttl_s``."""
+        out: list[Derived] = []
+        horizon = now_unix_s - self.vehicle_ttl_s
+        for key in [k for k, t in self._last_heard.items() if t < horizon]:
+            state = self.vehicles.pop(key, None)
+            del self._last_heard[key]
+            if state is not None:
+                if state.pending:
+                    out += self._emit(state, len(state.pending))
+                self.expired_vehicles += 1
+        return out
 
     def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
         """Align and derive the ``n`` oldest pending attitude samples as one table."""

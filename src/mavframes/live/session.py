@@ -13,7 +13,7 @@ from typing import Any
 
 from mavframes.checks import Flag, check_vehicles
 from mavframes.config import Config
-from mavframes.live.monitor import LiveMonitor, collect
+from mavframes.live.monitor import MAX_VEHICLES, LiveMonitor, collect
 from mavframes.pipeline import derive_config, enum_names
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LiveLogger
@@ -34,13 +34,15 @@ class LiveSession:
         cfg: Config,
         keep_rows: bool = True,
         say: Callable[[str], None] = lambda line: None,
+        max_vehicles: int = MAX_VEHICLES,
     ) -> None:
         self.cfg = cfg
         self.say = say
         self._heard: set[str] = set()
         self.monitor = LiveMonitor(
-            cfg, derive_config(cfg), enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s
-        )
+            cfg, derive_config(cfg), enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s,
+            max_vehicles=max_vehicles,
+        )  # fmt: skip
         self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
         self.rows: list[Derived] = []
         self.keep_rows = keep_rows
@@ -90,6 +92,7 @@ def run_live(
     on_stop: Callable[[], None] | None = None,
     ready: str | None = None,
     say: Callable[[str], None] = lambda line: None,
+    session: LiveSession | None = None,
 ) -> LiveSession:
     """The live loop: feed ``messages(stop)`` to a :class:`LiveSession` until they end or a
     signal arrives, then flush and close ``opened``.
@@ -99,9 +102,11 @@ def run_live(
     until a signal (``--serve``: for viewers yet to connect). ``say`` receives progress lines
     ("receiving sys1_comp1: ..." at a vehicle's first rows) and
     ``ready`` (e.g. "listening on ...") once the signal handlers are in place, so a signal sent
-    after that line always ends the run cleanly.
+    after that line always ends the run cleanly. ``session``: one made by the caller (e.g. with
+    its own vehicle limit), else a default one.
     """
-    session = LiveSession(opened, cfg, say=say)
+    if session is None:
+        session = LiveSession(opened, cfg, say=say)
     with StopOnSignals(opened, before_close=session.finish) as guard:
         if on_stop is not None:
             threading.Thread(target=lambda: (guard.stop.wait(), on_stop()), daemon=True).start()

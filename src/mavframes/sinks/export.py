@@ -11,7 +11,10 @@ quality figures (heading spread in its window, fit residual, airspeed scale), an
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -113,15 +116,98 @@ def to_table(derived: Sequence[Derived]) -> pa.Table:
     return pa.concat_tables(parts)
 
 
-def write_table(derived: Sequence[Derived], path: str | Path) -> pa.Table:
-    """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table."""
+class ExportError(OSError):
+    """The export could not be written (one-line message); an existing file is left as it was."""
+
+
+def check_export_path(path: str | Path) -> Path:
+    """Check before a run that ``path`` can be written: a .parquet/.csv name in a writable folder.
+
+    Raises :class:`ExportError`; nothing is created or truncated.
+    """
     path = Path(path)
-    table = to_table(derived)
+    if path.suffix.lower() not in (".parquet", ".csv"):
+        raise ExportError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
+    if path.is_dir():
+        raise ExportError(f"cannot export to {path}: it is a directory")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ExportError(f"cannot export to {path}: no such folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ExportError(f"cannot export to {path}: the folder {folder} is not writable")
+    return path
+
+
+def write_table(
+    derived: Sequence[Derived], path: str | Path, metadata: Mapping[str, str] | None = None
+) -> pa.Table:
+    """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table.
+
+    The file is written to a temporary file beside ``path`` and renamed over it once complete:
+    an existing file (or the file a symlink points to) is never truncated, and a failed write
+    (read-only folder, disk full, no permission) leaves it as it was and raises
+    :class:`ExportError` with a one-line reason. ``metadata`` goes into the Parquet file's
+    key-value metadata (e.g. the live link's loss counters); CSV has no place for it.
+    """
+    path = Path(path)
     suffix = path.suffix.lower()
-    if suffix == ".parquet":
-        pq.write_table(table, path)
-    elif suffix == ".csv":
-        pacsv.write_csv(table, path)
-    else:
-        raise ValueError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
+    if suffix not in (".parquet", ".csv"):
+        raise ExportError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
+    table = to_table(derived)
+    if metadata and suffix == ".parquet":
+        meta = dict(table.schema.metadata or {})
+        meta.update({k.encode(): v.encode() for k, v in metadata.items()})
+        table = table.replace_schema_metadata(meta)
+    with atomic_output(path) as tmp:
+        if suffix == ".parquet":
+            pq.write_table(table, tmp)
+        else:
+            pacsv.write_csv(table, tmp)
     return table
+
+
+@contextmanager
+def atomic_output(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path``, renamed to ``path`` if the block succeeds.
+
+    A symlink is followed (the file it points to is replaced); a ``path`` that is not a regular
+    file (a device such as ``/dev/full``, a pipe) is written in place. On any failure the
+    temporary file is removed, ``path`` is untouched, and an ``OSError`` of the write becomes
+    :class:`ExportError` (one line). The file gets the mode an existing file had, else the
+    umask's.
+    """
+    target = path.resolve() if path.is_symlink() else path
+    if target.exists() and not target.is_file():
+        try:
+            yield target
+        except ExportError:
+            raise
+        except OSError as e:
+            raise ExportError(f"cannot write {path}: {e.strerror or e}") from None
+        return
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        mode = target.stat().st_mode & 0o777 if target.exists() else 0o666 & ~_umask()
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial", dir=folder)
+        os.fchmod(fd, mode)
+        os.close(fd)
+    except OSError as e:
+        raise ExportError(f"cannot write {path}: {e.strerror or e}") from None
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        if isinstance(e, ExportError):
+            raise
+        raise ExportError(f"cannot write {path}: {e.strerror or e}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,149 @@
+"""`mavframes live` on links that cannot work, outputs that cannot be written, and a monitor
+stopped under load: one line and exit 2 before any output is touched; every loss counted."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+
+import pyarrow.parquet as pq
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as apm
+
+from support.cli import free_udp_port, mavframes, start
+from support.rrd import Recording
+
+PRECIOUS = b"an earlier flight's recording, not to be lost"
+
+
+def _precious(tmp_path):
+    rrd = tmp_path / "precious.rrd"
+    rrd.write_bytes(PRECIOUS)
+    return rrd
+
+
+def _fails_cleanly(r, says: str) -> None:
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and says in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("connection", "says"),
+    [
+        ("udpin:0.0.0.0", "bad connection"),
+        ("udpout:no-such-host.invalid:14550", "does not resolve"),
+        ("tcp:no-such-host.invalid:5760", "does not resolve"),
+        ("udpin:192.0.2.7:14550", "not an address of this machine"),
+        ("/dev/ttyNOSUCH0", "does not exist"),
+    ],
+    ids=["malformed", "udp-host", "tcp-host", "not-local", "no-device"],
+)
+def test_a_link_that_cannot_work_fails_before_the_recording_is_touched(tmp_path, connection, says):
+    rrd = _precious(tmp_path)
+    r = mavframes("live", connection, "--rrd", rrd, "--export", tmp_path / "x.parquet",
+                  "--duration", "30", timeout=60)  # fmt: skip
+    _fails_cleanly(r, says)
+    assert rrd.read_bytes() == PRECIOUS
+    assert not (tmp_path / "x.parquet").exists()
+
+
+def test_a_port_another_ground_station_holds_is_refused(tmp_path):
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    other.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    other.bind(("127.0.0.1", 0))
+    try:
+        rrd = _precious(tmp_path)
+        port = other.getsockname()[1]
+        r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--duration", "30",
+                      timeout=60)  # fmt: skip
+    finally:
+        other.close()
+    _fails_cleanly(r, "in use")
+    assert rrd.read_bytes() == PRECIOUS
+
+
+def test_an_export_folder_that_is_not_writable_fails_first(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    rrd = _precious(tmp_path)
+    port = free_udp_port()
+    bad = ro / "nope" / "x.parquet"
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd,
+                  "--export", bad, "--duration", "30", timeout=60)  # fmt: skip
+    _fails_cleanly(r, "no such folder")
+    assert rrd.read_bytes() == PRECIOUS
+
+
+def test_signing_options_are_checked_first(tmp_path):
+    rrd = _precious(tmp_path)
+    port = free_udp_port()
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--require-signing",
+                  timeout=60)  # fmt: skip
+    _fails_cleanly(r, "--require-signing needs --signing-key")
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--signing-key",
+                  f"@{tmp_path / 'missing.key'}", timeout=60)  # fmt: skip
+    _fails_cleanly(r, "cannot read")
+    assert rrd.read_bytes() == PRECIOUS
+
+
+def _attitude_frames(n: int, sysid: int = 1):
+    mav = apm.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    hb = apm.MAVLink_heartbeat_message(
+        apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
+    )
+    out = [hb.pack(mav)]
+    mav.seq = 1
+    for i in range(n):
+        out.append(apm.MAVLink_attitude_message(i * 40, 0.1, 0.0, 0.0, 0, 0, 0).pack(mav))
+        mav.seq = (mav.seq + 1) % 256
+    return out
+
+
+def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
+    """The monitor is stopped (SIGSTOP) while far more arrives than its buffer holds."""
+    port = free_udp_port()
+    cfg = tmp_path / "unbatched.toml"
+    cfg.write_text("[align]\nlive_batch_s = 0.0\n")  # each row as soon as it can be derived
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "k.rrd",
+                "--export", tmp_path / "k.parquet", "--config", cfg)  # fmt: skip
+    mon.wait_for("listening on")
+    frames = _attitude_frames(60000)
+    marker = _attitude_frames(5, sysid=2)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sender.sendto(frames[0], ("127.0.0.1", port))
+        os.kill(mon.proc.pid, signal.SIGSTOP)
+        for buf in frames[1:]:
+            sender.sendto(buf, ("127.0.0.1", port))
+        os.kill(mon.proc.pid, signal.SIGCONT)
+        mon.wait_for("receiving sys1_comp1")  # the receiver has emptied the socket once
+        for buf in marker:  # these carry the drop count; their rows say they were read
+            sender.sendto(buf, ("127.0.0.1", port))
+        mon.wait_for("receiving sys2_comp1")
+    finally:
+        sender.close()
+    mon.signal(signal.SIGINT)
+    out, err = mon.finish()
+    assert mon.returncode == 0, err
+    summary = next(ln for ln in out.splitlines() if "kernel drops" in ln)
+    received = int(summary.split(": ", 1)[1].split(" messages")[0])
+    drops = int(summary.split(" kernel drops")[0].rsplit(", ", 1)[1])
+    unread = (
+        int(summary.split(" unread at close")[0].rsplit(", ", 1)[1]) if "unread" in summary else 0
+    )
+    sent = len(frames) + len(marker)
+    assert drops > 0, summary
+    # every frame sent before the marker is either received or a counted kernel drop; of the
+    # marker, the frames still in hand when the monitor was interrupted may be neither
+    assert sent - len(marker) <= received + drops + unread <= sent, summary
+    meta = json.loads(pq.read_schema(tmp_path / "k.parquet").metadata[b"mavframes.link"])
+    assert meta["losses"]["kernel_drops"] == drops
+    # sequence numbers see only gaps followed by a frame of the same sender, modulo 256
+    assert meta["losses"]["seq_lost"] <= drops
+    rec = Recording(tmp_path / "k.rrd")
+    series = rec.column("/link/losses/kernel_drops", "Scalars:scalars")
+    assert series.values().max() == drops

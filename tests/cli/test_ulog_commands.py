@@ -46,3 +46,23 @@ def test_export_and_replay(bench, tmp_path):
     rec = Recording(tmp_path / "b.rrd")
     assert "/world/sys1_comp1/vehicle/v1/v2/body/axes" in rec.entities
     assert "/events/sys1_comp1" in rec.entities
+
+
+def test_simulate_writes_tlog_and_ulog_of_one_flight(tmp_path):
+    r = mavframes(
+        "simulate", "--tlog", tmp_path / "s.tlog", "--ulog", tmp_path / "s.ulg",
+        "--duration", "30", "--wind-speed", "6", "--wind-from", "200",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "s.ulg" in r.stdout and "s.tlog" in r.stdout
+    tables = {}
+    for ext in ("tlog", "ulg"):
+        out = tmp_path / f"{ext}.parquet"
+        r = mavframes("export", tmp_path / f"s.{ext}", "--out", out)
+        assert r.returncode == 0, r.stderr
+        tables[ext] = pq.read_table(out).to_pydict()
+    t, u = tables["tlog"], tables["ulg"]
+    assert len(t["alpha_deg"]) == len(u["alpha_deg"]) == 300
+    for col in ("alpha_deg", "beta_deg", "course_deg", "airspeed_mps", "wind_from_deg"):
+        np.testing.assert_allclose(u[col], t[col], atol=1e-4, err_msg=col)
+    np.testing.assert_allclose(u["wind_from_deg"], 200.0, atol=1e-4)

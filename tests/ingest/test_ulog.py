@@ -71,8 +71,6 @@ def test_same_keys_as_the_tlog_path(bench):
     from pymavlink.dialects.v20 import ardupilotmega as mav
 
     for name, cols in bench.messages.items():
-        if name == "STATUSTEXT":
-            continue
         cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
         raw = {f: np.zeros(2) for f in cls.fieldnames}
         raw.update({"t_unix_s": np.zeros(2), "sysid": np.ones(2), "compid": np.ones(2)})
@@ -204,3 +202,15 @@ def test_registered_by_content(tmp_path, bench_path):
     t = log.messages["ATTITUDE"]["t_unix_s"]
     assert 1.0 <= t[0] - whole.t_first_s < 1.01 and 2.99 < t[-1] - whole.t_first_s <= 3.0
     assert any("dropout" in w for w in log.damage.warnings)
+
+
+def test_the_flights_story_reads_the_ulog_columns(bench):
+    from mavframes.ingest.story import flight_events
+
+    ev = flight_events(bench.messages)
+    rows = list(zip(ev.kind.tolist(), ev.text.tolist(), strict=True))
+    assert rows[:2] == [("mode", "MANUAL"), ("arm", "ARMED")]
+    assert rows[-1] == ("disarm", "DISARMED")
+    said = ev.t_boot_s[list(ev.text).index("[commander] Disarmed by landing")]
+    assert abs(ev.t_boot_s[-1] - said) < 0.1  # vehicle_status follows the message at once
+    assert np.isfinite(ev.t_unix_s).all() and np.isfinite(ev.t_boot_s).all()

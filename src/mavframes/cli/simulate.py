@@ -22,7 +22,7 @@ from mavframes.cli.common import (
 EPILOG = (
     "Examples: mavframes simulate --out udpout:127.0.0.1:14550  |  mavframes simulate"
     " --tlog sim.tlog --duration 600 --wind-speed 8 --wind-from 270  |  mavframes simulate"
-    " --replay-logs replay_logs"
+    " --replay-logs replay_logs  |  mavframes simulate --tlog sim.tlog --ulog sim.ulg"
 )
 
 
@@ -37,6 +37,14 @@ def simulate(
     ] = None,
     tlog: Annotated[
         Path | None, typer.Option("--tlog", help="Write what is sent into this .tlog.")
+    ] = None,
+    ulog: Annotated[
+        Path | None,
+        typer.Option(
+            "--ulog",
+            help="Write the same flight as a PX4 ULog (.ulg), with the truth (the whole --duration,"
+            " at once).",
+        ),
     ] = None,
     duration: SimDuration = 300.0,
     wind_speed: WindSpeed = 5.0,
@@ -74,6 +82,13 @@ def simulate(
                 out.print(f"wrote {r.path}: {r.frames} frames, {r.bytes / 1e6:.2f} MB ({name})")
             return
         cfg = sim_config(duration, wind_speed, wind_from, veer, plan, sysid)
+        if ulog is not None:
+            from mavframes.sim.ulog import write_ulog
+
+            r = write_ulog(ulog, config=cfg)
+            out.print(f"wrote {r.path}: {r.frames} ULog messages, {r.bytes / 1e6:.1f} MB")
+            if out_conn is None and tlog is None:
+                return
         if out_conn is None and tlog is not None:
             with progress_bar() as bar:
                 task = bar.add_task(f"simulating {duration:g} s", total=duration)

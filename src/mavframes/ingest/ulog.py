@@ -466,7 +466,12 @@ def _statustext(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     severity = np.where((level >= 0x30) & (level <= 0x37), level - 0x30, np.minimum(level, 7))
     out["STATUSTEXT"] = build(
         t,
-        {"severity": severity.astype(np.uint8), "text": np.array([m.message for m in msgs])},
+        {
+            "text": np.array([m.message for m in msgs], dtype=str),
+            "severity": severity.astype(np.uint8),
+            "id": np.zeros(len(t), dtype=np.uint16),  # ULog strings are whole, never chunked
+            "chunk_seq": np.zeros(len(t), dtype=np.uint8),
+        },
     )
     read["STATUSTEXT"] = "logged messages"
 

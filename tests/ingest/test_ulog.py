@@ -214,3 +214,65 @@ def test_the_flights_story_reads_the_ulog_columns(bench):
     said = ev.t_boot_s[list(ev.text).index("[commander] Disarmed by landing")]
     assert abs(ev.t_boot_s[-1] - said) < 0.1  # vehicle_status follows the message at once
     assert np.isfinite(ev.t_unix_s).all() and np.isfinite(ev.t_boot_s).all()
+
+
+def _records(raw: bytes):
+    """(offset, type, payload) of every ULog message after the header."""
+    import struct
+
+    pos = 16
+    while pos + 3 <= len(raw):
+        size, kind = struct.unpack_from("<HB", raw, pos)
+        yield pos, chr(kind), raw[pos + 3 : pos + 3 + size]
+        pos += 3 + size
+
+
+def test_damaged_timestamps_are_dropped_and_counted(tmp_path):
+    """A log with known damage: the high byte of three vehicle_attitude timestamps flipped."""
+    from mavframes.ingest.sources import read_source
+    from mavframes.sim import SimConfig
+    from mavframes.sim.ulog import TOPICS, write_ulog
+
+    path = tmp_path / "sim.ulg"
+    write_ulog(path, config=SimConfig(duration_s=20.0))
+    raw = bytearray(path.read_bytes())
+    att_id = list(TOPICS).index("vehicle_attitude")
+    att = [
+        pos for pos, kind, body in _records(bytes(raw))
+        if kind == "D" and int.from_bytes(body[:2], "little") == att_id
+    ]  # fmt: skip
+    assert len(att) == 200
+    for k in (0, 57, 199):  # first, middle, last sample
+        raw[att[k] + 3 + 2 + 5] ^= 0x40  # byte 5 of the uint64 timestamp: +-2^46 us
+    damaged = tmp_path / "damaged.ulg"
+    damaged.write_bytes(bytes(raw))
+    log = read_ulog(damaged)
+    assert log.out_of_order == {"vehicle_attitude": 3}
+    clean = read_ulog(path)
+    keep = np.ones(200, dtype=bool)
+    keep[[0, 57, 199]] = False
+    np.testing.assert_array_equal(
+        log.messages["ATTITUDE"]["t_boot_s"], clean.messages["ATTITUDE"]["t_boot_s"][keep]
+    )
+    for name in set(clean.messages) - {"ATTITUDE", "ATTITUDE_QUATERNION"}:  # nothing else lost
+        assert len(log.messages[name]["t_boot_s"]) == len(clean.messages[name]["t_boot_s"])
+    src = read_source(damaged)
+    assert src.damage.records_damaged == 3 and src.damage.total("bad_timestamp") == 3
+    assert src.duration_s < 21.0  # the damaged times do not stretch the log
+
+
+def test_cut_and_broken_files(tmp_path, bench_path):
+    raw = bench_path.read_bytes()
+    cut = tmp_path / "cut.ulg"
+    cut.write_bytes(raw[: len(raw) // 2])  # as when the logger lost power
+    log = read_ulog(cut)
+    n = len(ULog(str(cut)).get_dataset("vehicle_attitude").data["timestamp"])
+    assert 0 < len(log.messages["ATTITUDE"]["t_boot_s"]) == n < 1298
+    broken = bytearray(raw)
+    first_data = next(pos for pos, kind, _ in _records(raw) if kind in "AL")
+    broken[16:first_data] = bytes(first_data - 16)  # every definition overwritten
+    bad = tmp_path / "broken.ulg"
+    bad.write_bytes(bytes(broken))
+    with pytest.raises(UlogError, match="no readable data") as exc:
+        read_ulog(bad)
+    assert "\n" not in str(exc.value)

@@ -36,6 +36,11 @@ VFR_HUD and WIND_COV, which carry no boot time in MAVLink, so they align on the 
 ``t_unix_s`` is ``t_boot_s`` plus the GPS clock offset, the median of ``time_utc_usec -
 timestamp`` over the GPS samples that have a UTC time; NaN when the log has none.
 
+Damage: ULog has no checksums. What pyulog reports (corruption, unknown message ids) becomes
+warnings; a sample whose timestamp is far out of its topic's time order is dropped and counted
+(:func:`out_of_order`, damage kind ``bad_timestamp``); a file with no readable data at all is a
+:class:`UlogError`. Damaged values other than timestamps cannot be detected.
+
 ``sysid``/``compid`` are the parameters MAV_SYS_ID / MAV_COMP_ID (1, 1 by default); HEARTBEAT
 ``type`` is the MAV_TYPE parameter (else vehicle_status.system_type) and ``autopilot`` is
 MAV_AUTOPILOT_PX4, so derive reads PX4's airspeed as CAS.
@@ -43,6 +48,8 @@ MAV_AUTOPILOT_PX4, so derive reads PX4's airspeed as CAS.
 
 from __future__ import annotations
 
+import contextlib
+import io
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +59,14 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.ingest.columns import EARTH_RADIUS_M, Columns
-from mavframes.ingest.sources import Damage, Progress, SourceError, SourceLog, time_span
+from mavframes.ingest.sources import (
+    Damage,
+    DamageCount,
+    Progress,
+    SourceError,
+    SourceLog,
+    time_span,
+)
 from mavframes.ingest.ulog_format import sniff
 
 MAV_AUTOPILOT_PX4 = 12
@@ -129,6 +143,7 @@ class UlogLog:
     dropouts: int
     dropout_ms: int  # their total duration
     bytes_total: int
+    out_of_order: dict[str, int]  # topic -> samples dropped for a timestamp out of order
     corrupt: bool
     warnings: list[str] = field(default_factory=list)
 
@@ -145,6 +160,46 @@ def _topic(ulog: Any, *names: str) -> tuple[str, dict[str, np.ndarray]] | None:
         if d is not None and len(d.data["timestamp"]):
             return name, d.data
     return None
+
+
+#: A topic's first or last sample this far [us] from its neighbour is taken for damage.
+END_GAP_US = 3_600_000_000
+
+
+def out_of_order(timestamp_us: np.ndarray) -> np.ndarray:
+    """Samples whose timestamp breaks the topic's time order (True = drop).
+
+    PX4 publishes each of these topics in time order and ULog has no checksums, so a damaged
+    timestamp shows as a sample far out of that order. In an ordered series every sample is the
+    median of the five centred on it; a damaged one lies further from that median than ten
+    typical sample spacings (and more than 1 ms). Damage within a spacing is not detected (nor
+    harmful: alignment sorts by time).
+    """
+    t = np.asarray(timestamp_us, dtype=np.int64)
+    if len(t) < 3:
+        return np.zeros(len(t), dtype=bool)
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(t, 2, mode="edge"), 5)
+    off = np.abs(t - np.median(windows, axis=-1))
+    limit = max(10.0 * float(np.median(np.abs(np.diff(t)))), 1000.0)
+    bad = off > limit
+    # The padded ends are their own medians: check the first and last against their neighbour
+    # (out of order, or an hour away from it, which no topic read here is silent for).
+    for end, neighbour, sign in ((0, 1, 1), (-1, -2, -1)):
+        step = sign * (t[neighbour] - t[end])
+        bad[end] |= step < -limit or step > END_GAP_US
+    return bad
+
+
+def drop_out_of_order(ulog: Any) -> dict[str, int]:
+    """Remove the :func:`out_of_order` samples of every topic read; topic -> samples removed."""
+    dropped = {}
+    for d in ulog.data_list:
+        bad = out_of_order(d.data["timestamp"])
+        if bad.any():
+            d.data = {k: v[~bad] for k, v in d.data.items()}
+            key = d.name if d.multi_id == 0 else f"{d.name}/{d.multi_id}"
+            dropped[key] = int(bad.sum())
+    return dropped
 
 
 def _vec(data: Mapping[str, np.ndarray], name: str, n: int) -> np.ndarray:
@@ -251,7 +306,9 @@ def _local_position(ulog: Any, build: _Builder, out: dict, read: dict) -> dict |
             cols[k] = np.asarray(lp[k]) != 0
     out["LOCAL_POSITION_NED"] = build(t, cols)
     read["LOCAL_POSITION_NED"] = found[0]
-    return {"t": t, "pos": pos, "vel": vel, "heading": _f(lp["heading"]), "raw": lp}
+    heading = _first_field(lp, "heading", "yaw")  # "yaw" before PX4 v1.10
+    heading_rad = heading[1] if heading else np.full(len(t), np.nan)
+    return {"t": t, "pos": pos, "vel": vel, "heading": heading_rad, "raw": lp}
 
 
 def _geodetic_from_local(
@@ -518,16 +575,28 @@ def read_ulog(path: str | Path) -> UlogLog:
         raise UlogError(f"{path}: not a ULog file (header cut short at {len(head)} bytes)")
     from pyulog import ULog  # late: only .ulg readers pay for the import
 
+    said = io.StringIO()  # pyulog prints what it finds wrong; keep it as warnings
     try:
-        ulog = ULog(str(path), message_name_filter_list=list(TOPICS))
+        with contextlib.redirect_stdout(said):
+            ulog = ULog(str(path), message_name_filter_list=list(TOPICS))
     except Exception as e:  # pyulog raises several types for a damaged file
         raise UlogError(f"{path}: unreadable ULog: {e}") from None
+    pyulog_said = list(dict.fromkeys(ln.strip() for ln in said.getvalue().splitlines() if ln))
+    if not ulog.data_list and ulog.file_corruption:
+        detail = pyulog_said[0] if pyulog_said else "corrupt data"
+        raise UlogError(f"{path}: no readable data in this ULog (pyulog: {detail})")
+    dropped = drop_out_of_order(ulog)
     messages, read, offset = to_mavlink(ulog)
     topics = {
         d.name if d.multi_id == 0 else f"{d.name}/{d.multi_id}": len(d.data["timestamp"])
         for d in ulog.data_list
     }
-    warnings = []
+    warnings = [f"pyulog: {w}" for w in pyulog_said[:5]]
+    if dropped:
+        warnings.append(
+            "dropped samples with a timestamp out of order (damage): "
+            + ", ".join(f"{k} {n}" for k, n in sorted(dropped.items()))
+        )
     if "ATTITUDE" not in messages:
         warnings.append("no vehicle_attitude samples: nothing to derive")
     if not np.isfinite(offset):
@@ -543,6 +612,7 @@ def read_ulog(path: str | Path) -> UlogLog:
         dropouts=len(ulog.dropouts),
         dropout_ms=int(sum(d.duration for d in ulog.dropouts)),
         bytes_total=path.stat().st_size,
+        out_of_order=dropped,
         corrupt=bool(ulog.file_corruption),
         warnings=warnings,
     )
@@ -572,6 +642,10 @@ def source_log(path: str | Path, progress: Progress | None = None) -> SourceLog:
         damage=Damage(
             bytes_total=log.bytes_total,
             records_kept=sum(log.topics.values()),
+            records_damaged=sum(log.out_of_order.values()),
+            counts=[
+                DamageCount("bad_timestamp", topic, n) for topic, n in log.out_of_order.items()
+            ],
             warnings=warnings,
         ),
         provenance={name: f"ULog {topic}" for name, topic in log.topics_read.items()},

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dataflash_support import dfreader_columns, same_values, shared_bin
 
 from mavframes.ingest.dataflash import DataFlashError, looks_like_dataflash, read_dataflash
 
+from support.dataflash import dfreader_columns, same_values, shared_bin
 from support.shared import PLANE45_BIN, PLANE47_WIND_BIN
 
 #: What a frame monitor reads from the long log (all of DFReader on 43 MB takes too long here).

@@ -234,6 +234,12 @@ FORMATS: tuple[Format, ...] = (
         "PX4 ULog (.ulg)",
     ),
     Format(
+        "dataflash",
+        "mavframes.ingest.dataflash_format:sniff",
+        "mavframes.ingest.dataflash_format:read",
+        "ArduPilot DataFlash log (.bin)",
+    ),
+    Format(
         "tlog",
         "mavframes.ingest.tlog_format:sniff",
         "mavframes.ingest.tlog_format:read",

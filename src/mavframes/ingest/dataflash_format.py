@@ -1,0 +1,79 @@
+"""The DataFlash ``.bin`` format in the source registry (:mod:`mavframes.ingest.sources`).
+
+:func:`sniff` recognises an ArduPilot onboard log by its first records: the header ``A3 95``
+with FMT's type id ``0x80``, and the next record ``FMT_LENGTH`` bytes on starting with ``A3 95``
+too (ArduPilot writes the FMT records first). :func:`read` decodes the file with
+:func:`mavframes.ingest.dataflash.read_dataflash` and maps it with
+:func:`mavframes.ingest.dataflash_si.messages_from_dataflash`. Only the standard library is
+imported at module level; the reader (numpy) loads in :func:`read`.
+
+Damage: the format has no checksum, so nothing is counted per record; ``bytes_skipped`` are the
+bytes stepped over to resynchronise (and before the first record), ``truncated_bytes`` those
+after the last whole record.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from mavframes.ingest.sources import Damage, Progress, SourceError, SourceLog, time_span
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mavframes.config import Config
+
+FORMAT = "dataflash"
+_HEAD = b"\xa3\x95\x80"
+_FMT_LENGTH = 89
+
+
+def sniff(head: bytes) -> bool:
+    """Whether ``head`` starts like a DataFlash log: an FMT record, then another record."""
+    if not head.startswith(_HEAD):
+        return False
+    nxt = head[_FMT_LENGTH : _FMT_LENGTH + 2]
+    return nxt == _HEAD[:2] or (len(head) == _FMT_LENGTH)
+
+
+def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
+    """Read a ``.bin`` into SI columns in MAVLink's vocabulary (see the module docstring)."""
+    import math
+
+    from mavframes.ingest.dataflash import DataFlashError, read_dataflash
+    from mavframes.ingest.dataflash_si import TYPES, messages_from_dataflash
+
+    size = max(path.stat().st_size, 1)
+    if progress is not None:
+        progress(0, size)
+    try:
+        log = read_dataflash(path, types=TYPES)
+    except DataFlashError as exc:
+        raise SourceError(str(exc)) from exc
+    messages, provenance = messages_from_dataflash(log)
+    if "ATTITUDE" not in messages:
+        raise SourceError(f"{path}: a DataFlash log without ATT records (nothing to align)")
+    s = log.stats
+    damage = Damage(
+        bytes_total=s.bytes_total,
+        records_kept=s.records,
+        bytes_skipped=s.skipped_bytes + s.leading_bytes,
+        truncated_bytes=s.tail_bytes,
+        warnings=list(s.warnings),
+    )
+    offset = log.unix_offset_s()
+    clock = "t_unix_s" if math.isfinite(offset) else "t_boot_s"
+    first, last = time_span(messages, clock)
+    if progress is not None:
+        progress(size, size)
+    return SourceLog(
+        path=path,
+        format=FORMAT,
+        messages=messages,
+        damage=damage,
+        provenance=provenance,
+        records={k: v for k, v in s.per_type.items() if v},
+        clock=clock,
+        clock_note="" if clock == "t_unix_s" else "no GPS time in the log",
+        t_first_s=first,
+        t_last_s=last,
+    )

@@ -2,26 +2,18 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
 from support.cli import mavframes
 from support.rrd import Recording
-from support.shared import SHARED_TLOGS
-
-BENCH = SHARED_TLOGS.parent / "ulog" / "px4_vtol_bench_cubeorange.ulg"
+from support.shared import PX4_BENCH_ULG, SHARED_ULOG, shared_log
 
 
 @pytest.fixture(scope="module")
 def bench():
-    if not BENCH.is_file():
-        if os.environ.get("CI"):
-            pytest.fail(f"real PX4 log not found at {BENCH}")
-        pytest.skip(f"real PX4 log not found at {BENCH}")
-    return BENCH
+    return shared_log(SHARED_ULOG / PX4_BENCH_ULG)
 
 
 def test_info_shows_the_topics_read(bench):

@@ -5,7 +5,6 @@ why the air data is undefined."""
 from __future__ import annotations
 
 import datetime as dt
-import os
 from pathlib import Path
 
 import numpy as np
@@ -20,21 +19,12 @@ from mavframes.ingest.columns import to_si
 from mavframes.ingest.ulog import UlogError, is_ulog, read_ulog
 from mavframes.tables import Undefined
 
-from support.shared import SHARED_TLOGS
-
-SHARED_ULOG = SHARED_TLOGS.parent / "ulog"
-BENCH = "px4_vtol_bench_cubeorange.ulg"
+from support.shared import PX4_BENCH_ULG, SHARED_ULOG, shared_log
 
 
 @pytest.fixture(scope="module")
 def bench_path() -> Path:
-    p = SHARED_ULOG / BENCH
-    if not p.is_file():
-        msg = f"real PX4 log not found at {p}"
-        if os.environ.get("CI"):
-            pytest.fail(msg + " (CI must provide ../shared/data/ulog)")
-        pytest.skip(msg)
-    return p
+    return shared_log(SHARED_ULOG / PX4_BENCH_ULG)
 
 
 @pytest.fixture(scope="module")

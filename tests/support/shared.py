@@ -30,3 +30,21 @@ SHARED_DATAFLASH = Path(
 #: ArduPlane 4.5 autotest SITL flight (26 s) and ArduPlane 4.7 SITL in 8 m/s wind from 270 deg.
 PLANE45_BIN = "ap_plane45_autotest_flying.BIN"
 PLANE47_WIND_BIN = "ap_plane47_sitl_wind8_from270.BIN"
+
+#: The real PX4 ULog (``../shared/data/ulog``, see its MANIFEST.md): a VTOL on the bench.
+SHARED_ULOG = Path(
+    os.environ.get("MAVFRAMES_SHARED_ULOG", PROJECT_ROOT.parent / "shared" / "data" / "ulog")
+)
+PX4_BENCH_ULG = "px4_vtol_bench_cubeorange.ulg"
+
+
+def shared_log(path: Path) -> Path:
+    """``path`` of a shared real log; fails in CI and skips the test elsewhere when missing."""
+    import pytest
+
+    if not path.is_file():
+        msg = f"real log not found at {path}"
+        if os.environ.get("CI"):
+            pytest.fail(msg + " (CI must provide ../shared/data)")
+        pytest.skip(msg)
+    return path

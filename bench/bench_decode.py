@@ -224,7 +224,6 @@ def child_decode(path: str, repeats: int) -> None:
         "tracemalloc_peak_mb": peak / 2**20,
         "frames": log.stats.frames_seen,
         "wanted": log.stats.frames_wanted,
-        "replayed": log.stats.replayed_messages,
     }
     print(json.dumps(out))
 
@@ -308,7 +307,7 @@ def main() -> int:
     print(
         f"mavframes decode_tlog: {t_ours:.3f} s (best of {len(ours['times_s'])}), "
         f"{frames / t_ours:,.0f} frames/s, {size_mb / t_ours:.0f} MB/s, "
-        f"{ours['wanted']:,} wanted frames, {ours['replayed']} replayed one at a time"
+        f"{ours['wanted']:,} wanted frames"
     )
     print(
         f"pymavlink recv_match:  {t_pym:.3f} s, {frames / t_pym:,.0f} frames/s "

@@ -58,42 +58,43 @@ def _chain_arrays(chain: tf.Chain) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_windows_join_into_the_same_chain(seed):
-    """Walking a file in windows of any size, each starting where the last one left off."""
+def test_windows_join_into_the_same_records(seed):
+    """Reading a damaged file in windows of any size, each starting where the last one left
+    off, keeps the same records as one window over the whole file."""
     data = np.frombuffer(fuzzed_log(seed, n=1500, damage=3.0), dtype=np.uint8)
     size = len(data)
     buf = np.concatenate([data, np.zeros(1024, np.uint8)])
     sc = _scanner()
-    whole = sc.scan(buf, 0, size - 14, size).chain
+    whole = sc.scan(buf, 0, size - 9, size).kept
     rng = np.random.default_rng(seed)
-    wins, base, skipped = [], 0, 0
-    while base < size - 14:
-        end = min(base + int(rng.integers(1, 3000)), size - 14)
+    wins, base = [], 0
+    while base < size - 9:
+        end = min(base + int(rng.integers(300, 3000)), size - 9)
         win = sc.scan(buf[base:], base, end, size)
-        wins.append(win.chain)
-        skipped += win.skipped
+        wins.append(win.kept)
         base = win.carry
     parts = tf.Chain.concat(wins)
     for k, arr in _chain_arrays(whole).items():
         assert np.array_equal(getattr(parts, k), arr), k
-    assert skipped == sc.scan(buf, 0, size - 14, size).skipped
 
 
 def test_scan_classifies_frames():
     sink = type("S", (), {"write": lambda self, b: setattr(self, "last", bytes(b))})()
     mav = mav2.MAVLink(sink, 4, 2)
     frames = []
-    for msg in (mav2.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0, 0, 0),) * 3:
+    for msg in (mav2.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0, 0, 0),) * 5:
         mav.send(msg)
         frames.append(bytearray(sink.last))
     frames[1][-3] ^= 1  # bad CRC
     frames[2][7:9] = b"\x99\x99"  # message id 39321: not in the dialect
+    frames[3][2] |= 0x04  # a flipped incompat bit: the checksum covers it
     ts = (1_600_000_000_000_000).to_bytes(8, "big")
     data = b"".join(ts + bytes(f) for f in frames) + ts + bytes(frames[0][:10])
     buf = np.frombuffer(data + bytes(600), dtype=np.uint8)
-    win = _scanner().scan(buf, 0, len(data) - 14, len(data))
-    ch = win.chain
-    assert ch.status.tolist() == [tf.GOOD, tf.BAD_CRC, tf.UNKNOWN, tf.TRUNCATED]
-    assert ch.sysid.tolist() == [4] * 4 and ch.compid.tolist() == [2] * 4
-    assert ch.t_us.tolist() == [1_600_000_000_000_000] * 4
-    assert ch.msgid.tolist()[:2] == [30, 30] and win.carry > len(data)
+    win = _scanner().scan(buf, 0, len(data) - 9, len(data))
+    assert win.kept.offset.tolist() == [0, 4 * (8 + len(frames[0]))]
+    dmg = win.damaged
+    assert dmg.status.tolist() == [tf.BAD_CRC, tf.UNKNOWN, tf.BAD_CRC, tf.TRUNCATED]
+    assert dmg.sysid.tolist() == [4] * 4 and dmg.compid.tolist() == [2] * 4
+    assert win.kept.seq.tolist() == [0, 4]
+    assert win.carry == len(data) - 9  # nothing kept after the cut record

@@ -59,6 +59,7 @@ DAMAGE_LABELS = {
     "bad_crc": "bad CRC",
     "unknown_id": "unknown id",
     "bad_flags": "bad incompat flags",
+    "bad_length": "bad length",
 }
 
 
@@ -204,8 +205,9 @@ class SourceLog:
         text = f"{self.format}, {self.damage.summary()}"
         if math.isfinite(self.duration_s):
             text += f", {self.duration_s:.1f} s"
-        if self.clock != "t_unix_s":
-            text += f" on the boot clock ({self.clock_note})" if self.clock_note else ""
+        if self.range_s != (None, None):
+            a, b = self.range_s
+            text += f" (cut to {a or 0:g}-" + (f"{b:g} s)" if b is not None else "end)")
         return text
 
 

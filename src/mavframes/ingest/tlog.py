@@ -1,15 +1,24 @@
 """Vectorised decoder of ``.tlog`` telemetry logs into raw NumPy columns per message type.
 
 A ``.tlog`` is a sequence of records: an 8-byte big-endian unix timestamp [us] followed by one
-raw MAVLink 1 or MAVLink 2 frame. :func:`decode_tlog` memory-maps the file and walks it in
-windows of :data:`SCAN_WINDOW_BYTES` (vectorised; the walk carries over from one window into the
-next), keeping per-record data only for the records it needs, and returns, per requested message
-type, equal-length columns in the order pymavlink returns the messages:
+raw MAVLink 1 or MAVLink 2 frame. :func:`decode_tlog` reads the file in windows of
+:data:`SCAN_WINDOW_BYTES` and keeps, as the MAVLink specification says, every frame whose
+checksum (with the message's CRC_EXTRA from pymavlink's dialect classes) is valid; after damage
+it resynchronises on the next magic byte that starts a valid frame
+(:mod:`mavframes.ingest.tlog_frames`). **Every intact frame is returned.** What is not kept is
+counted in :class:`DecodeStats`: bytes skipped, frames with a bad checksum, frames of ids the
+dialect lacks, frames with unsupported incompatibility flags, a cut last record; per sender (the
+``sysid`` / ``compid`` the damaged header claims) in :attr:`DecodeStats.damaged`, and the
+sequence-number loss per sender (as pymavlink's ``mavloss`` counts it) in
+:attr:`DecodeStats.sequence`.
+
+Per requested message type, equal-length columns in file order:
 
 * ``file_order`` (int64): increases with the record's position in the file, across types
   (twice its byte offset), so messages of different types can be put back in file order;
 * ``t_unix_s`` (float64): the record timestamp [s since the unix epoch], ``tusec * 1e-6``
-  exactly as pymavlink's ``msg._timestamp``;
+  exactly as pymavlink's ``msg._timestamp`` (as recorded, however implausible; see
+  :func:`source_log` for how a log is placed in time);
 * ``sysid``, ``compid`` (uint8): the frame's source system and component;
 * every payload field under its pymavlink name, with pymavlink's values: raw wire values in the
   wire type (``GLOBAL_POSITION_INT.vx`` stays int16 cm/s; float32 / float64 as sent); array fields
@@ -21,24 +30,12 @@ type, equal-length columns in the order pymavlink returns the messages:
 Every requested type that the dialect has is a key of :attr:`DecodedLog.messages`; a type with no
 frames has columns of zero rows.
 
-Parity with pymavlink. The frames returned are exactly those that
-``mavutil.mavlink_connection(path, dialect=...)`` followed by a ``recv_match(type=[...])`` loop
-returns (for a ``.tlog``, pymavlink's memory-mapped reader ``mavmmaplog``): the same count, order,
-values and timestamps, including on corrupt logs. That reader first indexes the file by walking
-record lengths without checking checksums (see :mod:`mavframes.ingest.tlog_frames`), then for each
-indexed frame of the requested types, plus HEARTBEAT and PARAM_VALUE which it always adds, seeks
-there and parses with its sequential parser, and finally parses on sequentially after the last
-one. The walk, the checksums and the decoding are vectorised here; the few places where the
-sequential parser's state makes a difference (after a rejected frame followed by an implausible
-timestamp, leftover bytes of a garbage prefix, the sequential stretch at the end) are replayed
-message by message by :class:`mavframes.ingest.tlog_replay.ReaderModel`.
-
 Bad input raises :class:`TlogError` with a one-line message naming the problem and the byte
 offset: an empty file, a file too short to hold a record, a file with no valid MAVLink frame (random
-bytes, text, a dataflash ``.bin`` log). A last record cut short by the end of the file is not an
-error: it is counted in :attr:`DecodeStats.truncated_bytes`, reported in
-:attr:`DecodeStats.warnings`, and every frame before it is kept. Frames with a wrong checksum,
-unknown message ids and garbage between records are counted and skipped.
+bytes, text, a dataflash ``.bin`` log), a log whose record timestamps cannot place it in time.
+A last record cut short by the end of the file is not an error: it is counted in
+:attr:`DecodeStats.truncated_bytes`, reported in :attr:`DecodeStats.warnings`, and every frame
+before it is kept.
 """
 
 from __future__ import annotations
@@ -49,7 +46,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import (
@@ -59,11 +55,7 @@ from mavframes.ingest.dialect import (
     layouts,
     load_dialect,
 )
-from mavframes.ingest.sources import Damage, DamageCount, SourceError, SourceLog
-from mavframes.ingest.tlog_replay import Parsed, ReaderModel, Replayed, replay
-
-#: Message types pymavlink's ``mavmmaplog.recv_match`` always visits besides the requested ones.
-ALWAYS_VISITED: tuple[str, ...] = ("HEARTBEAT", "PARAM_VALUE")
+from mavframes.ingest.sources import Damage, DamageCount, SequenceLoss, SourceError, SourceLog
 
 #: Bytes of record positions examined per vectorised step (sized for the CPU caches: larger
 #: windows are slower, not faster).
@@ -72,6 +64,17 @@ SCAN_WINDOW_BYTES = 2 << 20
 #: Below this fraction of the file in valid frames, the file is not taken for a telemetry log.
 MIN_VALID_FRACTION = 0.01
 
+#: The sender pymavlink's loss count leaves out: a SiK radio's own RADIO_STATUS ('3', 'D').
+RADIO_SENDER = (ord("3"), ord("D"))
+
+_DAMAGE_KINDS = {
+    tf.BAD_CRC: "bad_crc",
+    tf.UNKNOWN: "unknown_id",
+    tf.BAD_FLAGS: "bad_flags",
+    tf.TRUNCATED: "bad_length",  # a frame claiming more bytes than the file has, not at its end
+    tf.SHORT: "bad_length",  # a payload shorter than the specification allows
+}
+
 
 class TlogError(SourceError):
     """The file is not a readable telemetry log; the message says why and at which byte offset."""
@@ -79,17 +82,19 @@ class TlogError(SourceError):
 
 @dataclass
 class DecodeStats:
-    """Counts of one decode. Frame counts are over the records pymavlink's index walks.
+    """Counts of one decode.
 
-    ``frames_kept`` are frames of a known type with a valid checksum (``per_type`` splits them by
-    type, every known type, for rates); ``frames_wanted`` the rows returned; ``bad_crc`` frames
-    of a known type whose checksum fails; ``bad_flags`` MAVLink 2 frames with unknown incompat
-    flags; ``unknown_id`` frames of ids the dialect lacks; ``skipped_bytes`` garbage stepped over
-    between records; ``truncated_bytes`` the bytes of a last record cut short by the end of the
-    file. ``signed_frames``, ``mavlink1_frames``, ``mavlink2_frames`` count kept frames.
-    ``replayed_messages`` is how many messages were replayed one at a time around broken data.
-    ``t_first_unix_s`` / ``t_last_unix_s`` are the timestamps of the first and last kept frame
-    (NaN if none).
+    ``frames_kept`` are valid frames (``per_type`` splits them by type, every known type, for
+    rates); ``frames_wanted`` the rows returned; ``bad_crc`` frames of a known type whose
+    checksum fails; ``bad_flags`` MAVLink 2 frames with unsupported incompat flags;
+    ``unknown_id`` frames of ids the dialect lacks; ``bad_length`` frames claiming more bytes
+    than the file has (not at its end) or a payload shorter than the specification allows;
+    ``frames_seen`` all of these;
+    ``skipped_bytes`` bytes in no frame found; ``truncated_bytes`` the bytes of a last record cut
+    short by the end of the file. ``signed_frames``, ``mavlink1_frames``, ``mavlink2_frames``
+    count kept frames. ``damaged`` counts the frames not kept per (kind, message id, sysid,
+    compid) as their header claims; ``sequence`` the sequence loss per sender. ``t_first_unix_s``
+    / ``t_last_unix_s`` are the timestamps of the first and last kept frame (NaN if none).
     """
 
     bytes_total: int = 0
@@ -99,13 +104,15 @@ class DecodeStats:
     bad_crc: int = 0
     bad_flags: int = 0
     unknown_id: int = 0
+    bad_length: int = 0
     skipped_bytes: int = 0
     truncated_bytes: int = 0
     signed_frames: int = 0
     mavlink1_frames: int = 0
     mavlink2_frames: int = 0
-    replayed_messages: int = 0
     per_type: dict[str, int] = field(default_factory=dict)
+    damaged: dict[tuple[str, int, int, int], int] = field(default_factory=dict)
+    sequence: list[SequenceLoss] = field(default_factory=list)
     t_first_unix_s: float = math.nan
     t_last_unix_s: float = math.nan
     warnings: list[str] = field(default_factory=list)
@@ -151,11 +158,7 @@ def _resolve_types(types: Iterable[str] | str, by_name: dict[str, MessageLayout]
 
 
 class _WindowReader:
-    """Reads windows of the file into one reusable buffer, zero-padded past the end of file.
-
-    Plain reads rather than the memory map, so the walk does not leave the whole file resident
-    in the process (the memory map is only touched where the reader model replays).
-    """
+    """Reads windows of the file into one reusable buffer, zero-padded past the end of file."""
 
     def __init__(self, f, size: int, capacity: int) -> None:
         self.f, self.size = f, size
@@ -169,8 +172,7 @@ class _WindowReader:
         return buf
 
 
-def _not_a_tlog(path: Path, mm: np.ndarray, size: int, detail: str) -> TlogError:
-    head = mm[: min(size, 64)].tobytes()
+def _not_a_tlog(path: Path, head: bytes, detail: str) -> TlogError:
     hint = ""
     if head[:2] == b"\xa3\x95":
         hint = " (it starts like an ArduPilot dataflash .bin log)"
@@ -198,7 +200,7 @@ def decode_tlog(
     dialect
         pymavlink MAVLink 2 dialect name.
     chunk_bytes
-        Bytes of the file walked between two ``progress`` calls; the vectorised windows are
+        Bytes of the file read between two ``progress`` calls; the vectorised windows are
         at most this long (and at most :data:`SCAN_WINDOW_BYTES`).
     progress
         Called as ``progress(bytes_done, bytes_total)`` after every chunk and once at the end
@@ -220,7 +222,6 @@ def decode_tlog(
     by_name = {lay.name: lay for lay in lays.values()}
     names = _resolve_types(types, by_name, dialect)
     want_ids = frozenset(by_name[n].msgid for n in names)
-    visit_ids = want_ids | {by_name[n].msgid for n in ALWAYS_VISITED if n in by_name}
     wire = tf.Wire.from_module(mod)
     scanner = tf.FrameScanner(wire, lays, mod.x25crc)
 
@@ -235,16 +236,11 @@ def decode_tlog(
         raise TlogError(
             f"{path}: {size} bytes, too short for one record ({min_record} bytes) at offset 0"
         )
-    try:
-        mm = np.memmap(path, dtype=np.uint8, mode="r")
-    except OSError as exc:
-        raise TlogError(f"{path}: cannot read the file: {exc.strerror}") from exc
-    data = np.asarray(mm)
-
     stats = DecodeStats(bytes_total=size)
     try:
         with open(path, "rb", buffering=0) as f:
-            index = _walk(f, size, scanner, want_ids, visit_ids, chunk_bytes, progress, stats)
+            head = f.read(64)
+            walk = _walk(f, size, scanner, want_ids, chunk_bytes, progress, stats)
     except OSError as exc:
         raise TlogError(f"{path}: cannot read the file: {exc.strerror}") from exc
     if stats.frames_kept == 0 and stats.unknown_id and stats.skipped_bytes < 0.1 * size:
@@ -254,24 +250,14 @@ def decode_tlog(
         )
     if stats.frames_kept == 0:
         detail = f"no MAVLink frame with a valid checksum in {size} bytes from offset 0"
-        raise _not_a_tlog(path, data, size, detail)
-    if index.kept_bytes < MIN_VALID_FRACTION * size:
+        raise _not_a_tlog(path, head, detail)
+    if walk.kept_bytes < MIN_VALID_FRACTION * size:
         detail = (
-            f"only {stats.frames_kept} valid frames ({index.kept_bytes} of {size} bytes) "
+            f"only {stats.frames_kept} valid frames ({walk.kept_bytes} of {size} bytes) "
             "from offset 0"
         )
-        raise _not_a_tlog(path, data, size, detail)
-    if index.end_of_records < size:
-        stats.truncated_bytes = size - index.end_of_records
-        stats.warnings.append(
-            f"last record cut short: {stats.truncated_bytes} bytes at offset "
-            f"{index.end_of_records} ignored"
-        )
-
-    model = ReaderModel(data, wire, lays, mod.x25crc)
-    replayed = replay(index.visited, index.tail, index.first_offsets, model, want_ids)
-    stats.replayed_messages = replayed.count
-    messages = _assemble(names, by_name, index, replayed, wire)
+        raise _not_a_tlog(path, head, detail)
+    messages = _assemble(names, by_name, walk)
     stats.frames_wanted = sum(len(cols["t_unix_s"]) for cols in messages.values())
     if progress is not None:
         progress(size, size)
@@ -279,37 +265,29 @@ def decode_tlog(
 
 
 @dataclass
-class _Index:
-    """What the walk keeps of pymavlink's index: only what the replay and the columns need."""
+class _Walk:
+    """What the columns need of the kept records."""
 
-    visited: tf.Chain  # records of the types recv_match seeks to, in file order
-    tail: tf.Chain  # the records after the last visited one (read sequentially)
-    first_offsets: NDArray[np.int64]  # first record of every known type (init_arrays parses it)
-    pieces: dict[int, list[tuple[NDArray[np.intp], np.ndarray]]]  # msgid -> (visited idx, recs)
-    kept_bytes: int  # bytes in frames with a valid checksum
-    end_of_records: int  # where the last whole record ends
+    pieces: dict[int, list[tuple[tf.Chain, np.ndarray]]]  # msgid -> (kept records, payloads)
+    kept_bytes: int
 
 
-def _walk(f, size, scanner, want_ids, visit_ids, chunk_bytes, progress, stats) -> _Index:
-    """Run the index walk window by window, counting into ``stats`` as it goes.
+def _walk(f, size, scanner, want_ids, chunk_bytes, progress, stats) -> _Walk:
+    """Read the file window by window, counting into ``stats`` as it goes.
 
-    Per-record data is kept only for the visited types and the stretch after the last of them,
-    so memory grows with the output, not with the file. ``progress`` is called once per
-    ``chunk_bytes`` walked; the vectorised work runs on windows of at most
-    :data:`SCAN_WINDOW_BYTES`, whose temporaries stay in the CPU caches.
+    Per-record data is kept only for the requested types (and the three bytes per frame the
+    sequence count needs), so memory grows with the output, not with the file.
     """
     wire = scanner.wire
     over = wire.max_record + 8
-    limit = size - tf.TIMESTAMP_LEN - wire.header_v1  # pymavlink: while ofs + 8 + 6 < size
-    visit_arr = np.array(sorted(visit_ids), dtype=np.int32)
-    visited: list[tf.Chain] = []
-    tail: list[tf.Chain] = []
-    first: dict[int, int] = {}
-    pieces: dict = {mid: [] for mid in want_ids}
+    limit = size - tf.TIMESTAMP_LEN - 1  # a record needs its magic byte inside the file
+    pieces: dict[int, list[tuple[tf.Chain, np.ndarray]]] = {mid: [] for mid in want_ids}
     counts = np.zeros(len(scanner.known_ids), dtype=np.int64)
-    kept_bytes = n_visited = 0
-    last = tf.Chain.empty()
-    base, stopped_at = 0, None
+    damaged: list[tf.Chain] = []
+    seq_parts: list[tuple[np.ndarray, ...]] = []
+    kept_bytes = 0
+    last_end = 0  # end of the last kept record
+    base = 0
     chunk = max(int(chunk_bytes), 4096)
     step = min(chunk, SCAN_WINDOW_BYTES)
     reader = _WindowReader(f, size, step + over)
@@ -317,133 +295,150 @@ def _walk(f, size, scanner, want_ids, visit_ids, chunk_bytes, progress, stats) -
     while base < limit:
         end = min(base + step, limit)
         win = scanner.scan(reader.read(base, end - base + over), base, end, size, want_ids)
-        ch = win.chain
-        stats.skipped_bytes += win.skipped
-        kept_bytes += _count(ch, stats, scanner, counts)
-        kidx, known = scanner.known_index(ch.msgid.astype(np.int64))
-        kn = np.flatnonzero(known)
-        by_type = kn[np.argsort(kidx[kn].astype(np.int16), kind="stable")]  # radix sort
-        heads = by_type[np.concatenate([[True], np.diff(kidx[by_type]) != 0])] if len(kn) else kn
-        for k, off in zip(kidx[heads].tolist(), ch.offset[heads].tolist(), strict=True):
-            first.setdefault(k, off)  # one per type and window
-        vis = np.flatnonzero(np.isin(ch.msgid, visit_arr))
-        visited.append(ch.take(vis))
-        if len(vis):
-            tail = [ch.take(slice(int(vis[-1]) + 1, None))]
-        else:
-            tail.append(ch)
+        kept = win.kept
+        kept_bytes += _span_bytes(kept)
+        _count(kept, stats, scanner, counts)
+        if win.damaged.n:
+            damaged.append(win.damaged)
+        clean = win.damaged.take(np.flatnonzero(win.clean_unknown)) if win.damaged.n else None
+        seq_parts.append(_seq_part(kept, clean))
         for mid, (sel, recs) in win.payloads.items():
-            pieces[mid].append((n_visited + np.searchsorted(vis, sel), recs))
-        n_visited += len(vis)
-        if ch.n:
-            last = ch.take(slice(-1, None))
+            pieces[mid].append((kept.take(sel), recs))
+        if kept.n:
+            last_end = int(kept.offset[-1] + kept.mlen[-1])
         base = win.carry
         if progress is not None and base >= next_report:
             progress(min(base, size), size)
             next_report = (base // chunk + 1) * chunk
-        if win.stopped_at is not None:
-            stopped_at = win.stopped_at
-            break
     stats.per_type = {
         scanner.layouts[int(scanner.known_ids[i])].name: int(counts[i])
         for i in np.flatnonzero(counts)
     }
-    vis_chain, tail_chain = tf.Chain.concat(visited), tf.Chain.concat(tail)
-    end_of_records = stopped_at if stopped_at is not None else min(base, size)
-    if last.n and last.status[0] == tf.TRUNCATED:
-        end_of_records = int(last.offset[0])
-        kidx, known = scanner.known_index(last.msgid.astype(np.int64))
-        sig = wire.signature_len if last.signed[0] else 0
-        payload_end = int(last.offset[0] + last.mlen[0]) - 2 - sig
-        cut_instance = known[0] and scanner.has_instance[kidx[0]] and payload_end > size
-        if cut_instance and vis_chain.n and vis_chain.offset[-1] == last.offset[0]:
-            # pymavlink's index stops in front of an instance field cut by the end of the file
-            vis_chain, tail_chain = vis_chain.take(slice(0, -1)), last
-    return _Index(
-        visited=vis_chain,
-        tail=tail_chain,
-        first_offsets=np.array(sorted(first.values()), dtype=np.int64),
-        pieces=pieces,
-        kept_bytes=kept_bytes,
-        end_of_records=end_of_records,
-    )
+    _count_damage(tf.Chain.concat(damaged), size, last_end, kept_bytes, stats)
+    stats.sequence = sequence_loss(*(np.concatenate(a) for a in zip(*seq_parts, strict=True)))
+    return _Walk(pieces=pieces, kept_bytes=kept_bytes)
 
 
-def _count(ch: tf.Chain, stats: DecodeStats, scanner: tf.FrameScanner, counts) -> int:
-    """Add one window's records to ``stats`` and ``counts``; returns the bytes of good frames."""
-    st = ch.status
-    good = st == tf.GOOD
+def _span_bytes(kept: tf.Chain) -> int:
+    """Bytes of the file in kept records (a record whose cut signature the next one overlaps
+    counts up to where the next one starts)."""
+    if not kept.n:
+        return 0
+    span = np.minimum(kept.mlen[:-1], np.diff(kept.offset))
+    return int(span.sum(dtype=np.int64)) + int(kept.mlen[-1])
+
+
+def _seq_part(kept: tf.Chain, clean: tf.Chain | None) -> tuple[np.ndarray, ...]:
+    """(offset, sysid, compid, seq) of the frames the sequence count follows: kept ones and
+    well-formed frames of unknown ids (pymavlink counts those too)."""
+    parts = [kept] if clean is None or not clean.n else [kept, clean]
+    ch = tf.Chain.concat(parts) if len(parts) > 1 else kept
+    return ch.offset, ch.sysid, ch.compid, ch.seq
+
+
+def sequence_loss(
+    offset: np.ndarray, sysid: np.ndarray, compid: np.ndarray, seq: np.ndarray
+) -> list[SequenceLoss]:
+    """Loss per sender from MAVLink's 8-bit sequence numbers, as ``mavutil.post_message`` counts.
+
+    Frames are taken in file order; for each sender, a frame whose ``seq`` is not the previous
+    one's plus one (mod 256) adds ``(seq - previous - 1) mod 256`` lost frames. A SiK radio's
+    own sender (``RADIO_SENDER``) is left out, as pymavlink leaves it out.
+    """
+    if len(offset) > 1 and np.any(np.diff(offset) < 0):
+        order = np.argsort(offset, kind="stable")
+        sysid, compid, seq = sysid[order], compid[order], seq[order]
+    key = (sysid.astype(np.uint16) << 8) | compid.astype(np.uint16)
+    keep = key != ((RADIO_SENDER[0] << 8) | RADIO_SENDER[1])
+    key, s = key[keep], seq[keep].astype(np.int16)
+    by = np.argsort(key, kind="stable")  # radix sort of 16-bit keys
+    key, s = key[by], s[by]
+    out = []
+    if not len(key):
+        return out
+    cuts = np.flatnonzero(np.diff(key)) + 1
+    gaps = (np.diff(s) - 1) % 256  # across senders too; those are dropped below
+    bounds = np.r_[0, cuts, len(s)]
+    for i, k in enumerate(key[bounds[:-1]].tolist()):
+        a, b = bounds[i], bounds[i + 1]
+        lost = int(gaps[a : b - 1].sum(dtype=np.int64))
+        part = s[a:b]
+        out.append(SequenceLoss(k >> 8, k & 0xFF, len(part), lost))
+    return sorted(out, key=lambda x: (-x.received, x.sysid, x.compid))
+
+
+def _count(ch: tf.Chain, stats: DecodeStats, scanner: tf.FrameScanner, counts) -> None:
+    """Add one window's kept records to ``stats`` and ``counts``."""
+    if not ch.n:
+        return
     stats.frames_seen += ch.n
-    stats.frames_kept += int(good.sum())
-    stats.bad_crc += int((st == tf.BAD_CRC).sum())
-    stats.bad_flags += int((st == tf.BAD_FLAGS).sum())
-    stats.unknown_id += int((st == tf.UNKNOWN).sum())
-    stats.signed_frames += int((good & ch.signed).sum())
-    n_v2 = int((good & ch.v2).sum())
+    stats.frames_kept += ch.n
+    stats.signed_frames += int(ch.signed.sum())
+    n_v2 = int(ch.v2.sum())
     stats.mavlink2_frames += n_v2
-    stats.mavlink1_frames += int(good.sum()) - n_v2
-    kidx, _ = scanner.known_index(ch.msgid[good].astype(np.int64))
+    stats.mavlink1_frames += ch.n - n_v2
+    kidx, _ = scanner.known_index(ch.msgid.astype(np.int64))
     counts += np.bincount(kidx, minlength=len(counts))
-    gi = np.flatnonzero(good)
-    if len(gi):
-        if math.isnan(stats.t_first_unix_s):
-            stats.t_first_unix_s = float(ch.t_s(gi[0]))
-        stats.t_last_unix_s = float(ch.t_s(gi[-1]))
-    return int(ch.mlen[good].sum())
+    if math.isnan(stats.t_first_unix_s):
+        stats.t_first_unix_s = float(ch.t_s(0))
+    stats.t_last_unix_s = float(ch.t_s(ch.n - 1))
+
+
+def _count_damage(dmg: tf.Chain, size: int, last_end: int, kept_bytes: int, stats) -> None:
+    """Damaged frames per kind and sender, the cut last record, and the bytes in no frame."""
+    if dmg.n:  # a damaged record ends where the next one starts at the latest
+        nxt = np.append(dmg.offset[1:], size)
+        dmg.mlen[:] = np.minimum(dmg.mlen, nxt - dmg.offset)
+    trunc = dmg.status == tf.TRUNCATED
+    tail = size - last_end
+    cut_at = None
+    if trunc.any() and int(dmg.offset[trunc][-1]) >= last_end:
+        cut_at = int(dmg.offset[trunc][-1])
+    elif 0 < tail < tf.TIMESTAMP_LEN + tf.MIN_FRAME_LEN:
+        cut_at = last_end  # too short for a record: cut in its timestamp or header
+    if cut_at is not None:
+        stats.truncated_bytes = size - cut_at
+        stats.warnings.append(
+            f"last record cut short: {stats.truncated_bytes} bytes at offset {cut_at} ignored"
+        )
+    real = dmg.offset < (cut_at if cut_at is not None else size)
+    d = dmg.take(np.flatnonzero(real))
+    stats.skipped_bytes = size - kept_bytes - stats.truncated_bytes - int(d.mlen.sum())
+    stats.bad_crc = int((d.status == tf.BAD_CRC).sum())
+    stats.unknown_id = int((d.status == tf.UNKNOWN).sum())
+    stats.bad_flags = int((d.status == tf.BAD_FLAGS).sum())
+    stats.bad_length = int(((d.status == tf.TRUNCATED) | (d.status == tf.SHORT)).sum())
+    stats.frames_seen += d.n
+    if not d.n:
+        return
+    key = (
+        (d.status.astype(np.int64) << 48)
+        | (d.msgid.astype(np.int64) << 16)
+        | (d.sysid.astype(np.int64) << 8)
+        | d.compid.astype(np.int64)
+    )
+    keys, n = np.unique(key, return_counts=True)
+    for k, c in zip(keys.tolist(), n.tolist(), strict=True):
+        kind = _DAMAGE_KINDS[k >> 48]
+        stats.damaged[(kind, (k >> 16) & 0xFFFFFF, (k >> 8) & 0xFF, k & 0xFF)] = c
 
 
 # --- columns -----------------------------------------------------------------------------------
 
 
-def _decode_parsed(msgs: list[Parsed], lay: MessageLayout, wire: tf.Wire):
-    """Records, sysid, compid and timestamps of replayed messages of one type."""
-    size = lay.wire_length_v2
-    raw = np.zeros((len(msgs), size), dtype=np.uint8)
-    sysid = np.empty(len(msgs), dtype=np.uint8)
-    compid = np.empty(len(msgs), dtype=np.uint8)
-    for i, m in enumerate(msgs):
-        b = m.msgbuf
-        hdr = wire.header_v1 if b[0] == wire.magic_v1 else wire.header_v2
-        sysid[i], compid[i] = (b[3], b[4]) if hdr == wire.header_v1 else (b[5], b[6])
-        payload = b[hdr : hdr + b[1]][:size]
-        raw[i, : len(payload)] = np.frombuffer(payload, dtype=np.uint8)
-    recs = raw.view(lay.dtype).reshape(len(msgs)) if size else np.zeros(len(msgs), lay.dtype)
-    ts = np.array([m.t_unix_s for m in msgs], dtype=np.float64)
-    return recs, sysid, compid, ts
-
-
-def _assemble(names, by_name, index: _Index, replayed: Replayed, wire: tf.Wire):
-    vis = index.visited
+def _assemble(names, by_name, walk: _Walk):
     messages: dict[str, dict[str, np.ndarray]] = {}
-    extra_by_id: dict[int, list[tuple[int, Parsed]]] = {}
-    for key, m in replayed.extra:
-        extra_by_id.setdefault(m.msgid, []).append((key, m))
     for name in names:
         lay = by_name[name]
-        got = index.pieces.get(lay.msgid, [])
-        if got:
-            idx = np.concatenate([g[0] for g in got])
-            recs = np.concatenate([g[1] for g in got])
-            keep = replayed.keep[idx]
-            idx, recs = idx[keep], recs[keep]
-        else:
-            idx, recs = np.zeros(0, dtype=np.intp), np.zeros(0, dtype=lay.dtype)
-        t = vis.t_s(idx)
-        sysid, compid = vis.sysid[idx], vis.compid[idx]
-        keys = 2 * vis.offset[idx].astype(np.int64)
-        ex = extra_by_id.get(lay.msgid)
-        if ex:
-            r2, s2, c2, t2 = _decode_parsed([m for _, m in ex], lay, wire)
-            keys = np.concatenate([keys, np.array([k for k, _ in ex], np.int64)])
-            order = np.argsort(keys, kind="stable")
-            recs = np.concatenate([recs, r2])[order]
-            t = np.concatenate([t, t2])[order]
-            sysid = np.concatenate([sysid, s2])[order]
-            compid = np.concatenate([compid, c2])[order]
-            keys = keys[order]
+        got = walk.pieces.get(lay.msgid, [])
+        recs_ch = tf.Chain.concat([g[0] for g in got])
+        recs = np.concatenate([g[1] for g in got]) if got else np.zeros(0, dtype=lay.dtype)
         cols: dict[str, np.ndarray] = {
-            "t_unix_s": t, "sysid": sysid, "compid": compid, "file_order": keys,
-        }  # fmt: skip
+            "t_unix_s": recs_ch.t_s(slice(None)),
+            "sysid": recs_ch.sysid,
+            "compid": recs_ch.compid,
+            "file_order": 2 * recs_ch.offset.astype(np.int64),
+        }
         for f in lay.fields:
             col = np.ascontiguousarray(recs[f.name])
             cols[f.name] = tf.text_column(col) if f.dtype.kind == "S" and lay.chars_as_str else col
@@ -453,27 +448,89 @@ def _assemble(names, by_name, index: _Index, replayed: Replayed, wire: tf.Wire):
 
 # --- the source interface ---------------------------------------------------------------------
 
+#: Record timestamps outside these unix times [s] (2000-01-01 .. 2100-01-01) cannot be a
+#: ground station's clock: they are damaged or were never set.
+PLAUSIBLE_UNIX_S = (946_684_800.0, 4_102_444_800.0)
 
-def damage_of(stats: DecodeStats) -> Damage:
+
+def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:
     """The decode counts in the format-neutral form of :class:`~mavframes.ingest.sources.Damage`."""
+    lays = layouts(dialect)
     counts = [
-        DamageCount(kind, "any", n)
-        for kind, n in (
-            ("bad_crc", stats.bad_crc),
-            ("unknown_id", stats.unknown_id),
-            ("bad_flags", stats.bad_flags),
+        DamageCount(
+            kind,
+            lays[msgid].name if msgid in lays else f"id {msgid}",
+            n,
+            sysid=sysid,
+            compid=compid,
         )
-        if n
+        for (kind, msgid, sysid, compid), n in sorted(
+            stats.damaged.items(), key=lambda kv: (-kv[1], kv[0])
+        )
     ]
     return Damage(
         bytes_total=stats.bytes_total,
         records_kept=stats.frames_kept,
-        records_damaged=stats.bad_crc + stats.unknown_id + stats.bad_flags,
+        records_damaged=sum(c.count for c in counts),
         bytes_skipped=stats.skipped_bytes,
         truncated_bytes=stats.truncated_bytes,
         counts=counts,
+        sequence=list(stats.sequence),
         warnings=list(stats.warnings),
     )
+
+
+def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> str:
+    """Make every row's ``t_unix_s`` usable, in place; returns a note ("" when untouched).
+
+    Record timestamps outside :data:`PLAUSIBLE_UNIX_S` are damaged or unset. A few of them
+    (under half the rows) are placed between their plausible neighbours in file order. When
+    most are out of range the log is placed by the boot clock instead: every row takes the boot
+    time of its neighbours in file order (messages with ``time_boot_ms`` / ``time_usec``), offset
+    to unix time by SYSTEM_TIME when it has a plausible ``time_unix_usec``. A log with neither
+    raises :class:`TlogError` (it cannot be placed in time).
+    """
+    names = [n for n, c in si.items() if len(c["t_unix_s"])]
+    if not names:
+        return ""
+    order = np.concatenate([si[n]["file_order"] for n in names])
+    t = np.concatenate([si[n]["t_unix_s"] for n in names])
+    lo, hi = PLAUSIBLE_UNIX_S
+    ok = (t >= lo) & (t <= hi)
+    if ok.all():
+        return ""
+    n_bad = int((~ok).sum())
+    example = f"{t[~ok][0]:.6g} s"
+    if ok.sum() >= 0.5 * len(t):
+        xs = np.argsort(order[ok], kind="stable")
+        fo, tt = order[ok][xs], t[ok][xs]
+        for n in names:
+            c = si[n]
+            bad = ~((c["t_unix_s"] >= lo) & (c["t_unix_s"] <= hi))
+            if bad.any():
+                c["t_unix_s"] = c["t_unix_s"].copy()
+                c["t_unix_s"][bad] = np.interp(c["file_order"][bad], fo, tt)
+        return f"{n_bad} record timestamps out of range (e.g. {example}) placed between neighbours"
+    boot = np.concatenate([si[n]["t_boot_s"] for n in names])
+    has = np.isfinite(boot)
+    if not has.any():
+        raise TlogError(
+            f"{path}: {n_bad} of {len(t)} record timestamps are out of range (e.g. {example}, "
+            "offset 0) and no message carries a boot clock: the log cannot be placed in time"
+        )
+    xs = np.argsort(order[has], kind="stable")
+    fo, tb = order[has][xs], boot[has][xs]
+    offset_s, how = 0.0, "seconds since boot (no SYSTEM_TIME with a unix time)"
+    st = si.get("SYSTEM_TIME")
+    if st is not None and "time_unix_s" in st:
+        diff = st["time_unix_s"] - st["t_boot_s"]
+        good = np.isfinite(diff) & (st["time_unix_s"] >= lo) & (st["time_unix_s"] <= hi)
+        if good.any():
+            offset_s, how = float(np.median(diff[good])), "unix time from SYSTEM_TIME"
+    for n in names:
+        c = si[n]
+        c["t_unix_s"] = np.interp(c["file_order"], fo, tb) + offset_s
+    return f"record timestamps out of range (e.g. {example}): placed by the boot clock, {how}"
 
 
 def source_log(
@@ -481,23 +538,35 @@ def source_log(
     dialect: str = DEFAULT_DIALECT,
     progress: Callable[[int, int], None] | None = None,
 ) -> SourceLog:
-    """A ``.tlog`` as a :class:`~mavframes.ingest.sources.SourceLog`: SI columns of every wanted
-    type that has frames, placed in time by the record timestamps (``t_unix_s``)."""
+    """A ``.tlog`` as a :class:`~mavframes.ingest.sources.SourceLog`.
+
+    SI columns of every wanted type that has frames, placed in time by the record timestamps
+    (``t_unix_s``; out-of-range ones are handled by :func:`_place_in_time`, whose note becomes
+    :attr:`SourceLog.clock_note`), the damage per sender and the sequence loss per sender.
+    """
     from mavframes.ingest.columns import to_si
     from mavframes.ingest.dialect import layouts_by_name, wanted_types
+    from mavframes.ingest.sources import time_span
 
+    path = Path(path)
     log = decode_tlog(path, types=wanted_types(dialect), dialect=dialect, progress=progress)
     by_name = layouts_by_name(dialect)
     si = {name: to_si(name, cols) for name, cols in log.messages.items() if len(cols["t_unix_s"])}
     s = log.stats
+    note = _place_in_time(path, si)
+    first, last = (s.t_first_unix_s, s.t_last_unix_s) if not note else time_span(si)
+    damage = damage_of(s, dialect)
+    if note:
+        damage.warnings.append(note)
     return SourceLog(
-        path=Path(path),
+        path=path,
         format="tlog",
         messages=si,
-        damage=damage_of(s),
+        damage=damage,
         provenance={name: f"MAVLink {name} ({by_name[name].msgid})" for name in si},
         records=dict(s.per_type),
         clock="t_unix_s",
-        t_first_s=s.t_first_unix_s,
-        t_last_s=s.t_last_unix_s,
+        clock_note=note,
+        t_first_s=first,
+        t_last_s=last,
     )

@@ -1,4 +1,4 @@
-"""Vectorised frame finding in a window of ``.tlog`` bytes.
+"""Vectorised frame finding in a window of ``.tlog`` bytes, to the MAVLink specification.
 
 A ``.tlog`` record is an 8-byte big-endian unix timestamp [us] followed by one raw MAVLink frame:
 
@@ -6,17 +6,31 @@ A ``.tlog`` record is an 8-byte big-endian unix timestamp [us] followed by one r
 * MAVLink 2: ``FD len incompat compat seq sys comp msgid[3] payload[len] crc[2] (signature[13])``,
   the signature present when ``incompat & 0x01``; trailing zero bytes of the payload truncated.
 
-Records are found the way pymavlink's tlog index (``mavmmaplog.init_arrays``) walks the file:
-from a record position ``p``, if the byte at ``p + 8`` is a magic byte the record spans
-``8 + frame length`` bytes (taken from the length byte, with no checksum test), otherwise the walk
-moves on by one byte. The walk is a chain ``p -> next(p)``; it is followed here for a whole window
-at once with pointer doubling over the candidate positions (every byte ``0xFE`` / ``0xFD``), so the
-Python work is per window and per doubling step, never per frame.
+A frame is *valid* when its message id is in the dialect, its X.25 checksum (CRC-16/MCRF4XX
+seeded with 0xFFFF, over the frame from its length byte to the end of the payload plus the
+message's CRC_EXTRA byte, both from pymavlink's dialect classes) matches, its payload is as
+long as the specification requires (a MAVLink 1 payload is never truncated, so it holds at least
+the message's base fields; a MAVLink 2 payload keeps at least one byte), and (MAVLink 2) it sets
+no incompatibility flag but signing. Records are read as the specification lays them out:
+from a record position ``p`` the record whose frame starts at ``p + 8`` is kept if that frame is
+valid, and the next record is expected right after it. After damage (the frame at ``p + 8`` is
+not valid) the reader resynchronises on the next magic byte (``0xFE`` / ``0xFD``) that starts a
+valid frame at or after ``p + 8``. So the kept records are the chain ``g -> the valid frame at
+g + length(g) + 8 if there is one, else the first valid frame after the bytes g's checksum
+protects`` over the valid frames (a signed frame's 13-byte signature is not checked: the key is
+not known; a record cut inside it still holds an intact frame, and the next record may start
+there), followed here for a whole window at once by pointer doubling; the Python work is per
+window and per doubling step, never per frame.
 
-The X.25 checksum (CRC-16/MCRF4XX seeded with 0xFFFF, over the frame from its length byte to the
-end of the payload plus the message's CRC_EXTRA byte) is checked for every frame of a known type:
-frames are grouped by checksummed length and the loop runs over 16-bit words of the group's byte
-matrix with a 65,536-entry table derived from pymavlink's own ``x25crc``.
+Where nothing is damaged the chain is simply the records laid end to end, and only they are
+checksummed. Only a window holding damage checksums every magic byte in it. The damage itself is
+described by walking the damaged stretches record by record by their length bytes (without
+checksums): a frame of a known type whose checksum fails is *bad CRC*, one of an unknown id is
+*unknown id*, one with unsupported flags *bad flags*, one cut by the end of the file *truncated*;
+bytes where no magic byte starts a record are *skipped*.
+
+The checksums run over frames grouped by checksummed length: the loop runs over 16-bit words of
+the group's byte matrix with a 65,536-entry table derived from pymavlink's own ``x25crc``.
 """
 
 from __future__ import annotations
@@ -30,6 +44,8 @@ from mavframes.ingest.dialect import MessageLayout
 
 #: Bytes of the record timestamp in front of every frame.
 TIMESTAMP_LEN = 8
+#: The shortest frame: a MAVLink 1 header, an empty payload and the checksum.
+MIN_FRAME_LEN = 6 + 2
 
 # Status of a frame on the chain.
 GOOD = 0  # known type, checksum right (and valid incompat flags)
@@ -37,6 +53,7 @@ BAD_CRC = 1  # known type, checksum wrong
 BAD_FLAGS = 2  # known type, checksum right, unsupported MAVLink 2 incompat flags
 UNKNOWN = 3  # message id not in the dialect (pymavlink returns UNKNOWN_<id>, no checksum test)
 TRUNCATED = 4  # the file ends inside the frame
+SHORT = 5  # payload shorter than the spec allows (MAVLink 1 never truncates; MAVLink 2 keeps 1)
 
 
 @dataclass(frozen=True)
@@ -134,7 +151,7 @@ def chain_path(succ: NDArray[np.intp]) -> NDArray[np.intp]:
 
 @dataclass
 class Chain:
-    """Records of the index walk, in file order (a window's, or a selection of them)."""
+    """Records in file order (a window's kept records, a selection of them, or damaged ones)."""
 
     offset: NDArray[np.int64]  # record start (its timestamp) in the file
     mlen: NDArray[np.int32]  # record length: timestamp + frame (+ signature)
@@ -144,6 +161,7 @@ class Chain:
     signed: NDArray[np.bool_]
     sysid: NDArray[np.uint8]
     compid: NDArray[np.uint8]
+    seq: NDArray[np.uint8]
     t_us: NDArray[np.uint64]  # record timestamp [us since the unix epoch]
 
     @property
@@ -177,20 +195,36 @@ _CHAIN_DTYPES = {
     "signed": np.bool_,
     "sysid": np.uint8,
     "compid": np.uint8,
+    "seq": np.uint8,
     "t_us": np.uint64,
 }
 
 
 @dataclass
 class Window:
-    """What the walk found over one window of record positions."""
+    """What one window of record positions held."""
 
-    chain: Chain
-    carry: int  # where the walk continues (may exceed the file size: last record cut short)
-    stopped_at: int | None  # the walk ended here (a MAVLink 2 header cut by the end of file)
-    skipped: int  # bytes stepped over one at a time (no magic byte where a frame should start)
-    # decoded payloads of GOOD frames of the requested ids: msgid -> (index in chain, records)
+    kept: Chain  # valid records, in file order
+    damaged: Chain  # records of the damaged stretches that were not kept (status != GOOD)
+    carry: int  # where the next window starts: the end of the last kept record, or the window's
+    # well-formed frames of unknown ids: exactly fill the gap between two kept records
+    clean_unknown: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, np.bool_))
+    # decoded payloads of kept frames of the requested ids: msgid -> (index in kept, records)
     payloads: dict[int, tuple[NDArray[np.intp], np.ndarray]] = field(default_factory=dict)
+
+
+@dataclass
+class _Candidates:
+    """Every magic byte of a window, read as the frame of a record 8 bytes before it."""
+
+    r: NDArray[np.int64]  # record start, relative to the window
+    v2: NDArray[np.bool_]
+    plen: NDArray[np.int64]
+    flags: NDArray[np.uint8]
+    hdr: NDArray[np.int64]
+    signed: NDArray[np.bool_]
+    mlen: NDArray[np.int64]
+    complete: NDArray[np.bool_]
 
 
 class FrameScanner:
@@ -204,9 +238,7 @@ class FrameScanner:
         self._id_index = np.full(self._max_id + 1, -1, dtype=np.int16)
         self._id_index[self.known_ids] = np.arange(len(self.known_ids))
         self.crc_extra = np.array([layouts[i].crc_extra for i in self.known_ids], dtype=np.uint8)
-        self.has_instance = np.array(
-            [layouts[i].instance_field is not None for i in self.known_ids], dtype=bool
-        )
+        self.min_len_v1 = np.array([layouts[i].wire_length for i in self.known_ids], np.int64)
         self.t1, self.t2 = x25_tables(x25crc)
 
     def known_index(self, msgid: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
@@ -214,6 +246,55 @@ class FrameScanner:
         idx = self._id_index[np.minimum(msgid, self._max_id)]
         known = (idx >= 0) & (msgid <= self._max_id)
         return np.where(known, idx, 0).astype(np.intp), known
+
+    def _candidates(self, buf: NDArray[np.uint8], n_pos: int, room: int) -> _Candidates:
+        w = self.wire
+        head = buf[TIMESTAMP_LEN : TIMESTAMP_LEN + n_pos]
+        r = np.flatnonzero((head == w.magic_v2) | (head == w.magic_v1)).astype(np.int64)
+        v2 = head[r] == w.magic_v2
+        plen = buf[r + TIMESTAMP_LEN + 1].astype(np.int64)
+        flags = buf[r + TIMESTAMP_LEN + 2]
+        hdr = np.where(v2, w.header_v2, w.header_v1)
+        signed = v2 & ((flags & w.iflag_signed) != 0)
+        mlen = TIMESTAMP_LEN + hdr + plen + 2 + w.signature_len * signed
+        return _Candidates(r, v2, plen, flags, hdr, signed, mlen, r + mlen <= room)
+
+    def _records(self, buf, base: int, c: _Candidates, idx) -> Chain:
+        """The records of candidates ``idx``, with their status (checksums computed here)."""
+        w = self.wire
+        r, v2, hdr, plen = c.r[idx], c.v2[idx], c.hdr[idx], c.plen[idx]
+        f0 = r + TIMESTAMP_LEN
+        msgid = np.where(
+            v2,
+            buf[f0 + 7].astype(np.int64)
+            | (buf[f0 + 8].astype(np.int64) << 8)
+            | (buf[f0 + 9].astype(np.int64) << 16),
+            buf[f0 + 5].astype(np.int64),
+        )
+        kidx, known = self.known_index(msgid)
+        complete = c.complete[idx]
+        status = np.full(len(r), UNKNOWN, dtype=np.uint8)
+        status[~complete] = TRUNCATED
+        check = np.flatnonzero(known & complete)
+        ok = self._crc_ok(buf, f0[check], hdr[check], plen[check], self.crc_extra[kidx[check]])
+        flags = c.flags[idx][check]
+        bad_flags = v2[check] & ((flags & (0xFF ^ w.iflag_signed)) != 0)
+        status[check] = np.where(ok, np.where(bad_flags, BAD_FLAGS, GOOD), BAD_CRC)
+        short = np.where(v2[check], plen[check] < 1, plen[check] < self.min_len_v1[kidx[check]])
+        status[check[short & ok]] = SHORT
+        be64 = np.ndarray((len(buf) - 7,), dtype=">u8", buffer=buf, strides=(1,))
+        return Chain(
+            offset=(base + r).astype(np.int64),
+            mlen=c.mlen[idx].astype(np.int32),
+            msgid=msgid.astype(np.int32),
+            status=status,
+            v2=v2,
+            signed=c.signed[idx],
+            sysid=np.where(v2, buf[f0 + 5], buf[f0 + 3]).astype(np.uint8),
+            compid=np.where(v2, buf[f0 + 6], buf[f0 + 4]).astype(np.uint8),
+            seq=np.where(v2, buf[f0 + 4], buf[f0 + 2]).astype(np.uint8),
+            t_us=be64[r].astype(np.uint64),
+        )
 
     def scan(
         self,
@@ -223,86 +304,38 @@ class FrameScanner:
         file_size: int,
         decode_ids: frozenset[int] = frozenset(),
     ) -> Window:
-        """Walk the chain over record positions ``[base, end)``.
+        """Read the records starting at positions ``[base, end)`` of the file.
 
         ``buf`` holds the file from ``base`` on, at least ``end - base + wire.max_record`` bytes
-        (zero-padded past the end of the file). The walk starts at ``base``, which must be a
-        chain position. ``end`` must not exceed ``file_size - 14`` (8 + 6: pymavlink's index
-        stops there).
+        (zero-padded past the end of the file). ``base`` is where a record is expected (the end
+        of the last kept record, or the start of the file or of a damaged stretch).
         """
-        w = self.wire
         n_pos = end - base
-        head = buf[TIMESTAMP_LEN : TIMESTAMP_LEN + n_pos]
-        cand = np.flatnonzero((head == w.magic_v2) | (head == w.magic_v1))
-        magic = head[cand]
-        v2 = magic == w.magic_v2
-        plen = buf[cand + TIMESTAMP_LEN + 1].astype(np.int64)
-        flags = buf[cand + TIMESTAMP_LEN + 2]
-        hdr = np.where(v2, w.header_v2, w.header_v1)
-        signed = v2 & ((flags & w.iflag_signed) != 0)
-        mlen = TIMESTAMP_LEN + hdr + plen + 2 + w.signature_len * signed
-        # pymavlink's index gives up on a MAVLink 2 header cut by the end of the file
-        stop = v2 & (base + cand + TIMESTAMP_LEN + w.header_v2 > file_size)
-        nxt = cand + mlen
-        succ = np.searchsorted(cand, nxt)
-        succ[stop] = len(cand)
-        path = chain_path(succ)
-
-        stopped_at = None
-        if len(path) and stop[path[-1]]:
-            stopped_at = base + int(cand[path[-1]])
-            path = path[:-1]
-        r = cand[path]
-        v2, plen, flags, hdr, signed, mlen = (a[path] for a in (v2, plen, flags, hdr, signed, mlen))
-        if stopped_at is not None:
-            carry = stopped_at
-        elif len(r):
-            carry = max(base + int(r[-1] + mlen[-1]), end)
+        c = self._candidates(buf, n_pos, file_size - base)
+        m = len(c.r)
+        # records laid end to end from ``base``: the chain if nothing is damaged
+        walk = chain_path(np.searchsorted(c.r, c.r + c.mlen))
+        recs = self._records(buf, base, c, walk)
+        contiguous = (
+            len(walk) > 0
+            and c.r[walk[0]] == 0
+            and bool(np.all(c.r[walk[1:]] == c.r[walk[:-1]] + c.mlen[walk[:-1]]))
+        )
+        if contiguous and bool(np.all(recs.status == GOOD)):
+            kept, damaged = recs, Chain.empty()
+            clean_unknown = np.zeros(0, np.bool_)
         else:
-            carry = end
-        # every position the walk passed that did not start a record was stepped over
-        skipped = carry - base - int(mlen.sum())
-
-        f0 = r + TIMESTAMP_LEN  # frame start in buf
-        msgid = np.where(
-            v2,
-            buf[f0 + 7].astype(np.int64)
-            | (buf[f0 + 8].astype(np.int64) << 8)
-            | (buf[f0 + 9].astype(np.int64) << 16),
-            buf[f0 + 5].astype(np.int64),
-        )
-        sysid = np.where(v2, buf[f0 + 5], buf[f0 + 3])
-        compid = np.where(v2, buf[f0 + 6], buf[f0 + 4])
-        be64 = np.ndarray((len(buf) - 7,), dtype=">u8", buffer=buf, strides=(1,))
-        t_us = be64[r].astype(np.uint64)
-        complete = base + r + mlen <= file_size
-        kidx, known = self.known_index(msgid)
-
-        status = np.full(len(r), UNKNOWN, dtype=np.uint8)
-        status[~complete] = TRUNCATED
-        check = np.flatnonzero(known & complete)
-        ok = self._crc_ok(buf, f0[check], hdr[check], plen[check], self.crc_extra[kidx[check]])
-        bad_flags = v2[check] & ((flags[check] & (0xFF ^ w.iflag_signed)) != 0)
-        status[check] = np.where(ok, np.where(bad_flags, BAD_FLAGS, GOOD), BAD_CRC)
-
-        chain = Chain(
-            offset=(base + r).astype(np.int64),
-            mlen=mlen.astype(np.int32),
-            msgid=msgid.astype(np.int32),
-            status=status,
-            v2=v2,
-            signed=signed,
-            sysid=sysid.astype(np.uint8),
-            compid=compid.astype(np.uint8),
-            t_us=t_us,
-        )
-        win = Window(chain, carry=carry, stopped_at=stopped_at, skipped=skipped)
+            kept, damaged, clean_unknown = self._resync(buf, base, c, walk, recs, m)
+        carry = max(end, int(kept.offset[-1] + kept.mlen[-1])) if kept.n else end
+        win = Window(kept=kept, damaged=damaged, carry=carry, clean_unknown=clean_unknown)
+        f0 = kept.offset - base + TIMESTAMP_LEN
+        hdr = np.where(kept.v2, self.wire.header_v2, self.wire.header_v1)
+        plen = kept.mlen - TIMESTAMP_LEN - hdr - 2 - self.wire.signature_len * kept.signed
         for mid in decode_ids:
-            sel = np.flatnonzero((msgid == mid) & (status == GOOD))
+            sel = np.flatnonzero(kept.msgid == mid)
             if len(sel):
-                lay = self.layouts[mid]
-                recs = decode_payloads(buf, f0[sel] + hdr[sel], plen[sel], lay)
-                win.payloads[mid] = (sel, recs)
+                recs_ = decode_payloads(buf, f0[sel] + hdr[sel], plen[sel], self.layouts[mid])
+                win.payloads[mid] = (sel, recs_)
         return win
 
     def _crc_ok(
@@ -330,6 +363,77 @@ class FrameScanner:
             rows[:, nb] = extra[grp]
             ok[grp] = x25_rows(rows, n_bytes, self.t1, self.t2) == crc_wire[grp]
         return ok
+
+    @staticmethod
+    def _plausible(c: _Candidates, good: NDArray[np.intp]) -> NDArray[np.bool_]:
+        """Valid frames, less those that are most likely checksums matched by chance.
+
+        A valid frame *continues* when a valid record starts exactly where its record ends. A
+        valid frame that does not continue and overlaps a later one that does is dropped: a
+        checksum matched by chance (1 in 65,536) in damaged bytes, reaching into the intact
+        record after them, must not hide that record.
+        """
+        if len(good) < 2:
+            return np.ones(len(good), bool)
+        r = c.r[good]
+        end = r + c.mlen[good]
+        nxt = np.searchsorted(r, end)
+        continues = r[np.minimum(nxt, len(r) - 1)] == end
+        c_pos = r[continues]
+        if not len(c_pos):
+            return np.ones(len(good), bool)
+        k = np.searchsorted(c_pos, r, side="right")  # the first continuing frame after each
+        next_c = np.where(
+            k < len(c_pos), c_pos[np.minimum(k, len(c_pos) - 1)], np.iinfo(np.int64).max
+        )
+        return continues | (end <= next_c)
+
+    def _resync(self, buf, base, c: _Candidates, walk, walk_recs: Chain, m: int):
+        """Kept and damaged records of a window with damage (see the module docstring)."""
+        rest = np.setdiff1d(np.arange(m), walk, assume_unique=True)
+        rest_recs = self._records(buf, base, c, rest)
+        status = np.empty(m, dtype=np.uint8)
+        status[walk], status[rest] = walk_recs.status, rest_recs.status
+        good = np.flatnonzero(status == GOOD)
+        good = good[self._plausible(c, good)]
+        # the chain over valid frames: next = the valid frame right after this record, else the
+        # first valid frame after the bytes its checksum protects (a cut signature is no damage
+        # to the frame, and the next record may start inside where the signature should be)
+        rg = c.r[good]
+        end = rg + c.mlen[good]
+        succ = np.searchsorted(rg, end)
+        exact = rg[np.minimum(succ, len(rg) - 1)] == end if len(rg) else np.zeros(0, bool)
+        protected_end = end - self.wire.signature_len * c.signed[good]
+        succ = np.where(exact, succ, np.searchsorted(rg, protected_end))
+        kept_idx = good[chain_path(succ)]
+        pos = np.empty(m, dtype=np.intp)
+        pos[walk], pos[rest] = np.arange(len(walk)), len(walk) + np.arange(len(rest))
+        both = Chain.concat([walk_recs, rest_recs])
+        kept = both.take(pos[kept_idx])
+        # damage: the length walk's records outside every kept record
+        start, stop = kept.offset, kept.offset + kept.mlen
+        off = walk_recs.offset
+        stop_or = np.append(stop, base)  # index -1: no kept record before
+        k = np.searchsorted(start, off, side="right") - 1
+        inside = (k >= 0) & (off < stop_or[k])
+        dmg = walk_recs.take(np.flatnonzero(~inside & (walk_recs.status != GOOD)))
+        # an unknown-id frame that exactly fills the gap between two kept records is well formed
+        k = np.searchsorted(start, dmg.offset, side="right") - 1
+        prev_end = stop_or[k]
+        nxt = np.searchsorted(start, dmg.offset)
+        if kept.n:
+            next_start = np.where(nxt < kept.n, start[np.minimum(nxt, kept.n - 1)], -1)
+        else:
+            next_start = np.full(dmg.n, -1, dtype=np.int64)
+        clean = (
+            (dmg.status == UNKNOWN)
+            & (dmg.offset == prev_end)
+            & (dmg.offset + dmg.mlen == next_start)
+        )
+        # a damaged record's bytes end at the next kept record at the latest
+        cut = next_start >= 0
+        dmg.mlen[cut] = np.minimum(dmg.mlen[cut], next_start[cut] - dmg.offset[cut])
+        return kept, dmg, clean
 
 
 def text_column(raw: np.ndarray) -> np.ndarray:

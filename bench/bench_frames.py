@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from mavframes.derive import DeriveConfig, derive
-from mavframes.tables import Aligned, Vehicle
+from mavframes.tables import Aligned, Sources, Vehicle
 
 
 def synthetic(n: int) -> Aligned:
@@ -25,6 +25,7 @@ def synthetic(n: int) -> Aligned:
     nan = np.full(n, np.nan)
     return Aligned(
         vehicle=Vehicle(1, 1, 1, 3, "FIXED_WING", "ARDUPILOTMEGA"),
+        sources=Sources(velocity=("LOCAL_POSITION_NED",), wind=("WIND",)),
         t_unix_s=1.7e9 + np.arange(n) * 0.04,
         t_boot_s=np.arange(n) * 0.04,
         segment=np.zeros(n, np.int32),
@@ -35,8 +36,8 @@ def synthetic(n: int) -> Aligned:
         q_wxyz=np.full((n, 4), np.nan),
         position_ned=rng.normal(0, 500, (n, 3)),
         v_ground_ned=rng.normal(0, 15, (n, 3)),
-        wind_ned=rng.normal(0, 5, (n, 3)),
-        wind_source=np.ones(n, np.int8),
+        wind_autopilot_ned=rng.normal(0, 5, (n, 3)),
+        wind_autopilot_source=np.ones(n, np.int8),
         airspeed_reported=nan,
         groundspeed_reported=nan,
         aoa_autopilot=nan,
@@ -44,6 +45,8 @@ def synthetic(n: int) -> Aligned:
         press_abs_pa=nan,
         temperature_k=nan,
         alt_amsl_m=nan,
+        gps_groundspeed_mps=nan,
+        gps_course_rad=nan,
         undefined=np.zeros(n, np.uint32),
     )
 

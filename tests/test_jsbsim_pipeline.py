@@ -36,24 +36,24 @@ def _read(flight, tmp_path, with_wind: bool):
 
 def test_with_the_wind_message_the_angles_are_jsbsims(flight, tmp_path):
     d, i = _read(flight, tmp_path, with_wind=True)
-    assert (d.aligned.wind_source == WIND_SOURCES.index("WIND")).all()
+    assert (d.wind_source == WIND_SOURCES.index("WIND")).all()
     # Float32 telemetry is all that separates us from JSBSim's own aerodynamic angles.
     assert np.max(np.rad2deg(np.abs(d.alpha - flight.alpha[i]))) < 1e-3
     assert np.max(np.rad2deg(np.abs(d.beta - flight.beta[i]))) < 1e-3
-    assert np.max(np.abs(d.airspeed - flight.tas_mps[i])) < 1e-3
+    assert np.max(np.abs(d.airspeed_tas - flight.tas_mps[i])) < 1e-3
     # EAS turned into TAS with SCALED_PRESSURE's density: JSBSim's TAS, to 0.01 %.
-    assert np.max(np.abs(d.extra["airspeed_tas"] / flight.tas_mps[i] - 1.0)) < 1e-4
+    assert np.max(np.abs(d.airspeed_reported_tas / flight.tas_mps[i] - 1.0)) < 1e-4
 
 
 def test_without_a_wind_message_the_estimate_recovers_jsbsims_wind(flight, tmp_path):
     d, i = _read(flight, tmp_path, with_wind=False)
-    src = {WIND_SOURCES[k] for k in np.unique(d.aligned.wind_source)}
+    src = {WIND_SOURCES[k] for k in np.unique(d.wind_source)}
     assert "WIND" not in src and "estimate" in src
     yaw = np.unwrap(flight.yaw[i])
     after_turn = np.abs(yaw - yaw[0]) >= 2 * np.pi
     after_turn[np.argmax(after_turn) :] = True
     assert after_turn.sum() > 1000
-    est = d.extra["wind_estimate_ned"][after_turn]
+    est = d.wind_estimate.wind_ned[after_turn]
     truth = flight.wind_ned[i][after_turn]
     err = np.linalg.norm(est[:, :2] - truth[:, :2], axis=1)
     assert np.sqrt(np.mean(err**2)) < 0.5  # m/s RMS, the requirement

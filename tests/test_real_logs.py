@@ -37,13 +37,13 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
     high = -a.position_ned[:, 2] > 60.0  # the simulator's wind is weaker below 60 m
     assert high.sum() > 3000
     wind_from = d.wind_from_deg[high]
-    assert (a.wind_source[high] == WIND_SOURCES.index("WIND")).all()
+    assert (d.wind_source[high] == WIND_SOURCES.index("WIND")).all()
     assert abs(np.nanmedian(wind_from) - 270.0) < 3.0
-    assert 7.0 < np.nanmedian(d.wind_speed[high]) < 8.5
+    assert 7.0 < np.nanmedian(d.wind_speed_horizontal[high]) < 8.5
     # The independent estimate (ground velocity, attitude, airspeed; no WIND message used)
     # recovers the simulator's 8 m/s from 270 deg.
-    est = d.extra["wind_estimate_ned"][high]
-    mode = d.extra["wind_estimate_mode"][high]
+    est = d.wind_estimate.wind_ned[high]
+    mode = d.wind_estimate.mode[high]
     fit = (mode == MODE_FIT) | (mode == MODE_HELD_SCALE)
     assert (mode == MODE_FIT).mean() > 0.3 and fit.mean() > 0.9
     speed, from_deg = frames.meteo_from_wind_ned(est[fit])
@@ -57,7 +57,7 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
 def test_alpha_beta_agree_with_the_autopilots_aoa_ssa(flight, name):
     (d,) = flight(name).vehicles
     a = d.aligned
-    flying = d.airspeed > 15.0
+    flying = d.airspeed_tas > 15.0
     da = np.rad2deg(np.abs(frames.wrap_pi(d.alpha - a.aoa_autopilot)))[flying]
     db = np.rad2deg(np.abs(frames.wrap_pi(d.beta - a.ssa_autopilot)))[flying]
     assert np.isfinite(da).mean() > 0.95
@@ -69,12 +69,11 @@ def test_alpha_beta_agree_with_the_autopilots_aoa_ssa(flight, name):
 
 def test_quadplane_zero_wind_identities(flight):
     (d,) = flight("ap_quadplane310_sitl_uavlogviewer.tlog").vehicles
-    a = d.aligned
-    rows = a.wind_source == WIND_SOURCES.index("WIND")
+    rows = d.wind_source == WIND_SOURCES.index("WIND")
     assert rows.mean() > 0.95
-    assert np.all(a.wind_ned[rows] == 0.0)
+    assert np.all(d.wind_ned[rows] == 0.0)
     # V_w = 0: V_a = V_g exactly, the body velocities coincide, gamma = gamma_a.
-    np.testing.assert_allclose(d.airspeed[rows], d.groundspeed[rows], rtol=1e-12)
+    np.testing.assert_allclose(d.airspeed_tas[rows], d.groundspeed_3d[rows], rtol=1e-12)
     np.testing.assert_array_equal(d.v_air_body[rows], d.v_ground_body[rows])
     both = rows & np.isfinite(d.flight_path) & np.isfinite(d.air_flight_path)
     assert both.sum() > 100
@@ -109,7 +108,7 @@ def test_submarine_gets_no_air_data_and_says_why(flight, name):
     (d,) = fl.vehicles
     assert d.vehicle.type_name == "SUBMARINE" and not d.vehicle.flies
     assert np.all(d.undefined & Undefined.NOT_AIRCRAFT)
-    for col in (d.airspeed, d.alpha, d.beta, d.air_flight_path):
+    for col in (d.airspeed_tas, d.alpha, d.beta, d.air_flight_path):
         assert np.isnan(col).all()
     assert len(d) > 5000  # every attitude sample still has a row (attitude, course...)
     assert np.isfinite(d.R_body_from_ned).all()
@@ -118,7 +117,7 @@ def test_submarine_gets_no_air_data_and_says_why(flight, name):
 def test_rover_in_wind_keeps_the_wind_but_no_air_data(flight):
     (d,) = flight("rover_sitl_wind3_speedup.tlog").vehicles
     assert not d.vehicle.flies
-    assert 2.5 < np.nanmedian(d.wind_speed) < 3.5
+    assert 2.5 < np.nanmedian(d.wind_speed_horizontal) < 3.5
     assert np.isnan(d.alpha).all()
     # The tlog clock is sped up (12 s) while the boot clock spans ~300 s: the velocity aligns on
     # the boot clock, so it is fresh at nearly every row.
@@ -128,7 +127,7 @@ def test_rover_in_wind_keeps_the_wind_but_no_air_data(flight):
 
 def test_copter_without_wind_message_uses_the_estimate(flight):
     (d,) = flight("real_copter_dronekit_flight.tlog").vehicles
-    names = {WIND_SOURCES[i] for i in np.unique(d.aligned.wind_source)}
+    names = {WIND_SOURCES[i] for i in np.unique(d.wind_source)}
     assert "WIND" not in names and names & {"estimate", "heading_approx"}
-    approx = d.aligned.wind_source == WIND_SOURCES.index("heading_approx")
+    approx = d.wind_source == WIND_SOURCES.index("heading_approx")
     assert np.all(d.undefined[approx] & Undefined.WIND_APPROXIMATE)

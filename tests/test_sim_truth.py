@@ -47,32 +47,32 @@ def test_every_angle_and_speed_matches_the_truth(sim_flight):
         ours, true = getattr(d, name), getattr(truth, name)
         assert np.isfinite(ours).all(), name
         assert _max_angle_err_deg(ours, true) < ANGLE_TOL_DEG, name
-    assert np.max(np.abs(d.airspeed - truth.airspeed)) < SPEED_TOL_MPS
+    assert np.max(np.abs(d.airspeed_tas - truth.airspeed)) < SPEED_TOL_MPS
     assert (
-        np.max(np.abs(d.groundspeed - np.linalg.norm(truth.v_ground_ned, axis=1))) < SPEED_TOL_MPS
+        np.max(np.abs(d.groundspeed_3d - np.linalg.norm(truth.v_ground_ned, axis=1)))
+        < SPEED_TOL_MPS
     )
     np.testing.assert_allclose(d.v_air_body, truth.v_air_body, atol=SPEED_TOL_MPS)
     # The reported EAS turned into TAS with SCALED_PRESSURE's density gives the true airspeed.
-    assert np.max(np.abs(d.extra["airspeed_tas"] - truth.airspeed)) < 0.01
+    assert np.max(np.abs(d.airspeed_reported_tas - truth.airspeed)) < 0.01
 
 
 def test_wind_and_its_direction(sim_flight):
     cfg, truth, flight = sim_flight
     (d,) = flight.vehicles
-    a = d.aligned
-    np.testing.assert_allclose(a.wind_ned, truth.wind_ned, atol=SPEED_TOL_MPS)
+    np.testing.assert_allclose(d.wind_ned, truth.wind_ned, atol=SPEED_TOL_MPS)
     if cfg.wind_speed_mps == 0:
         assert np.isnan(d.wind_from_deg).all()  # calm: no direction, not a made-up 0
-        np.testing.assert_allclose(d.airspeed, d.groundspeed, atol=SPEED_TOL_MPS)
+        np.testing.assert_allclose(d.airspeed_tas, d.groundspeed_3d, atol=SPEED_TOL_MPS)
         return
-    assert (a.wind_source == WIND_SOURCES.index("WIND")).all()
+    assert (d.wind_source == WIND_SOURCES.index("WIND")).all()
     # WIND comes at 4 Hz: a veering wind moves by veer * 0.25 s between samples, which the
     # interpolation follows except at the log's last sample (held there).
     tol_deg = 0.01 + cfg.wind_veer_deg_per_min / 60.0 * 0.25
     err = _max_angle_err_deg(np.deg2rad(d.wind_from_deg), np.deg2rad(truth.wind_from_deg))
     assert err < tol_deg
     # The wind "from" cfg.wind_from_deg blows toward the opposite direction.
-    toward = np.rad2deg(np.arctan2(a.wind_ned[0, 1], a.wind_ned[0, 0]))
+    toward = np.rad2deg(np.arctan2(d.wind_ned[0, 1], d.wind_ned[0, 0]))
     assert abs(frames.wrap_180_deg(toward - (cfg.wind_from_deg + 180.0))) < 0.01
 
 
@@ -86,7 +86,7 @@ def test_the_estimate_recovers_the_wind_after_a_full_turn(sim_flight):
     """
     cfg, truth, flight = sim_flight
     (d,) = flight.vehicles
-    est = d.extra["wind_estimate_ned"]
+    est = d.wind_estimate.wind_ned
     t = truth.t_s
     turned = np.abs(np.unwrap(truth.air_course) - truth.air_course[0]) >= 2 * np.pi
     after = t >= t[np.argmax(turned)]

@@ -1,7 +1,8 @@
 """Cross-checks of the derived quantities against the autopilot's own, and the flags they raise.
 
-Pure NumPy over a :class:`~mavframes.tables.Derived` table. Residual columns (per row) go into
-``Derived.extra``; flags are time spans during which a condition held for at least a hold time:
+Pure NumPy over a :class:`~mavframes.tables.Derived` table (its typed residuals and wind
+estimate, computed by derive); flags are time spans during which a condition held for at least
+a hold time:
 
 * ``DEAD_PITOT``: the reported airspeed reads near zero while the ground speed is high;
 * ``TRIANGLE_OPEN``: the wind triangle does not close, ``| |V_g - V_w| - TAS |`` beyond a limit;
@@ -82,25 +83,6 @@ def _flags(kind: str, d: Derived, cond: np.ndarray, hold_s: float, detail) -> li
     ]
 
 
-def residuals(d: Derived) -> dict[str, np.ndarray]:
-    """Per-row residuals, derived minus the autopilot's own (rad, m/s); derive adds them to extra.
-
-    ``alpha_minus_aoa``, ``beta_minus_ssa``; ``airspeed_residual`` = |V_g - V_w| - TAS; and
-    ``wind_estimate_minus_autopilot`` = |V_w estimate - V_w autopilot| (horizontal).
-    """
-    a = d.aligned
-    out = {
-        "alpha_minus_aoa": frames.wrap_pi(d.alpha - a.aoa_autopilot),
-        "beta_minus_ssa": frames.wrap_pi(d.beta - a.ssa_autopilot),
-    }
-    if "airspeed_tas" in d.extra:
-        out["airspeed_residual"] = d.airspeed - d.extra["airspeed_tas"]
-    est, ap = d.extra.get("wind_estimate_ned"), a.extra.get("wind_autopilot_ned")
-    if est is not None and ap is not None:
-        out["wind_estimate_minus_autopilot"] = np.linalg.norm(est[:, :2] - ap[:, :2], axis=1)
-    return out
-
-
 def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
     """Every flag of one vehicle's table, in time order."""
     cfg = config or CheckConfig()
@@ -109,7 +91,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
     with np.errstate(invalid="ignore"):
         if d.vehicle.flies:
             dead = (a.airspeed_reported < cfg.dead_pitot_airspeed_mps) & (
-                d.groundspeed > cfg.dead_pitot_groundspeed_mps
+                d.groundspeed_3d > cfg.dead_pitot_groundspeed_mps
             )
             flags += _flags(
                 "DEAD_PITOT",
@@ -118,52 +100,47 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 cfg.hold_s,
                 lambda s: (
                     f"airspeed reads {np.nanmax(a.airspeed_reported[s]):.1f} m/s at most "
-                    f"while ground speed is {np.nanmedian(d.groundspeed[s]):.1f} m/s"
+                    f"while ground speed is {np.nanmedian(d.groundspeed_3d[s]):.1f} m/s"
                 ),
             )
-            if "airspeed_residual" in d.extra:
-                res = d.extra["airspeed_residual"]
-                open_ = np.abs(res) > cfg.triangle_residual_mps
-                flags += _flags(
-                    "TRIANGLE_OPEN",
-                    d,
-                    open_,
-                    cfg.hold_s,
-                    lambda s: f"|V_g - V_w| - TAS is {np.nanmedian(res[s]):+.1f} m/s (median)",
-                )
-        if "wind_estimate_ned" in d.extra:
-            w_est = d.extra["wind_estimate_ned"][:, :2]
-            w_ap = a.wind_ned[:, :2]
-            dot = np.sum(w_est * w_ap, axis=-1)
-            norm = np.linalg.norm(w_est, axis=-1) * np.linalg.norm(w_ap, axis=-1)
-            angle = np.rad2deg(np.arccos(np.clip(dot / norm, -1.0, 1.0)))
-            strong = (np.linalg.norm(w_est, axis=-1) > cfg.reversed_min_wind_mps) & (
-                np.linalg.norm(w_ap, axis=-1) > cfg.reversed_min_wind_mps
-            )
-            reversed_ = strong & (angle > cfg.reversed_angle_deg)
+            res = d.residuals.airspeed_minus_tas_mps
+            open_ = np.abs(res) > cfg.triangle_residual_mps
             flags += _flags(
-                "WIND_REVERSED",
+                "TRIANGLE_OPEN",
                 d,
-                reversed_,
+                open_,
                 cfg.hold_s,
-                lambda s: f"autopilot wind {np.nanmedian(angle[s]):.0f} deg from the estimate",
+                lambda s: f"|V_g - V_w| - TAS is {np.nanmedian(res[s]):+.1f} m/s (median)",
             )
-    gps_course = a.extra.get("gps_course")
-    if gps_course is not None:
-        with np.errstate(invalid="ignore"):
-            diff = np.rad2deg(np.abs(frames.wrap_pi(d.course - gps_course)))
-            fast = a.extra["gps_groundspeed_mps"] > cfg.mismatch_min_groundspeed_mps
-            mismatch = fast & (diff > cfg.mismatch_angle_deg)
-        flags += _flags(
-            "VELOCITY_MISMATCH",
-            d,
-            mismatch,
-            cfg.hold_s,
-            lambda s: (
-                f"course of the ground velocity is {np.nanmedian(diff[s]):.0f} deg from"
-                " GPS_RAW_INT's course over ground (median)"
-            ),
+        w_est = d.wind_estimate.wind_ned[:, :2]
+        w_ap = a.wind_autopilot_ned[:, :2]
+        dot = np.sum(w_est * w_ap, axis=-1)
+        norm = np.linalg.norm(w_est, axis=-1) * np.linalg.norm(w_ap, axis=-1)
+        angle = np.rad2deg(np.arccos(np.clip(dot / norm, -1.0, 1.0)))
+        strong = (np.linalg.norm(w_est, axis=-1) > cfg.reversed_min_wind_mps) & (
+            np.linalg.norm(w_ap, axis=-1) > cfg.reversed_min_wind_mps
         )
+        reversed_ = strong & (angle > cfg.reversed_angle_deg)
+        flags += _flags(
+            "WIND_REVERSED",
+            d,
+            reversed_,
+            cfg.hold_s,
+            lambda s: f"autopilot wind {np.nanmedian(angle[s]):.0f} deg from the estimate",
+        )
+        diff = np.rad2deg(np.abs(frames.wrap_pi(d.course - a.gps_course_rad)))
+        fast = a.gps_groundspeed_mps > cfg.mismatch_min_groundspeed_mps
+        mismatch = fast & (diff > cfg.mismatch_angle_deg)
+    flags += _flags(
+        "VELOCITY_MISMATCH",
+        d,
+        mismatch,
+        cfg.hold_s,
+        lambda s: (
+            f"course of the ground velocity is {np.nanmedian(diff[s]):.0f} deg from"
+            " GPS_RAW_INT's course over ground (median)"
+        ),
+    )
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

@@ -9,13 +9,16 @@ Choices stated once:
 * The attitude matrix comes from ATTITUDE_QUATERNION where that message is present (valid at
   pitch +-90 deg), else from ATTITUDE's Euler angles. At gimbal lock the roll and yaw columns
   are NaN (flag ``GIMBAL_LOCK``) and so is the crab angle, which needs a heading.
-* The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed); the autopilot's own
-  reported airspeed is shown beside it, and converted to TAS in ``extra["airspeed_tas"]``.
+* The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed, ``airspeed_tas``); the
+  autopilot's own reported airspeed is shown beside it, and converted to TAS
+  (``airspeed_reported_tas``) from the kind ``align`` recorded (``sources.airspeed_kind``).
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
 * The wind estimate (:mod:`mavframes.frames.wind_estimate`) runs whenever a flying vehicle
   reports an airspeed: it fills the rows without an autopilot wind (``wind_source`` auto) or
-  every row (``estimate``), and always goes to ``extra`` for the cross-check. It is fed the
+  every row (``estimate``), and always goes to ``wind_estimate`` for the cross-check. The wind
+  used and its source per row are ``Derived.wind_ned`` / ``wind_source``; ``Aligned`` keeps the
+  autopilot's own. It is fed the
   reported airspeed converted to TAS and a fixed trim angle of attack, never the autopilot's own
   wind or AOA_SSA, so that it stays an independent witness. Replay centres its window; live is
   causal.
@@ -32,15 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.checks import residuals
 from mavframes.frames import wind_estimate as we
-from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined
-
-#: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
-#: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
-#: calibrated / indicated airspeed. Others: CAS, as the MAVLink definition suggests.
-AIRSPEED_KIND_BY_AUTOPILOT = {3: "EAS", 12: "CAS"}  # 3 ARDUPILOTMEGA, 12 PX4
-DEFAULT_AIRSPEED_KIND = "CAS"
+from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
 
 
 @dataclass(frozen=True)
@@ -49,8 +45,6 @@ class DeriveConfig:
 
     min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
-    airspeed_kind: str = "auto"  # auto (from the autopilot type), EAS, CAS or TAS
-    wind_source: str = "auto"  # auto | WIND | WIND_COV | estimate | none
     estimate_window_s: float = 60.0
     estimate_trim_alpha_deg: float = 3.0
     estimate_min_heading_spread_deg: float = 180.0
@@ -85,15 +79,10 @@ def map_chunks(
     return out
 
 
-def airspeed_kind(aligned: Aligned, config: DeriveConfig) -> str:
-    """EAS, CAS or TAS: what this vehicle's VFR_HUD.airspeed is."""
-    if config.airspeed_kind != "auto":
-        return config.airspeed_kind
-    return AIRSPEED_KIND_BY_AUTOPILOT.get(aligned.vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
-
-
-def true_airspeed(aligned: Aligned, kind: str) -> np.ndarray:
-    """The reported airspeed as TAS [m/s]: density from SCALED_PRESSURE, else ISA at altitude."""
+def true_airspeed(aligned: Aligned) -> np.ndarray:
+    """The reported airspeed as TAS [m/s], of the kind ``align`` recorded; density from
+    SCALED_PRESSURE where it is fresh, else ISA at the altitude."""
+    kind = aligned.sources.airspeed_kind
     p, t = aligned.press_abs_pa, aligned.temperature_k
     p_isa, t_isa, _ = frames.isa(aligned.alt_amsl_m)
     measured = np.isfinite(p) & np.isfinite(t)
@@ -106,14 +95,15 @@ def true_airspeed(aligned: Aligned, kind: str) -> np.ndarray:
     return frames.tas_from_cas(rep, p, t)
 
 
-def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
-    """Every derived column of rows ``s`` (pure: reads ``a``, returns new arrays)."""
+def _rows(a: Aligned, wind_ned: np.ndarray, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
+    """Every derived column of rows ``s`` (pure: reads ``a`` and the wind used, returns new
+    arrays)."""
     q = a.q_wxyz[s]
     R = frames.rot_body_from_ned(a.roll[s], a.pitch[s], a.yaw[s])
     has_q = np.isfinite(q).all(axis=-1)
     if has_q.any():
         R[has_q] = frames.rot_body_from_ned_from_quat(q[has_q])
-    v_g, wind = a.v_ground_ned[s], a.wind_ned[s]
+    v_g, wind = a.v_ground_ned[s], wind_ned[s]
     ad = frames.air_data(R, v_g, wind, cfg.min_airspeed_mps)
     chi = frames.course(v_g, cfg.min_groundspeed_mps)
     locked = np.abs(np.cos(a.pitch[s])) < frames.GIMBAL_LOCK_COS
@@ -125,8 +115,8 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
         "wind_body": ad.wind_body,
         "v_air_body": ad.v_air_body,
         "v_air_ned": ad.v_air_ned,
-        "groundspeed": frames.speed(v_g),
-        "airspeed": ad.airspeed,
+        "groundspeed_3d": frames.speed(v_g),
+        "airspeed_tas": ad.airspeed,
         "alpha": ad.alpha,
         "beta": ad.beta,
         "course": chi,
@@ -134,7 +124,7 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
         "flight_path": frames.flight_path_angle(v_g, cfg.min_groundspeed_mps),
         "air_flight_path": ad.air_flight_path,
         "air_flight_path_wings_level": a.pitch[s] - ad.alpha,
-        "wind_speed": wind_speed,
+        "wind_speed_horizontal": wind_speed,
         "wind_from_deg": wind_from,
         "locked": locked,
     }
@@ -143,7 +133,7 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
 AIR_COLUMNS = (
     "v_air_body",
     "v_air_ned",
-    "airspeed",
+    "airspeed_tas",
     "alpha",
     "beta",
     "air_flight_path",
@@ -196,26 +186,57 @@ def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
     )
 
 
-def _with_estimate(aligned: Aligned, est: we.WindEstimate, cfg: DeriveConfig) -> Aligned:
-    """The aligned table with the estimate filling the rows the chosen wind source leaves empty."""
-    if cfg.wind_source == "estimate":
-        fill = np.ones(len(aligned), bool)
-    elif cfg.wind_source == "auto":
-        fill = aligned.wind_source == 0
+def no_estimate(n: int) -> we.WindEstimate:
+    """The estimate of ``n`` rows where it did not run: NaN, mode none."""
+    nan = np.full(n, np.nan)
+    return we.WindEstimate(
+        wind_ned=np.full((n, 3), np.nan), airspeed_scale=nan, heading_spread_deg=nan.copy(),
+        residual_mps=nan.copy(), n_samples=np.zeros(n, np.int64), mode=np.zeros(n, np.int8),
+    )  # fmt: skip
+
+
+def wind_used(aligned: Aligned, est: we.WindEstimate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wind the triangle uses, its source per row, and the undefined flags that follow.
+
+    ``auto``: the autopilot's where it has one, else the estimate; ``WIND`` / ``WIND_COV``: that
+    message's; ``estimate``: the estimate everywhere; ``none``: none. Rows the estimate fills
+    lose ``NO_WIND`` / ``STALE_WIND``; heading-approximation rows get ``WIND_APPROXIMATE``.
+    """
+    choice = aligned.sources.wind_choice
+    use_messages = choice == "auto" or choice in ("WIND", "WIND_COV")
+    if use_messages:
+        wind, source = aligned.wind_autopilot_ned.copy(), aligned.wind_autopilot_source.copy()
     else:
-        return aligned
-    fill &= est.mode != we.MODE_NONE
-    if not fill.any():
-        return aligned
-    wind, source = aligned.wind_ned.copy(), aligned.wind_source.copy()
+        wind = np.full((len(aligned), 3), np.nan)
+        source = np.zeros(len(aligned), np.int8)
     undefined = aligned.undefined.copy()
+    if choice == "estimate":
+        fill = np.ones(len(aligned), bool)
+    elif choice == "auto":
+        fill = source == 0
+    else:
+        return wind, source, undefined
+    fill &= est.mode != we.MODE_NONE
     wind[fill] = est.wind_ned[fill]
     approx = est.mode == we.MODE_HEADING_APPROX
     source[fill & ~approx] = WIND_SOURCES.index("estimate")
     source[fill & approx] = WIND_SOURCES.index("heading_approx")
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
     undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
-    return dataclasses.replace(aligned, wind_ned=wind, wind_source=source, undefined=undefined)
+    return wind, source, undefined
+
+
+def residuals(
+    a: Aligned, cols: dict[str, np.ndarray], tas: np.ndarray, est: we.WindEstimate
+) -> Residuals:
+    """Per-row cross-checks of derived against the autopilot's own quantities."""
+    horizontal = est.wind_ned[:, :2] - a.wind_autopilot_ned[:, :2]
+    return Residuals(
+        alpha_minus_aoa=frames.wrap_pi(cols["alpha"] - a.aoa_autopilot),
+        beta_minus_ssa=frames.wrap_pi(cols["beta"] - a.ssa_autopilot),
+        airspeed_minus_tas_mps=cols["airspeed_tas"] - tas,
+        wind_estimate_minus_autopilot_mps=np.linalg.norm(horizontal, axis=1),
+    )
 
 
 def derive(
@@ -227,29 +248,22 @@ def derive(
 
     ``wind_estimate(aligned, tas)`` replaces the batch estimate when given (one row per row of
     ``aligned``; ``tas`` the reported airspeed as TAS): the live path passes its causal, online
-    estimator.
+    estimator. ``aligned`` is not changed.
     """
     cfg = config or DeriveConfig()
-    tas = true_airspeed(aligned, airspeed_kind(aligned, cfg))
-    extra: dict[str, np.ndarray] = {"airspeed_tas": tas}
+    n = len(aligned)
+    tas = true_airspeed(aligned)
     if aligned.vehicle.flies and np.isfinite(tas).any():
         estimate = wind_estimate or (lambda a, t: estimate_wind(a, t, cfg))
         est = estimate(aligned, tas)
-        aligned = _with_estimate(aligned, est, cfg)
-        extra.update(
-            wind_estimate_ned=est.wind_ned,
-            wind_estimate_mode=est.mode,
-            wind_estimate_heading_spread_deg=est.heading_spread_deg,
-            wind_estimate_residual_mps=est.residual_mps,
-            wind_estimate_airspeed_scale=est.airspeed_scale,
-        )
-    n = len(aligned)
-    cols = map_chunks(lambda s: _rows(aligned, cfg, s), n, cfg.chunk_rows, cfg.workers)
-    undefined = aligned.undefined.copy()
+    else:
+        est = no_estimate(n)
+    wind, source, undefined = wind_used(aligned, est)
+    cols = map_chunks(lambda s: _rows(aligned, wind, cfg, s), n, cfg.chunk_rows, cfg.workers)
     locked = cols.pop("locked")
     undefined[locked] |= np.uint32(Undefined.GIMBAL_LOCK)
     with np.errstate(invalid="ignore"):
-        slow = cols["airspeed"] < cfg.min_airspeed_mps
+        slow = cols["airspeed_tas"] < cfg.min_airspeed_mps
         v_g = aligned.v_ground_ned
         still = v_g[:, 0] ** 2 + v_g[:, 1] ** 2 < cfg.min_groundspeed_mps**2
     undefined[slow] |= np.uint32(Undefined.LOW_AIRSPEED)
@@ -257,6 +271,15 @@ def derive(
     if not aligned.vehicle.flies:
         for k in AIR_COLUMNS:
             cols[k][:] = np.nan
-    derived = Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)
-    derived.extra.update(residuals(derived))
-    return derived
+    return read_only(
+        Derived(
+            aligned=aligned,
+            wind_ned=wind,
+            wind_source=source,
+            airspeed_reported_tas=tas,
+            wind_estimate=est,
+            residuals=residuals(aligned, cols, tas, est),
+            undefined=undefined,
+            **cols,
+        )
+    )

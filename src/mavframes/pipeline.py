@@ -56,8 +56,6 @@ def derive_config(config: Config) -> DeriveConfig:
     return DeriveConfig(
         min_airspeed_mps=d.min_airspeed_mps,
         min_groundspeed_mps=d.min_groundspeed_mps,
-        airspeed_kind=d.airspeed_kind,
-        wind_source=config.align.wind_source,
         estimate_window_s=d.estimate_window_s,
         estimate_trim_alpha_deg=d.estimate_trim_alpha_deg,
         estimate_min_heading_spread_deg=d.estimate_min_heading_spread_deg,
@@ -84,6 +82,7 @@ def read_log(
         names=enum_names(config.link.dialect),
         stale_s=config.align.stale_s,
         wind_source=config.align.wind_source,
+        airspeed_kind=config.derive.airspeed_kind,
     )
     dcfg = derive_config(config)
     return Flight(Path(path), log, [derive(a, dcfg) for a in aligned])

@@ -7,9 +7,9 @@ from rich.console import Console
 from rich.table import Table
 
 from mavframes.checks import Flag
-from mavframes.derive import AIRSPEED_KIND_BY_AUTOPILOT, DEFAULT_AIRSPEED_KIND
 from mavframes.frames import wind_estimate as we
-from mavframes.ingest.align import MAV_TYPE_GCS
+from mavframes.ingest.align import is_ground_station, vehicle_of
+from mavframes.ingest.dialect import DEFAULT_DIALECT
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
@@ -21,22 +21,19 @@ def _pct(mask: np.ndarray) -> str:
 def _senders(flight: Flight) -> Table:
     table = Table("sysid", "compid", "type", "autopilot", "role", title="Senders (HEARTBEAT)")
     hb = flight.messages.get("HEARTBEAT")
-    names = enum_names("ardupilotmega")
+    names = enum_names(DEFAULT_DIALECT)
     vehicles = {(d.vehicle.sysid, d.vehicle.compid) for d in flight.vehicles}
     if hb is not None:
         keys = np.unique(np.stack([hb["sysid"], hb["compid"]], axis=-1), axis=0)
         for sysid, compid in keys.tolist():
             sel = (hb["sysid"] == sysid) & (hb["compid"] == compid)
-            types, counts = np.unique(hb["type"][sel], return_counts=True)
-            mav_type = int(types[np.argmax(counts)])
-            aps, counts = np.unique(hb["autopilot"][sel], return_counts=True)
-            type_name, ap_name = names(mav_type, int(aps[np.argmax(counts)]))
+            v = vehicle_of(sysid, compid, {k: c[sel] for k, c in hb.items()}, names)
             role = (
                 "vehicle" if (sysid, compid) in vehicles
-                else "ground station (ignored)" if mav_type == MAV_TYPE_GCS
+                else "ground station (ignored)" if is_ground_station(v)
                 else "no attitude (ignored)"
             )  # fmt: skip
-            table.add_row(str(sysid), str(compid), type_name, ap_name, role)
+            table.add_row(str(sysid), str(compid), v.type_name, v.autopilot_name, role)
     return table
 
 
@@ -49,58 +46,45 @@ def _rates(flight: Flight) -> Table:
     return table
 
 
-def _sent(flight: Flight, d: Derived, name: str) -> bool:
-    cols = flight.messages.get(name)
-    if cols is None:
-        return False
-    v = d.vehicle
-    return bool(np.any((cols["sysid"] == v.sysid) & (cols["compid"] == v.compid)))
-
-
-def _availability(flight: Flight, d: Derived) -> Table:
+def _availability(d: Derived) -> Table:
     a = d.aligned
-    v = d.vehicle
+    v, src = d.vehicle, a.sources
     t = Table("quantity", "source", "defined", title=f"{v.key}: {v.type_name} / {v.autopilot_name}")
-    q_ok = np.isfinite(a.q_wxyz).all(axis=1)
     t.add_row(
         "attitude R_body_from_ned",
-        "ATTITUDE_QUATERNION" if q_ok.any() else "ATTITUDE (Euler)",
+        "ATTITUDE_QUATERNION" if src.attitude == "ATTITUDE_QUATERNION" else "ATTITUDE (Euler)",
         _pct(np.isfinite(d.R_body_from_ned).all(axis=(1, 2))),
     )
     stale_v = (d.undefined & (Undefined.NO_VELOCITY | Undefined.STALE_VELOCITY)) != 0
-    sources = [m for m in ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT") if _sent(flight, d, m)]
-    t.add_row("ground velocity V_g", ", else ".join(sources) or "none", _pct(~stale_v))
-    pos = (
-        "LOCAL_POSITION_NED"
-        if sources[:1] == ["LOCAL_POSITION_NED"]
-        else ("GLOBAL_POSITION_INT from the first fix" if sources else "none")
-    )
+    t.add_row("ground velocity V_g", ", else ".join(src.velocity) or "none", _pct(~stale_v))
+    pos = {
+        "LOCAL_POSITION_NED": "LOCAL_POSITION_NED",
+        "GLOBAL_POSITION_INT": "GLOBAL_POSITION_INT from the first fix",
+    }.get(src.position, "none")
     t.add_row("position (trail)", pos, _pct(np.isfinite(a.position_ned).all(axis=1)))
     t.add_row("course chi, crab chi_c", "V_g (and heading)", _pct(np.isfinite(d.course)))
     t.add_row("flight path gamma", "V_g", _pct(np.isfinite(d.flight_path)))
-    counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
+    counts = np.bincount(d.wind_source, minlength=len(WIND_SOURCES))
     used = ", ".join(
         f"{n} {100 * c / len(d):.0f}%" for n, c in zip(WIND_SOURCES, counts, strict=True) if c
     )
-    t.add_row("wind V_w", used, _pct(a.wind_source != 0))
+    t.add_row("wind V_w", used, _pct(d.wind_source != 0))
     if not v.flies:
         t.add_row(
             "air data", f"{v.type_name} does not fly: V_a, alpha, beta, gamma_a not derived", "0%"
         )
         return t
-    kind = AIRSPEED_KIND_BY_AUTOPILOT.get(v.autopilot, DEFAULT_AIRSPEED_KIND)
-    measured = np.isfinite(a.press_abs_pa) & np.isfinite(a.temperature_k)
+    density = "SCALED_PRESSURE density" if src.density == "SCALED_PRESSURE" else "ISA density"
     t.add_row(
         "reported airspeed",
-        f"VFR_HUD ({kind}) -> TAS with "
-        + ("SCALED_PRESSURE density" if measured.any() else "ISA density at altitude"),
+        f"{src.airspeed} ({src.airspeed_kind}) -> TAS with {density}"
+        + (" at altitude" if src.density == "ISA" else ""),
         _pct(np.isfinite(a.airspeed_reported)),
     )
-    t.add_row("airspeed V_a = |V_g - V_w|", "wind triangle", _pct(np.isfinite(d.airspeed)))
+    t.add_row("airspeed V_a = |V_g - V_w|", "wind triangle", _pct(np.isfinite(d.airspeed_tas)))
     t.add_row("alpha, beta, gamma_a", "V_a in body (V_a >= threshold)", _pct(np.isfinite(d.alpha)))
     t.add_row(
-        "autopilot's alpha, beta", "AOA_SSA" if np.isfinite(a.aoa_autopilot).any() else "none",
-        _pct(np.isfinite(a.aoa_autopilot)),
+        "autopilot's alpha, beta", src.aoa_ssa, _pct(np.isfinite(a.aoa_autopilot)),
     )  # fmt: skip
     return t
 
@@ -116,32 +100,28 @@ def _undefined(d: Derived) -> str:
 
 def _cross_checks(d: Derived) -> list[str]:
     lines = []
-    a = d.aligned
-    for name, col in (("alpha - AOA", "alpha_minus_aoa"), ("beta - SSA", "beta_minus_ssa")):
-        r = d.extra.get(col)
-        if r is not None and np.isfinite(r).any():
-            r = np.abs(np.rad2deg(r))
+    r = d.residuals
+    for name, res in (("alpha - AOA", r.alpha_minus_aoa), ("beta - SSA", r.beta_minus_ssa)):
+        if np.isfinite(res).any():
+            res = np.abs(np.rad2deg(res))
             lines.append(
-                f"{name}: median {np.nanmedian(r):.2f} deg, 95% {np.nanpercentile(r, 95):.2f} deg"
+                f"{name}: median {np.nanmedian(res):.2f} deg,"
+                f" 95% {np.nanpercentile(res, 95):.2f} deg"
             )
-    r = d.extra.get("airspeed_residual")
-    if r is not None and np.isfinite(r).any():
+    res = r.airspeed_minus_tas_mps
+    if np.isfinite(res).any():
         lines.append(
-            f"|V_g - V_w| - TAS: median {np.nanmedian(r):+.2f} m/s,"
-            f" 95% of |.| {np.nanpercentile(np.abs(r), 95):.2f} m/s"
+            f"|V_g - V_w| - TAS: median {np.nanmedian(res):+.2f} m/s,"
+            f" 95% of |.| {np.nanpercentile(np.abs(res), 95):.2f} m/s"
         )
-    est = d.extra.get("wind_estimate_ned")
-    ap = a.extra.get("wind_autopilot_ned")
-    if est is not None and ap is not None:
-        ok = np.isfinite(est[:, :2]).all(axis=1) & np.isfinite(ap[:, :2]).all(axis=1)
-        mode = d.extra["wind_estimate_mode"]
-        ok &= (mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE)
-        if ok.any():
-            diff = np.linalg.norm(est[ok, :2] - ap[ok, :2], axis=1)
-            lines.append(
-                f"estimated wind vs the autopilot's: median difference {np.median(diff):.2f} m/s"
-                f" over {ok.sum()} samples"
-            )
+    mode = d.wind_estimate.mode
+    diff = r.wind_estimate_minus_autopilot_mps
+    ok = np.isfinite(diff) & ((mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE))
+    if ok.any():
+        lines.append(
+            f"estimated wind vs the autopilot's: median difference {np.median(diff[ok]):.2f} m/s"
+            f" over {ok.sum()} samples"
+        )
     return lines
 
 
@@ -156,7 +136,7 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
     if not flight.vehicles:
         console.print("no vehicle sent attitude messages: nothing can be derived")
     for d in flight.vehicles:
-        console.print(_availability(flight, d))
+        console.print(_availability(d))
         console.print(f"  undefined rows, by reason: {_undefined(d)}")
         for line in _cross_checks(d):
             console.print(f"  {line}")
@@ -192,11 +172,9 @@ def summary(
             )
         else:
             ok = np.isfinite(d.alpha)
-            console.print(
-                f"    alpha/beta defined on {100 * ok.mean():.0f}% of samples"
-                + (f" (median V_a {np.nanmedian(d.airspeed[ok]):.1f} m/s)" if ok.any() else "")
-            )
-        counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES))
+            median = f" (median V_a {np.nanmedian(d.airspeed_tas[ok]):.1f} m/s)" if ok.any() else ""
+            console.print(f"    alpha/beta defined on {100 * ok.mean():.0f}% of samples{median}")
+        counts = np.bincount(d.wind_source, minlength=len(WIND_SOURCES))
         used = ", ".join(
             f"{name} {100 * c / max(len(d), 1):.0f}%"
             for name, c in zip(WIND_SOURCES, counts, strict=True)

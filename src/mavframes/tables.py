@@ -10,13 +10,18 @@ This module holds data definitions only; it imports neither pymavlink nor rerun.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mavframes.frames.wind_estimate import WindEstimate
+
 F64 = NDArray[np.float64]
+T = TypeVar("T")
 
 
 class Undefined(enum.IntFlag):
@@ -63,11 +68,38 @@ class Vehicle:
         return f"sys{self.sysid}_comp{self.compid}"
 
 
-@dataclass
+@dataclass(frozen=True)
+class Sources:
+    """Where one vehicle's aligned inputs came from, decided once by ``align``.
+
+    ``derive``, ``checks``, the report and the sinks read this instead of deciding again.
+    """
+
+    attitude: str = "ATTITUDE"  # "ATTITUDE_QUATERNION" where it was sent, else "ATTITUDE"
+    velocity: tuple[str, ...] = ()  # ground-velocity messages, in order of preference
+    position: str = "none"  # LOCAL_POSITION_NED | GLOBAL_POSITION_INT (from origin) | none
+    #: (lat [deg], lon [deg], alt [m AMSL]) of the local NED frame when the position comes from
+    #: GLOBAL_POSITION_INT (the first fix, or the one given live); None otherwise.
+    origin: tuple[float, float, float] | None = None
+    airspeed: str = "none"  # the reported airspeed's message (VFR_HUD) or none
+    airspeed_kind: str = "CAS"  # what the reported airspeed is: EAS | CAS | TAS
+    density: str = "ISA"  # the air density for TAS: SCALED_PRESSURE or ISA (at the altitude)
+    wind_choice: str = "auto"  # the configured wind source (auto | WIND | WIND_COV | ...)
+    wind: tuple[str, ...] = ()  # the autopilot's wind messages that fed wind_autopilot_ned
+    aoa_ssa: str = "none"  # AOA_SSA or none
+    gps: str = "none"  # GPS_RAW_INT or none (its own course and speed, for the cross-check)
+
+
+@dataclass(frozen=True)
 class Aligned:
-    """Inputs resampled at the attitude samples of one vehicle (one row per ATTITUDE)."""
+    """Inputs resampled at the attitude samples of one vehicle (one row per ATTITUDE).
+
+    Made once by :func:`mavframes.ingest.align.align_vehicle` and never changed afterwards
+    (its arrays are read-only); :attr:`sources` records where each input came from.
+    """
 
     vehicle: Vehicle
+    sources: Sources
     t_unix_s: F64  # (N,) tlog / receive wall clock [s since 1970]
     t_boot_s: F64  # (N,) autopilot boot clock [s]; NaN where unknown
     segment: NDArray[np.int32]  # (N,) increments at a reboot or a wall-clock jump back
@@ -78,34 +110,54 @@ class Aligned:
     q_wxyz: F64  # (N, 4) ATTITUDE_QUATERNION (body -> NED) aligned; NaN where absent
     position_ned: F64  # (N, 3) [m] relative to the local origin (or the first fix)
     v_ground_ned: F64  # (N, 3) [m/s]
-    wind_ned: F64  # (N, 3) [m/s] toward; NaN where no source
-    wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES
-    airspeed_reported: F64  # (N,) VFR_HUD.airspeed [m/s] (EAS/CAS as the autopilot sends it)
-    groundspeed_reported: F64  # (N,) VFR_HUD.groundspeed [m/s]
+    #: (N, 3) [m/s] toward: the autopilot's own wind (from the messages in sources.wind, row by
+    #: row the first that is fresh); NaN where none. Whether it is used is derive's choice.
+    wind_autopilot_ned: F64
+    wind_autopilot_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES (0: none)
+    airspeed_reported: F64  # (N,) VFR_HUD.airspeed [m/s], of kind sources.airspeed_kind
+    groundspeed_reported: F64  # (N,) VFR_HUD.groundspeed [m/s] (horizontal)
     aoa_autopilot: F64  # (N,) AOA_SSA.AOA [rad]
     ssa_autopilot: F64  # (N,) AOA_SSA.SSA [rad]
     press_abs_pa: F64  # (N,) SCALED_PRESSURE.press_abs [Pa]
     temperature_k: F64  # (N,) SCALED_PRESSURE.temperature [K]
     alt_amsl_m: F64  # (N,) GLOBAL_POSITION_INT.alt [m above mean sea level]
+    gps_groundspeed_mps: F64  # (N,) GPS_RAW_INT.vel [m/s] (horizontal); NaN where absent
+    gps_course_rad: F64  # (N,) GPS_RAW_INT.cog [rad], (-pi, pi]; NaN where absent
     undefined: NDArray[np.uint32]  # (N,) Undefined flags known at alignment time
-    extra: dict[str, np.ndarray] = field(default_factory=dict)  # e.g. SIMSTATE truth columns
 
     def __len__(self) -> int:
         return int(self.t_unix_s.shape[0])
 
 
-@dataclass
+@dataclass(frozen=True)
+class Residuals:
+    """Per-row cross-checks, derived minus the autopilot's own (rad, m/s); NaN where undefined."""
+
+    alpha_minus_aoa: F64  # (N,) alpha - AOA_SSA.AOA [rad], wrapped to (-pi, pi]
+    beta_minus_ssa: F64  # (N,) beta - AOA_SSA.SSA [rad]
+    airspeed_minus_tas_mps: F64  # (N,) |V_g - V_w| - TAS of the reported airspeed [m/s]
+    #: (N,) |V_w estimate - V_w autopilot| (horizontal) [m/s]
+    wind_estimate_minus_autopilot_mps: F64
+
+    def __len__(self) -> int:
+        return int(self.alpha_minus_aoa.shape[0])
+
+
+@dataclass(frozen=True)
 class Derived:
     """Every chapter-2 quantity of one vehicle, one row per attitude sample (SI, radians)."""
 
     aligned: Aligned
     R_body_from_ned: F64  # (N, 3, 3)
     v_ground_body: F64  # (N, 3) (u, v, w)
+    wind_ned: F64  # (N, 3) [m/s] toward: the wind used (autopilot's, estimate, or NaN)
+    wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES: where wind_ned came from
     wind_body: F64  # (N, 3) (u_w, v_w, w_w)
     v_air_body: F64  # (N, 3) (u_r, v_r, w_r)
     v_air_ned: F64  # (N, 3) V_g - V_w in NED
-    groundspeed: F64  # (N,) |V_g| (3D) [m/s]
-    airspeed: F64  # (N,) |V_g - V_w| [m/s]
+    groundspeed_3d: F64  # (N,) |V_g|, 3D [m/s]
+    airspeed_tas: F64  # (N,) V_a = |V_g - V_w|, a true airspeed [m/s]
+    airspeed_reported_tas: F64  # (N,) the reported airspeed converted to TAS [m/s]
     alpha: F64  # (N,)
     beta: F64  # (N,)
     course: F64  # (N,) chi, (-pi, pi]
@@ -113,10 +165,13 @@ class Derived:
     flight_path: F64  # (N,) gamma
     air_flight_path: F64  # (N,) gamma_a of V_a in NED
     air_flight_path_wings_level: F64  # (N,) theta - alpha
-    wind_speed: F64  # (N,) horizontal [m/s]
+    wind_speed_horizontal: F64  # (N,) [m/s]
     wind_from_deg: F64  # (N,) meteorological, [0, 360)
+    #: The independent wind estimate and its quality figures (the estimator's own typed
+    #: output, one row per row; all NaN / mode none where it did not run).
+    wind_estimate: WindEstimate
+    residuals: Residuals
     undefined: NDArray[np.uint32]  # (N,) Undefined flags
-    extra: dict[str, np.ndarray] = field(default_factory=dict)  # later columns (TAS, checks)
 
     @property
     def vehicle(self) -> Vehicle:
@@ -126,23 +181,37 @@ class Derived:
         return len(self.aligned)
 
 
-def take_rows(table: Aligned | Derived, index: np.ndarray | slice) -> Aligned | Derived:
+def _is_table(v: object) -> bool:
+    """A dataclass of per-row columns (a table or a typed sub-structure of one)."""
+    return dataclasses.is_dataclass(v) and not isinstance(v, type) and hasattr(v, "__len__")
+
+
+def read_only(table: T) -> T:
+    """``table`` with every array column (also of its sub-tables) made read-only, in place."""
+    for f in fields(table):
+        v = getattr(table, f.name)
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False
+        elif _is_table(v):
+            read_only(v)
+    return table
+
+
+def take_rows(table: T, index: np.ndarray | slice) -> T:
     """The same table restricted to some rows (every array column indexed along axis 0)."""
     kwargs = {}
     for f in fields(table):
         v = getattr(table, f.name)
         if isinstance(v, np.ndarray):
             kwargs[f.name] = v[index]
-        elif isinstance(v, (Aligned, Derived)):
+        elif _is_table(v):
             kwargs[f.name] = take_rows(v, index)
-        elif isinstance(v, dict):
-            kwargs[f.name] = {k: a[index] for k, a in v.items()}
         else:
             kwargs[f.name] = v
     return type(table)(**kwargs)
 
 
-def concat_rows(tables: list[Aligned] | list[Derived]) -> Aligned | Derived:
+def concat_rows(tables: list[T]) -> T:
     """Tables of one vehicle stacked row-wise (the inverse of splitting with :func:`take_rows`)."""
     first = tables[0]
     kwargs = {}
@@ -151,11 +220,8 @@ def concat_rows(tables: list[Aligned] | list[Derived]) -> Aligned | Derived:
         parts = [getattr(t, f.name) for t in tables]
         if isinstance(v, np.ndarray):
             kwargs[f.name] = np.concatenate(parts, axis=0)
-        elif isinstance(v, (Aligned, Derived)):
+        elif _is_table(v):
             kwargs[f.name] = concat_rows(parts)
-        elif isinstance(v, dict):
-            keys = [k for k in v if all(k in p for p in parts)]
-            kwargs[f.name] = {k: np.concatenate([p[k] for p in parts], axis=0) for k in keys}
         else:
             kwargs[f.name] = getattr(tables[-1], f.name)  # e.g. the vehicle, as last known
     return type(first)(**kwargs)

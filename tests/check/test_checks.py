@@ -39,7 +39,7 @@ def test_spans_by_hand():
 def test_a_clean_flight_raises_no_flag(clean):
     d, flags = _flags(clean)
     assert flags == []
-    r = d.extra["airspeed_residual"]
+    r = d.residuals.airspeed_minus_tas_mps
     assert np.nanmax(np.abs(r)) < 0.05  # the triangle closes: |V_g - V_w| = TAS
 
 

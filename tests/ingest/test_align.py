@@ -164,17 +164,17 @@ def test_wind_sources_and_flags():
         var_vert=np.zeros(4),
     )
     (a,) = align({"ATTITUDE": att, "WIND": wind, "WIND_COV": cov})
-    names = [WIND_SOURCES[i] for i in a.wind_source]
+    names = [WIND_SOURCES[i] for i in a.wind_autopilot_source]
     # auto: WIND where fresh (rows 0, 1, and row 2 holds WIND's last sample, 1 s old), then
     # WIND_COV; row 3 has neither (WIND 2 s old, WIND_COV NaN).
     assert names == ["WIND", "WIND", "WIND", "none"]
     assert a.undefined[3] & Undefined.STALE_WIND and not a.undefined[0] & Undefined.STALE_WIND
     (b,) = align({"ATTITUDE": att, "WIND": wind, "WIND_COV": cov}, wind_source="WIND_COV")
-    assert [WIND_SOURCES[i] for i in b.wind_source] == ["WIND_COV"] * 3 + ["none"]
-    np.testing.assert_allclose(b.wind_ned[2], [2.0, 2.0, 0.0])
+    assert [WIND_SOURCES[i] for i in b.wind_autopilot_source] == ["WIND_COV"] * 3 + ["none"]
+    np.testing.assert_allclose(b.wind_autopilot_ned[2], [2.0, 2.0, 0.0])
     (c,) = align({"ATTITUDE": att})
     assert (c.undefined & Undefined.NO_WIND).all() and (c.undefined & Undefined.NO_VELOCITY).all()
-    assert np.isnan(c.wind_ned).all() and (c.wind_source == 0).all()
+    assert np.isnan(c.wind_autopilot_ned).all() and (c.wind_autopilot_source == 0).all()
 
 
 def test_position_from_global_position_relative_to_first_fix():

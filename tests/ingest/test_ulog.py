@@ -170,7 +170,7 @@ def test_derive_says_why_air_data_is_undefined(bench):
     assert np.isnan(d.alpha).all() and np.isnan(d.beta).all()
     # Not flying: the air-relative speed is far below the threshold on every row, and that
     # (not a missing wind or velocity) is the reason given.
-    assert np.nanmax(d.airspeed) < 1.0
+    assert np.nanmax(d.airspeed_tas) < 1.0
     assert np.all(d.undefined & Undefined.LOW_AIRSPEED)
     assert not np.any(d.undefined & (Undefined.NO_WIND | Undefined.NO_VELOCITY))
 

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined, Vehicle
+from mavframes.derive import no_estimate
+from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Sources, Undefined, Vehicle
 
 from support.rrd import Recording
 
@@ -113,6 +114,15 @@ def synthetic_flight(
             type_name="FIXED_WING",
             autopilot_name="ARDUPILOTMEGA",
         ),
+        sources=Sources(
+            attitude="ATTITUDE_QUATERNION",
+            velocity=("LOCAL_POSITION_NED",),
+            position="LOCAL_POSITION_NED",
+            airspeed="VFR_HUD",
+            airspeed_kind="EAS",
+            wind=(wind_source,),
+            aoa_ssa="AOA_SSA" if with_aoa_ssa else "none",
+        ),
         t_unix_s=T_UNIX0 + t,
         t_boot_s=t_boot,
         segment=np.zeros(n, dtype=np.int32),
@@ -123,8 +133,8 @@ def synthetic_flight(
         q_wxyz=frames.quat_from_euler(phi, theta, psi),
         position_ned=position,
         v_ground_ned=v_ground,
-        wind_ned=wind,
-        wind_source=source,
+        wind_autopilot_ned=wind,
+        wind_autopilot_source=source,
         airspeed_reported=0.97 * va,
         groundspeed_reported=np.hypot(v_ground[:, 0], v_ground[:, 1]),
         aoa_autopilot=ad.alpha + np.deg2rad(0.3) if with_aoa_ssa else nan,
@@ -132,17 +142,22 @@ def synthetic_flight(
         press_abs_pa=nan,
         temperature_k=nan,
         alt_amsl_m=100.0 - position[:, 2],
+        gps_groundspeed_mps=nan,
+        gps_course_rad=nan,
         undefined=undefined.copy(),
     )
     derived = Derived(
         aligned=aligned,
         R_body_from_ned=R,
         v_ground_body=ad.v_ground_body,
+        wind_ned=wind,
+        wind_source=source,
         wind_body=ad.wind_body,
         v_air_body=ad.v_air_body,
         v_air_ned=ad.v_air_ned,
-        groundspeed=frames.speed(v_ground),
-        airspeed=ad.airspeed,
+        groundspeed_3d=frames.speed(v_ground),
+        airspeed_tas=ad.airspeed,
+        airspeed_reported_tas=nan,
         alpha=ad.alpha,
         beta=ad.beta,
         course=course,
@@ -150,8 +165,10 @@ def synthetic_flight(
         flight_path=frames.flight_path_angle(v_ground),
         air_flight_path=ad.air_flight_path,
         air_flight_path_wings_level=theta - ad.alpha,
-        wind_speed=wind_speed_h,
+        wind_speed_horizontal=wind_speed_h,
         wind_from_deg=wind_from,
+        wind_estimate=no_estimate(n),
+        residuals=Residuals(nan, nan, nan, nan),
         undefined=undefined,
     )
     gaps = {} if with_gaps else {"no_wind_rows": slice(0, 0), "no_boot_rows": slice(0, 0)}

@@ -58,7 +58,7 @@ def test_real_wind_is_shown_as_the_autopilot_reported_it(real):
     row = np.searchsorted(
         np.round(d.aligned.t_unix_s * 1e9).astype(np.int64), speed_col.log_time_ns
     )
-    airborne = (d.aligned.position_ned[row, 2] < -60.0) & (d.airspeed[row] > 15.0)
+    airborne = (d.aligned.position_ned[row, 2] < -60.0) & (d.airspeed_tas[row] > 15.0)
     assert airborne.sum() > 1000
     assert 265.0 < np.nanmedian(direction[airborne]) < 275.0
     assert 7.0 < np.nanmedian(speed[airborne]) < 8.6

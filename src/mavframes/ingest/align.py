@@ -7,7 +7,7 @@ Rows are the vehicle's ATTITUDE samples. Every other quantity is resampled at th
   receive **wall clock** (VFR_HUD, WIND, SIMSTATE have no timestamp of their own);
 * values are interpolated linearly between the two neighbours when both lie within the
   staleness limit, else the one neighbour that does is held (replay: non-causal; the live path
-  runs the same function on what has arrived so far, see :mod:`mavframes.live`, so there it
+  runs the same function on what has arrived so far, see :mod:`mavframes.live.monitor`, so there it
   holds the latest value);
 * beyond the staleness limit (default :data:`STALE_S`) the aligned value is NaN;
 * a reboot (the attitude's boot clock jumps back) or a wall clock that runs backwards starts a new
@@ -26,7 +26,7 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.ingest.columns import Columns, local_ned_from_geodetic
-from mavframes.tables import WIND_SOURCES, Aligned, Undefined, Vehicle
+from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
 
 #: Default staleness limit [s]: an input older than this at an attitude sample is NaN there.
 STALE_S = 1.0
@@ -57,6 +57,14 @@ NON_FLYING_TYPES = frozenset(
 
 #: Wind sources in the order ``auto`` prefers them.
 AUTOPILOT_WIND_MESSAGES = ("WIND", "WIND_COV")
+#: Ground-velocity sources in order of preference (row by row, the first that is fresh).
+VELOCITY_MESSAGES = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
+
+#: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
+#: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
+#: calibrated / indicated airspeed. Others: CAS, as the MAVLink definition suggests.
+AIRSPEED_KIND_BY_AUTOPILOT = {3: "EAS", 12: "CAS"}  # 3 ARDUPILOTMEGA, 12 PX4
+DEFAULT_AIRSPEED_KIND = "CAS"
 
 
 @dataclass(frozen=True)
@@ -139,23 +147,61 @@ def _take(cols: Columns, mask: np.ndarray) -> Columns:
     return {k: v[mask] for k, v in cols.items()}
 
 
-def _vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Vehicle:
+def identify(
+    sysid: int, compid: int, mav_type: int | None, autopilot: int | None, names
+) -> Vehicle:
+    """The :class:`Vehicle` a sender is, from its HEARTBEAT's type and autopilot (None: unseen).
+
+    The one place a vehicle's identity is worked out: replay (from the most common HEARTBEAT,
+    :func:`vehicle_of`), live (from the latest) and the report's senders all call it.
+    ``names(mav_type, autopilot)`` gives the enums' display names.
+    """
+    if mav_type is None or autopilot is None:
+        return Vehicle(sysid, compid)
+    type_name, ap_name = names(mav_type, autopilot)
+    return Vehicle(
+        sysid, compid, int(mav_type), int(autopilot), type_name, ap_name,
+        flies=int(mav_type) not in NON_FLYING_TYPES,
+    )  # fmt: skip
+
+
+def vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Vehicle:
+    """:func:`identify` from a sender's HEARTBEAT columns: its most common type and autopilot."""
     if heartbeat is None or len(heartbeat["type"]) == 0:
         return Vehicle(sysid, compid)
     types, counts = np.unique(heartbeat["type"], return_counts=True)
     mav_type = int(types[np.argmax(counts)])
     aps, counts = np.unique(heartbeat["autopilot"], return_counts=True)
-    autopilot = int(aps[np.argmax(counts)])
-    type_name, ap_name = names(mav_type, autopilot)
-    return Vehicle(
-        sysid,
-        compid,
-        mav_type,
-        autopilot,
-        type_name,
-        ap_name,
-        flies=mav_type not in NON_FLYING_TYPES,
-    )
+    return identify(sysid, compid, mav_type, int(aps[np.argmax(counts)]), names)
+
+
+def is_ground_station(vehicle: Vehicle) -> bool:
+    return vehicle.mav_type == MAV_TYPE_GCS
+
+
+def airspeed_kind_of(vehicle: Vehicle, configured: str = "auto") -> str:
+    """EAS, CAS or TAS: what this vehicle's reported airspeed (VFR_HUD.airspeed) is.
+
+    ``configured`` (``[derive] airspeed_kind``) wins unless it is ``auto``; then the autopilot
+    type decides (:data:`AIRSPEED_KIND_BY_AUTOPILOT`).
+    """
+    if configured != "auto":
+        return configured
+    return AIRSPEED_KIND_BY_AUTOPILOT.get(vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
+
+
+def local_origin(gpi: Columns | None) -> tuple[float, float, float] | None:
+    """The local NED frame's origin from GLOBAL_POSITION_INT: (lat, lon, alt) of the first fix.
+
+    The one place the origin is chosen (replay and live); None before any fix.
+    """
+    if gpi is None or len(gpi["t_unix_s"]) == 0:
+        return None
+    fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
+    if not fixed.any():
+        return None
+    k = int(np.argmax(fixed))
+    return (float(gpi["lat_deg"][k]), float(gpi["lon_deg"][k]), float(gpi["alt_amsl_m"][k]))
 
 
 class _Resampler:
@@ -241,18 +287,24 @@ def align_vehicle(
     stale_s: float = STALE_S,
     wind_source: str = "auto",
     origin: tuple[float, float, float] | None = None,
+    *,
+    airspeed_kind: str = "auto",
+    segment_offset: int = 0,
 ) -> Aligned:
     """Align one vehicle's SI message columns (already restricted to that vehicle).
 
     ``wind_source`` is ``auto`` (WIND, else WIND_COV, row by row), ``WIND``, ``WIND_COV``,
-    ``estimate`` or ``none``; for the last two the wind is left NaN here (derive fills in the
-    estimate). The autopilot's wind is kept in ``extra["wind_autopilot_ned"]`` either way.
-    ``origin`` (lat, lon, alt) fixes the local frame when LOCAL_POSITION_NED is absent; by
-    default the first fix.
+    ``estimate`` or ``none``: the autopilot's wind (``wind_autopilot_ned``) comes from the one
+    message named, else from both in ``auto`` order; for ``estimate`` and ``none`` the rows are
+    flagged ``NO_WIND`` (derive fills in the estimate). ``origin`` (lat, lon, alt) fixes the
+    local frame when LOCAL_POSITION_NED is absent; by default :func:`local_origin`.
+    ``airspeed_kind`` is ``[derive] airspeed_kind`` (see :func:`airspeed_kind_of`);
+    ``segment_offset`` numbers the segments from there (live: the reboots seen before).
+    The result records its :class:`~mavframes.tables.Sources` and is read-only.
     """
     att = msgs["ATTITUDE"]
     n = len(att["t_unix_s"])
-    segment = attitude_segments(att["t_boot_s"], att["t_unix_s"])
+    segment = attitude_segments(att["t_boot_s"], att["t_unix_s"]) + np.int32(segment_offset)
     rs = _Resampler(att, segment, stale_s)
     undefined = np.zeros(n, dtype=np.uint32)
 
@@ -263,97 +315,108 @@ def align_vehicle(
         bad = ~np.isfinite(value).all(axis=-1) if value.ndim > 1 else ~np.isfinite(value)
         undefined[bad] |= np.uint32(stale)
 
-    get = msgs.get
-    lpn, gpi = get("LOCAL_POSITION_NED"), get("GLOBAL_POSITION_INT")
-    v_ground = _first(rs(lpn, "v_ground_ned"), rs(gpi, "v_ground_ned"))
+    def sent(name: str) -> Columns | None:
+        cols = msgs.get(name)
+        return cols if cols is not None and len(cols["t_unix_s"]) else None
+
+    velocity = [(m, rs(sent(m), "v_ground_ned")) for m in VELOCITY_MESSAGES]
+    velocity = [(m, v) for m, v in velocity if v is not None]
+    v_ground = _first(*(v for _, v in velocity))
     flag(v_ground, Undefined.NO_VELOCITY, Undefined.STALE_VELOCITY)
 
+    lpn, gpi = sent("LOCAL_POSITION_NED"), sent("GLOBAL_POSITION_INT")
     position = rs(lpn, "position_ned")
-    if position is None and gpi is not None and len(gpi["t_unix_s"]):
+    position_source = "LOCAL_POSITION_NED" if position is not None else "none"
+    used_origin = None
+    if position is None and gpi is not None:
+        used_origin = origin or local_origin(gpi)
+    if used_origin is not None:
         fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
-        if fixed.any():
-            k = int(np.argmax(fixed))
-            o = origin or (gpi["lat_deg"][k], gpi["lon_deg"][k], gpi["alt_amsl_m"][k])
-            g = dict(gpi)
-            g["position_ned"] = local_ned_from_geodetic(
-                gpi["lat_deg"], gpi["lon_deg"], gpi["alt_amsl_m"], o
-            )
-            g["position_ned"][~fixed] = np.nan
-            position = rs(g, "position_ned")
+        lat, lon, alt = gpi["lat_deg"], gpi["lon_deg"], gpi["alt_amsl_m"]
+        ned = local_ned_from_geodetic(lat, lon, alt, used_origin)
+        ned[~fixed] = np.nan
+        position = rs({**gpi, "position_ned": ned}, "position_ned")
+        position_source = "GLOBAL_POSITION_INT"
     flag(position, Undefined.NO_POSITION, Undefined.NO_POSITION)
 
     # The autopilot's wind, row by row from the preferred message that is fresh (auto order
-    # unless one message is asked for); kept in extra even when the estimate is chosen, for the
-    # cross-check.
+    # unless one message is asked for): recorded whether or not it is used, for the cross-check.
     ap_wind = _nan(n, 3)
     ap_source = np.zeros(n, dtype=np.int8)
     wanted = (wind_source,) if wind_source in AUTOPILOT_WIND_MESSAGES else AUTOPILOT_WIND_MESSAGES
-    any_wind_msg = False
+    wind_messages = []
     for name in wanted:
-        w = rs(get(name), "wind_ned")
+        w = rs(sent(name), "wind_ned")
         if w is None:
             continue
-        any_wind_msg = True
+        wind_messages.append(name)
         take = (ap_source == 0) & np.isfinite(w).all(axis=-1)
         ap_wind[take] = w[take]
         ap_source[take] = WIND_SOURCES.index(name)
     use_messages = wind_source == "auto" or wind_source in AUTOPILOT_WIND_MESSAGES
-    wind = ap_wind.copy() if use_messages else _nan(n, 3)
-    source = ap_source.copy() if use_messages else np.zeros(n, dtype=np.int8)
-    no_wind = source == 0
-    stale = Undefined.STALE_WIND if any_wind_msg and use_messages else Undefined.NO_WIND
+    no_wind = (ap_source == 0) if use_messages else np.ones(n, bool)
+    stale = Undefined.STALE_WIND if wind_messages and use_messages else Undefined.NO_WIND
     undefined[no_wind] |= np.uint32(stale)
 
-    hud = get("VFR_HUD")
+    hud = sent("VFR_HUD")
     airspeed_rep = rs(hud, "airspeed_mps")
     flag(airspeed_rep, Undefined.NO_AIRSPEED_REPORT, Undefined.NO_AIRSPEED_REPORT)
-    aoa_msg = get("AOA_SSA")
+    aoa_msg = sent("AOA_SSA")
     aoa, ssa = rs(aoa_msg, "aoa"), rs(aoa_msg, "ssa")
     flag(aoa, Undefined.NO_AOA_SSA, Undefined.NO_AOA_SSA)
-    sp = get("SCALED_PRESSURE")
+    sp = sent("SCALED_PRESSURE")
+    press, temp = rs(sp, "press_abs_pa"), rs(sp, "temperature_k")
     if not vehicle.flies:
         undefined |= np.uint32(Undefined.NOT_AIRCRAFT)
 
-    q = rs(get("ATTITUDE_QUATERNION"), "q_wxyz")
-    extra: dict[str, np.ndarray] = {
-        "wind_autopilot_ned": ap_wind,
-        "wind_autopilot_source": ap_source,
-    }
-    sim = get("SIMSTATE")
-    if sim is not None and len(sim["t_unix_s"]):
-        for k in ("roll", "pitch", "yaw"):
-            extra[f"sim_{k}"] = rs(sim, k, angle=True)
-    gps = get("GPS_RAW_INT")
-    if gps is not None and len(gps["t_unix_s"]):
-        extra["gps_groundspeed_mps"] = rs(gps, "groundspeed_mps")
-        extra["gps_course"] = rs(gps, "course", angle=True)
+    q = rs(sent("ATTITUDE_QUATERNION"), "q_wxyz")
+    gps = sent("GPS_RAW_INT")
 
     def or_nan(a: np.ndarray | None, *shape: int) -> np.ndarray:
         return a if a is not None else _nan(n, *shape)
 
-    return Aligned(
-        vehicle=vehicle,
-        t_unix_s=np.asarray(att["t_unix_s"], dtype=np.float64),
-        t_boot_s=np.asarray(att["t_boot_s"], dtype=np.float64),
-        segment=segment,
-        roll=np.asarray(att["roll"], dtype=np.float64),
-        pitch=np.asarray(att["pitch"], dtype=np.float64),
-        yaw=np.asarray(att["yaw"], dtype=np.float64),
-        omega_body=np.asarray(att["omega_body"], dtype=np.float64),
-        q_wxyz=_normalised_quat(or_nan(q, 4)),
-        position_ned=or_nan(position, 3),
-        v_ground_ned=or_nan(v_ground, 3),
-        wind_ned=wind,
-        wind_source=source,
-        airspeed_reported=or_nan(airspeed_rep),
-        groundspeed_reported=or_nan(rs(hud, "groundspeed_mps")),
-        aoa_autopilot=or_nan(aoa),
-        ssa_autopilot=or_nan(ssa),
-        press_abs_pa=or_nan(rs(sp, "press_abs_pa")),
-        temperature_k=or_nan(rs(sp, "temperature_k")),
-        alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
-        undefined=undefined,
-        extra=extra,
+    measured = press is not None and temp is not None
+    measured = measured and bool((np.isfinite(press) & np.isfinite(temp)).any())
+    sources = Sources(
+        attitude="ATTITUDE_QUATERNION" if q is not None else "ATTITUDE",
+        velocity=tuple(m for m, _ in velocity),
+        position=position_source,
+        origin=used_origin,
+        airspeed="VFR_HUD" if airspeed_rep is not None else "none",
+        airspeed_kind=airspeed_kind_of(vehicle, airspeed_kind),
+        density="SCALED_PRESSURE" if measured else "ISA",
+        wind_choice=wind_source,
+        wind=tuple(wind_messages),
+        aoa_ssa="AOA_SSA" if aoa is not None else "none",
+        gps="GPS_RAW_INT" if gps is not None else "none",
+    )
+    return read_only(
+        Aligned(
+            vehicle=vehicle,
+            sources=sources,
+            t_unix_s=np.asarray(att["t_unix_s"], dtype=np.float64),
+            t_boot_s=np.asarray(att["t_boot_s"], dtype=np.float64),
+            segment=segment,
+            roll=np.asarray(att["roll"], dtype=np.float64),
+            pitch=np.asarray(att["pitch"], dtype=np.float64),
+            yaw=np.asarray(att["yaw"], dtype=np.float64),
+            omega_body=np.asarray(att["omega_body"], dtype=np.float64),
+            q_wxyz=_normalised_quat(or_nan(q, 4)),
+            position_ned=or_nan(position, 3),
+            v_ground_ned=or_nan(v_ground, 3),
+            wind_autopilot_ned=ap_wind,
+            wind_autopilot_source=ap_source,
+            airspeed_reported=or_nan(airspeed_rep),
+            groundspeed_reported=or_nan(rs(hud, "groundspeed_mps")),
+            aoa_autopilot=or_nan(aoa),
+            ssa_autopilot=or_nan(ssa),
+            press_abs_pa=or_nan(press),
+            temperature_k=or_nan(temp),
+            alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
+            gps_groundspeed_mps=or_nan(rs(gps, "groundspeed_mps")),
+            gps_course_rad=or_nan(rs(gps, "course", angle=True)),
+            undefined=undefined,
+        )
     )
 
 
@@ -390,6 +453,7 @@ def align(
     names=lambda mav_type, autopilot: ("UNKNOWN", "UNKNOWN"),
     stale_s: float = STALE_S,
     wind_source: str = "auto",
+    airspeed_kind: str = "auto",
 ) -> list[Aligned]:
     """Replay alignment of a whole log's SI columns: one :class:`Aligned` per vehicle.
 
@@ -397,6 +461,10 @@ def align(
     """
     out = []
     for (sysid, compid), per in split_vehicles(messages).items():
-        vehicle = _vehicle_of(sysid, compid, per.get("HEARTBEAT"), names)
-        out.append(align_vehicle(vehicle, per, stale_s=stale_s, wind_source=wind_source))
+        vehicle = vehicle_of(sysid, compid, per.get("HEARTBEAT"), names)
+        out.append(
+            align_vehicle(
+                vehicle, per, stale_s=stale_s, wind_source=wind_source, airspeed_kind=airspeed_kind
+            )
+        )
     return out

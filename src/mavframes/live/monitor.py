@@ -33,7 +33,7 @@ from mavframes import frames
 from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive, online_estimator
 from mavframes.frames import wind_estimate as we
-from mavframes.ingest.align import MAV_TYPE_GCS, NON_FLYING_TYPES, align_vehicle
+from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
 
@@ -166,11 +166,7 @@ class LiveMonitor:
             return []
         state = self.vehicles.get(key) or self._state(key)
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
-            type_name, ap_name = self.names(msg.type, msg.autopilot)
-            state.vehicle = Vehicle(
-                key[0], key[1], msg.type, msg.autopilot, type_name, ap_name,
-                flies=msg.type not in NON_FLYING_TYPES,
-            )  # fmt: skip
+            state.vehicle = identify(key[0], key[1], msg.type, msg.autopilot, self.names)
         return []
 
     def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
@@ -179,20 +175,17 @@ class LiveMonitor:
         att = rows[0] if n == 1 else {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
         msgs = {"ATTITUDE": att}
         msgs.update({name: h.stacked() for name, h in state.history.items() if h.rows})
-        gpi = msgs.get("GLOBAL_POSITION_INT")
-        if state.origin is None and gpi is not None:
-            fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
-            if fixed.any():
-                k = int(np.argmax(fixed))
-                state.origin = (gpi["lat_deg"][k], gpi["lon_deg"][k], gpi["alt_amsl_m"][k])
+        if state.origin is None:  # the first fix fixes the local frame for the whole boot
+            state.origin = local_origin(msgs.get("GLOBAL_POSITION_INT"))
         aligned = align_vehicle(
             state.vehicle,
             msgs,
             stale_s=self.config.align.stale_s,
             wind_source=self.config.align.wind_source,
             origin=state.origin,
+            airspeed_kind=self.config.derive.airspeed_kind,
+            segment_offset=state.segment,
         )
-        aligned.segment[:] = state.segment
 
         def estimate(a, tas: np.ndarray) -> we.WindEstimate:
             return self._estimate(state, a, tas)

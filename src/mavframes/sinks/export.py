@@ -51,20 +51,20 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
         "vn_mps": a.v_ground_ned[:, 0],
         "ve_mps": a.v_ground_ned[:, 1],
         "vd_mps": a.v_ground_ned[:, 2],
-        "groundspeed_mps": d.groundspeed,
-        "wind_n_mps": a.wind_ned[:, 0],
-        "wind_e_mps": a.wind_ned[:, 1],
-        "wind_d_mps": a.wind_ned[:, 2],
-        "wind_speed_mps": d.wind_speed,
+        "groundspeed_mps": d.groundspeed_3d,
+        "wind_n_mps": d.wind_ned[:, 0],
+        "wind_e_mps": d.wind_ned[:, 1],
+        "wind_d_mps": d.wind_ned[:, 2],
+        "wind_speed_mps": d.wind_speed_horizontal,
         "wind_from_deg": d.wind_from_deg,
-        "wind_source": np.asarray(WIND_SOURCES, dtype=object)[a.wind_source],
+        "wind_source": np.asarray(WIND_SOURCES, dtype=object)[d.wind_source],
         "u_mps": d.v_ground_body[:, 0],
         "v_mps": d.v_ground_body[:, 1],
         "w_mps": d.v_ground_body[:, 2],
         "ur_mps": d.v_air_body[:, 0],
         "vr_mps": d.v_air_body[:, 1],
         "wr_mps": d.v_air_body[:, 2],
-        "airspeed_mps": d.airspeed,
+        "airspeed_mps": d.airspeed_tas,
         "airspeed_reported_mps": a.airspeed_reported,
         "alpha_deg": deg(d.alpha),
         "beta_deg": deg(d.beta),
@@ -76,23 +76,20 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
         "ssa_autopilot_deg": deg(a.ssa_autopilot),
     }
     cols["theta_minus_alpha_deg"] = deg(d.air_flight_path_wings_level)
-    x, nan = d.extra, np.full(n, np.nan)
-    cols["airspeed_tas_mps"] = x.get("airspeed_tas", nan)
+    cols["airspeed_tas_mps"] = d.airspeed_reported_tas
     # The cross-checks: derived minus the autopilot's own, and the independent wind estimate
     # with its quality figures.
-    cols["alpha_minus_aoa_deg"] = deg(x.get("alpha_minus_aoa", nan))
-    cols["beta_minus_ssa_deg"] = deg(x.get("beta_minus_ssa", nan))
-    cols["airspeed_residual_mps"] = x.get("airspeed_residual", nan)
-    est = x.get("wind_estimate_ned", np.full((n, 3), np.nan))
-    cols["wind_estimate_n_mps"] = est[:, 0]
-    cols["wind_estimate_e_mps"] = est[:, 1]
-    cols["wind_estimate_mode"] = np.asarray(WIND_ESTIMATE_MODES, dtype=object)[
-        x.get("wind_estimate_mode", np.zeros(n, np.int8))
-    ]
-    cols["wind_estimate_heading_spread_deg"] = x.get("wind_estimate_heading_spread_deg", nan)
-    cols["wind_estimate_residual_mps"] = x.get("wind_estimate_residual_mps", nan)
-    cols["wind_estimate_airspeed_scale"] = x.get("wind_estimate_airspeed_scale", nan)
-    cols["wind_estimate_minus_autopilot_mps"] = x.get("wind_estimate_minus_autopilot", nan)
+    r, est = d.residuals, d.wind_estimate
+    cols["alpha_minus_aoa_deg"] = deg(r.alpha_minus_aoa)
+    cols["beta_minus_ssa_deg"] = deg(r.beta_minus_ssa)
+    cols["airspeed_residual_mps"] = r.airspeed_minus_tas_mps
+    cols["wind_estimate_n_mps"] = est.wind_ned[:, 0]
+    cols["wind_estimate_e_mps"] = est.wind_ned[:, 1]
+    cols["wind_estimate_mode"] = np.asarray(WIND_ESTIMATE_MODES, dtype=object)[est.mode]
+    cols["wind_estimate_heading_spread_deg"] = est.heading_spread_deg
+    cols["wind_estimate_residual_mps"] = est.residual_mps
+    cols["wind_estimate_airspeed_scale"] = est.airspeed_scale
+    cols["wind_estimate_minus_autopilot_mps"] = r.wind_estimate_minus_autopilot_mps
     cols["undefined"] = _describe_masks(d.undefined)
     return cols
 

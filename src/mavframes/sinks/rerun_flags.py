@@ -21,10 +21,10 @@ from mavframes.tables import Derived
 #: Plot of each flag kind, and the per-row value (plot units) its markers sit on.
 FLAG_PLOTS = {
     "DEAD_PITOT": ("airspeed", lambda d: d.aligned.airspeed_reported),
-    "TRIANGLE_OPEN": ("airspeed", lambda d: d.airspeed),
+    "TRIANGLE_OPEN": ("airspeed", lambda d: d.airspeed_tas),
     "WIND_REVERSED": ("wind_from", lambda d: d.wind_from_deg),
     "VELOCITY_MISMATCH": ("heading", lambda d: np.rad2deg(d.course)),
-    "STALE": ("groundspeed", lambda d: d.groundspeed),
+    "STALE": ("groundspeed", lambda d: d.groundspeed_3d),
 }
 FLAG_RGB = (255, 80, 80)
 

@@ -181,35 +181,29 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     trail_ok = position_ok & np.isfinite(prev).all(axis=1)
 
     s = float(style.triangle_m_per_mps)
-    v_air, wind, v_ground = np.asarray(d.v_air_ned), np.asarray(a.wind_ned), a.v_ground_ned
+    v_air, wind, v_ground = np.asarray(d.v_air_ned), np.asarray(d.wind_ned), a.v_ground_ned
     ok_air = np.isfinite(v_air).all(axis=1)
     zeros = np.zeros_like(v_air)
     tri_origin = np.stack([zeros, s * v_air, zeros], axis=1)
     tri_vector = s * np.stack([v_air, wind, v_ground], axis=1)
     tri_label_at = np.stack([s * v_air, s * (v_air + 0.5 * wind), 0.5 * s * v_ground], axis=1)
-    tri_speed = np.stack([d.airspeed, frames.speed(wind), d.groundspeed], axis=1)
+    tri_speed = np.stack([d.airspeed_tas, frames.speed(wind), d.groundspeed_3d], axis=1)
     tri_ok = np.stack(
         [ok_air, ok_air & np.isfinite(wind).all(axis=1), np.isfinite(v_ground).all(axis=1)],
         axis=1,
     )
 
-    src = np.asarray(a.wind_source, dtype=np.int8)
+    src = np.asarray(d.wind_source, dtype=np.int8)
     codes = np.array([WIND_SOURCES.index(x) for x in SERIES_SOURCES], dtype=np.int8)
     is_src = src[:, None] == codes[None, :]
     was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
     deg = np.rad2deg
-    nan = np.full(len(d), np.nan)
-    x = d.extra
-    est = x.get("wind_estimate_ned")
-    if est is not None:
-        est_speed, est_from = frames.meteo_from_wind_ned(est)
-    else:
-        est_speed = est_from = nan
-    est_vs_ap = x.get("wind_estimate_minus_autopilot", nan)
-    tas = x.get("airspeed_tas", nan)
+    est, res = d.wind_estimate, d.residuals
+    est_speed, est_from = frames.meteo_from_wind_ned(est.wind_ned)
+    tas = d.airspeed_reported_tas
     scalars = {
-        "airspeed": np.stack([d.airspeed, a.airspeed_reported, tas], axis=1),
-        "groundspeed": np.stack([d.groundspeed, a.groundspeed_reported], axis=1),
+        "airspeed": np.stack([d.airspeed_tas, a.airspeed_reported, tas], axis=1),
+        "groundspeed": np.stack([d.groundspeed_3d, a.groundspeed_reported], axis=1),
         "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
         "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
         "flight_path": deg(
@@ -219,16 +213,16 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
         "wind_from/check": est_from[:, None],
         "checks": np.stack(
             [
-                x.get("airspeed_residual", d.airspeed - tas),
-                est_vs_ap,
-                x.get("wind_estimate_residual_mps", nan),
+                res.airspeed_minus_tas_mps,
+                res.wind_estimate_minus_autopilot_mps,
+                est.residual_mps,
             ],
             axis=1,
         ),
-        "estimate": x.get("wind_estimate_heading_spread_deg", nan)[:, None],
+        "estimate": est.heading_spread_deg[:, None],
     }
     source_scalars = {
-        "wind_speed": np.where(is_src, d.wind_speed[:, None], np.nan),
+        "wind_speed": np.where(is_src, d.wind_speed_horizontal[:, None], np.nan),
         "wind_from": np.where(is_src, d.wind_from_deg[:, None], np.nan),
     }
 

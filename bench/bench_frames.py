@@ -47,6 +47,9 @@ def synthetic(n: int) -> Aligned:
         alt_amsl_m=nan,
         gps_groundspeed_mps=nan,
         gps_course_rad=nan,
+        sim_roll=nan,
+        sim_pitch=nan,
+        sim_yaw=nan,
         undefined=np.zeros(n, np.uint32),
     )
 

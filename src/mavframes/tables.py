@@ -88,6 +88,7 @@ class Sources:
     wind: tuple[str, ...] = ()  # the autopilot's wind messages that fed wind_autopilot_ned
     aoa_ssa: str = "none"  # AOA_SSA or none
     gps: str = "none"  # GPS_RAW_INT or none (its own course and speed, for the cross-check)
+    truth: str = "none"  # SIMSTATE (a simulator's true attitude) or none
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,10 @@ class Aligned:
     alt_amsl_m: F64  # (N,) GLOBAL_POSITION_INT.alt [m above mean sea level]
     gps_groundspeed_mps: F64  # (N,) GPS_RAW_INT.vel [m/s] (horizontal); NaN where absent
     gps_course_rad: F64  # (N,) GPS_RAW_INT.cog [rad], (-pi, pi]; NaN where absent
+    #: (N,) the simulator's true attitude (SIMSTATE) [rad]; NaN where absent (real flights)
+    sim_roll: F64
+    sim_pitch: F64
+    sim_yaw: F64
     undefined: NDArray[np.uint32]  # (N,) Undefined flags known at alignment time
 
     def __len__(self) -> int:

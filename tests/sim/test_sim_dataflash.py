@@ -82,7 +82,7 @@ def test_bin_and_tlog_give_the_same_derived_table(twin_logs):
     assert checked > 40
     autopilot = {WIND_SOURCES.index("WIND"), WIND_SOURCES.index("WIND_COV")}
     for flight, src in ((from_tlog, "WIND"), (from_bin, "WIND_COV")):
-        assert set(np.unique(flight.vehicles[0].aligned.wind_source)) == {WIND_SOURCES.index(src)}
+        assert set(np.unique(flight.vehicles[0].wind_source)) == {WIND_SOURCES.index(src)}
         assert WIND_SOURCES.index(src) in autopilot
 
 
@@ -95,10 +95,10 @@ def test_bin_matches_the_truth_and_honours_the_primary_core(twin_logs):
     for name in ("alpha", "beta", "course", "crab", "flight_path", "air_flight_path"):
         err = np.rad2deg(frames.wrap_pi(getattr(d, name) - getattr(truth, name)))
         assert np.max(np.abs(err)) < 0.01, name
-    np.testing.assert_allclose(d.airspeed, truth.airspeed, atol=0.005)
+    np.testing.assert_allclose(d.airspeed_tas, truth.airspeed, atol=0.005)
     # Core 1 becomes primary at 90 s; before and after, the wind and velocity used are the
     # primary core's (the other core is off by SECONDARY_CORE_ERROR).
-    np.testing.assert_allclose(d.aligned.wind_ned, truth.wind_ned, atol=0.005)
+    np.testing.assert_allclose(d.wind_ned, truth.wind_ned, atol=0.005)
     np.testing.assert_allclose(d.aligned.v_ground_ned, truth.v_ground_ned, atol=0.005)
     log = read_dataflash(res.path, types=["XKF2"])
     core, vwn = log.records["XKF2"]["C"], log.column("XKF2", "VWN")
@@ -108,7 +108,7 @@ def test_bin_matches_the_truth_and_honours_the_primary_core(twin_logs):
     # The simulator's truth in the .bin (SIM, SIM2, SIM_WIND_*) reads back as the truth.
     m = from_bin.source.messages
     np.testing.assert_allclose(m["SIM_TRUTH"]["wind_ned"][0], truth.wind_ned[0], atol=1e-6)
-    sim_roll = d.aligned.extra["sim_roll"]
+    sim_roll = d.aligned.sim_roll
     assert np.max(np.abs(np.rad2deg(frames.wrap_pi(sim_roll - truth.roll)))) < 0.006  # cdeg
 
 

@@ -109,25 +109,25 @@ def test_same_derived_table_as_the_tlog_and_both_match_the_truth(both, tmp_path)
         # off the truth by the velocity's interpolation to the attitude times (both formats)
         assert np.max(np.abs(frames.wrap_pi(b - getattr(truth, name)))) < 1e-4, name
     vectors = ("v_ground_body", "v_air_body", "wind_body", "v_air_ned")
-    for name in vectors + ("airspeed", "groundspeed", "wind_speed"):
+    for name in vectors + ("airspeed_tas", "groundspeed_3d", "wind_speed_horizontal"):
         np.testing.assert_allclose(getattr(du, name), getattr(dt, name), atol=1e-5, err_msg=name)
-    np.testing.assert_allclose(du.airspeed, truth.airspeed, atol=5e-3)
+    np.testing.assert_allclose(du.airspeed_tas, truth.airspeed, atol=5e-3)
     np.testing.assert_allclose(du.wind_from_deg, dt.wind_from_deg, atol=1e-4)
     # The reported airspeed: EAS from ArduPilot, CAS from PX4, each turned into the same TAS.
-    tas_t, tas_u = dt.extra["airspeed_tas"], du.extra["airspeed_tas"]
+    tas_t, tas_u = dt.airspeed_reported_tas, du.airspeed_reported_tas
     np.testing.assert_allclose(tas_u, tas_t, rtol=2e-7)
     # (both off the truth by the baro's 0.01 degC resolution and the interpolation in time)
     np.testing.assert_allclose(tas_u, truth.airspeed, atol=5e-3)
     np.testing.assert_allclose(
-        du.extra["airspeed_residual"], dt.extra["airspeed_residual"], atol=1e-5
+        du.residuals.airspeed_minus_tas_mps, dt.residuals.airspeed_minus_tas_mps, atol=1e-5
     )
     # Not compared: the batch wind estimate's columns. Its windows end exactly on the 10 Hz
     # sample times, and t_boot_s is ms * 1e-3 from the tlog but us * 1e-6 from the ulog (one
     # ulp apart), so a sample may fall in a window in one table and out of it in the other.
     # What only one format has: AOA_SSA (ArduPilot's tlog), the simulator's truth (the ulog).
-    assert np.isnan(du.extra["alpha_minus_aoa"]).all()
-    assert np.isfinite(dt.extra["alpha_minus_aoa"]).all()
-    np.testing.assert_allclose(du.aligned.extra["sim_roll"], truth.roll, atol=1e-6)
+    assert np.isnan(du.residuals.alpha_minus_aoa).all()
+    assert np.isfinite(dt.residuals.alpha_minus_aoa).all()
+    np.testing.assert_allclose(du.aligned.sim_roll, truth.roll, atol=1e-6)
     assert np.all(dt.undefined == 0) and np.all(du.undefined == du.undefined[0])
 
 

@@ -144,6 +144,9 @@ def synthetic_flight(
         alt_amsl_m=100.0 - position[:, 2],
         gps_groundspeed_mps=nan,
         gps_course_rad=nan,
+        sim_roll=nan,
+        sim_pitch=nan,
+        sim_yaw=nan,
         undefined=undefined.copy(),
     )
     derived = Derived(

@@ -371,6 +371,7 @@ def align_vehicle(
 
     q = rs(sent("ATTITUDE_QUATERNION"), "q_wxyz")
     gps = sent("GPS_RAW_INT")
+    sim = sent("SIMSTATE")
 
     def or_nan(a: np.ndarray | None, *shape: int) -> np.ndarray:
         return a if a is not None else _nan(n, *shape)
@@ -389,6 +390,7 @@ def align_vehicle(
         wind=tuple(wind_messages),
         aoa_ssa="AOA_SSA" if aoa is not None else "none",
         gps="GPS_RAW_INT" if gps is not None else "none",
+        truth="SIMSTATE" if sim is not None else "none",
     )
     return read_only(
         Aligned(
@@ -415,6 +417,9 @@ def align_vehicle(
             alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
             gps_groundspeed_mps=or_nan(rs(gps, "groundspeed_mps")),
             gps_course_rad=or_nan(rs(gps, "course", angle=True)),
+            sim_roll=or_nan(rs(sim, "roll", angle=True)),
+            sim_pitch=or_nan(rs(sim, "pitch", angle=True)),
+            sim_yaw=or_nan(rs(sim, "yaw", angle=True)),
             undefined=undefined,
         )
     )

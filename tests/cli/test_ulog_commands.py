@@ -58,3 +58,16 @@ def test_simulate_writes_tlog_and_ulog_of_one_flight(tmp_path):
     for col in ("alpha_deg", "beta_deg", "course_deg", "airspeed_mps", "wind_from_deg"):
         np.testing.assert_allclose(u[col], t[col], atol=1e-4, err_msg=col)
     np.testing.assert_allclose(u["wind_from_deg"], 200.0, atol=1e-4)
+
+
+def test_a_ulog_without_gps_replays_on_the_boot_clock(tmp_path):
+    from mavframes.sim import SimConfig
+    from mavframes.sim.ulog import write_ulog
+
+    path = tmp_path / "nogps.ulg"
+    write_ulog(path, config=SimConfig(duration_s=20.0), without=("vehicle_gps_position",))
+    r = mavframes("replay", path, "--rrd", tmp_path / "n.rrd")
+    assert r.returncode == 0, r.stderr
+    assert "no GPS UTC time" in r.stdout
+    rec = Recording(tmp_path / "n.rrd")
+    assert "/world/sys1_comp1/vehicle/v1/v2/body/axes" in rec.entities

@@ -15,7 +15,8 @@ estimator and sensor selection.
   ``v_z_valid``.
 * ``vehicle_global_position`` -> GLOBAL_POSITION_INT: lat/lon [deg], alt AMSL [m], velocity and
   heading from the local position (or the old vel_n/e/d and yaw fields); without that topic,
-  from the local position's reference (``ref_lat``/``ref_lon``/``ref_alt`` where ``xy_global``).
+  from the local position's reference (``ref_lat``/``ref_lon``/``ref_alt`` where ``xy_global``,
+  with PX4's own projection).
 * ``airspeed_validated`` -> VFR_HUD: ``airspeed_mps`` is the **CAS** (``calibrated_airspeed_m_s``;
   before PX4 v1.12 the same quantity was called ``equivalent_airspeed_m_s``; else the indicated);
   the TAS PX4 logged is kept as ``tas_autopilot_mps`` and the IAS as ``ias_autopilot_mps``.
@@ -58,7 +59,7 @@ from typing import Any
 import numpy as np
 
 from mavframes import frames
-from mavframes.ingest.columns import EARTH_RADIUS_M, Columns
+from mavframes.ingest.columns import Columns
 from mavframes.ingest.sources import (
     Damage,
     DamageCount,
@@ -311,15 +312,33 @@ def _local_position(ulog: Any, build: _Builder, out: dict, read: dict) -> dict |
     return {"t": t, "pos": pos, "vel": vel, "heading": heading_rad, "raw": lp}
 
 
-def _geodetic_from_local(
+#: PX4's earth radius [m] (``CONSTANTS_RADIUS_OF_EARTH``) of its local-frame projection.
+PX4_EARTH_RADIUS_M = 6_371_000.0
+
+
+def geodetic_from_px4_local(
     pos_ned: np.ndarray, ref_lat_deg: np.ndarray, ref_lon_deg: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Latitude, longitude [deg] of NED offsets from a reference (flat earth, the inverse of
-    :func:`mavframes.ingest.columns.local_ned_from_geodetic`)."""
-    lat = ref_lat_deg + np.rad2deg(pos_ned[:, 0] / EARTH_RADIUS_M)
-    east_scale = EARTH_RADIUS_M * np.cos(np.deg2rad(ref_lat_deg))
-    lon = ref_lon_deg + np.rad2deg(pos_ned[:, 1] / east_scale)
-    return lat, lon
+    """Latitude, longitude [deg] of PX4 local NED positions [m] from their reference.
+
+    The inverse of PX4's azimuthal equidistant projection (``MapProjection::reproject`` of its
+    geo library) on a sphere of :data:`PX4_EARTH_RADIUS_M`, the projection PX4's estimator uses
+    between ``vehicle_local_position`` x/y and ``ref_lat``/``ref_lon``.
+    """
+    x = pos_ned[:, 0] / PX4_EARTH_RADIUS_M
+    y = pos_ned[:, 1] / PX4_EARTH_RADIUS_M
+    lat0, lon0 = np.deg2rad(ref_lat_deg), np.deg2rad(ref_lon_deg)
+    c = np.hypot(x, y)
+    sin_c, cos_c = np.sin(c), np.cos(c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lat = np.where(
+            c > 0,
+            np.arcsin(np.clip(cos_c * np.sin(lat0) + x * sin_c * np.cos(lat0) / c, -1, 1)),
+            lat0,
+        )
+    lon = lon0 + np.arctan2(y * sin_c, c * np.cos(lat0) * cos_c - x * np.sin(lat0) * sin_c)
+    lon = np.where(c > 0, lon, lon0)
+    return np.rad2deg(lat), np.rad2deg(lon)
 
 
 def _global_position(ulog: Any, build: _Builder, out: dict, read: dict, local: dict | None):
@@ -353,7 +372,7 @@ def _global_position(ulog: Any, build: _Builder, out: dict, read: dict, local: d
         if not ok.any():
             return
         t, pos = local["t"][ok], local["pos"][ok]
-        lat, lon = _geodetic_from_local(pos, _f(lp["ref_lat"])[ok], _f(lp["ref_lon"])[ok])
+        lat, lon = geodetic_from_px4_local(pos, _f(lp["ref_lat"])[ok], _f(lp["ref_lon"])[ok])
         alt = _f(lp["ref_alt"])[ok] - pos[:, 2]
         vel, heading, rel = local["vel"][ok], local["heading"][ok], -pos[:, 2]
         source = "vehicle_local_position (ref_lat/ref_lon)"

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import struct
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -435,12 +435,14 @@ def write_ulog(
     duration_s: float | None = None,
     config: SimConfig | Sequence[SimConfig] | None = None,
     seed: int | None = None,
+    without: Collection[str] = (),
 ) -> SimResult:
     """Simulate one vehicle and write its flight as a PX4 ``.ulg`` (see the module docstring).
 
     Parameters as :func:`mavframes.sim.write_tlog` (``extra_streams`` has no meaning here: PX4
-    logs its topics, not MAVLink streams). A ULog holds one vehicle: several configs raise
-    ``ValueError``. ``SimResult.counts[sysid]`` counts the records per topic and
+    logs its topics, not MAVLink streams). ``without`` names topics of :data:`TOPICS` to leave
+    out (as a log without GPS or global position has them). A ULog holds one vehicle: several
+    configs raise ``ValueError``. ``SimResult.counts[sysid]`` counts the records per topic and
     ``SimResult.truth[sysid]`` is the truth at the vehicle_attitude times.
     """
     started = time.perf_counter()
@@ -451,15 +453,22 @@ def write_ulog(
     pilot = Autopilot(c, extra_streams=False)  # its rates and send schedule, nothing sent
     flight: Flight = pilot.flight
     dur_ms = int(round(c.duration_s * 1000.0))
-    records, truth_att = [], None
+    unknown = set(without) - set(TOPICS)
+    if unknown:
+        raise ValueError(f"unknown topics {sorted(unknown)}; the topics are {list(TOPICS)}")
+
+    def times_ms(msg: str) -> np.ndarray:
+        return due_times_ms(pilot.rates.get(msg, 0.0), pilot.anchors[msg], 0, dur_ms)
+
+    records = []
     for name, topic in TOPICS.items():
-        msg = TOPIC_TIMES[name]
-        t_ms = due_times_ms(pilot.rates.get(msg, 0.0), pilot.anchors[msg], 0, dur_ms)
+        if name in without:
+            continue
+        t_ms = times_ms(TOPIC_TIMES[name])
         tr = flight.truth(t_ms / 1000.0)
         boot_us = (c.boot_offset_ms + t_ms) * 1000
         records.append((topic, _fill(topic, len(t_ms), _topic_values(name, tr, boot_us, c))))
-        if name == "vehicle_attitude":
-            truth_att = tr
+    truth_att = flight.truth(times_ms("ATTITUDE") / 1000.0)
     first_us = c.boot_offset_ms * 1000
     strings = [
         (LEVEL_INFO, first_us, "[commander] Armed by external command"),
@@ -482,8 +491,6 @@ def write_ulog(
         w.parameter("MAV_TYPE", MAV_TYPE_FIXED_WING)
         w.parameter("FW_AIRSPD_TRIM", float(c.airspeed_mps))
         counts = w.write_data(records, strings)
-    if truth_att is None:  # pragma: no cover - vehicle_attitude is always in TOPICS
-        raise AssertionError("no attitude topic")
     return SimResult(
         path=path,
         frames=sum(counts.values()) + len(strings),

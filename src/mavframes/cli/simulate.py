@@ -22,7 +22,7 @@ from mavframes.cli.common import (
 EPILOG = (
     "Examples: mavframes simulate --out udpout:127.0.0.1:14550  |  mavframes simulate"
     " --tlog sim.tlog --duration 600 --wind-speed 8 --wind-from 270  |  mavframes simulate"
-    " --replay-logs replay_logs  |  mavframes simulate --tlog sim.tlog --ulog sim.ulg"
+    " --replay-logs replay_logs  |  mavframes simulate --tlog sim.tlog --ulog sim.ulg --bin sim.bin"
 )
 
 
@@ -44,6 +44,14 @@ def simulate(
             "--ulog",
             help="Write the same flight as a PX4 ULog (.ulg), with the truth (the whole --duration,"
             " at once).",
+        ),
+    ] = None,
+    bin_path: Annotated[
+        Path | None,
+        typer.Option(
+            "--bin",
+            help="Write the same flight as an ArduPilot DataFlash log (.bin), with the truth"
+            " (SIM, SIM2), at ArduPlane's logging rates.",
         ),
     ] = None,
     duration: SimDuration = 300.0,
@@ -87,8 +95,13 @@ def simulate(
 
             r = write_ulog(ulog, config=cfg)
             out.print(f"wrote {r.path}: {r.frames} ULog messages, {r.bytes / 1e6:.1f} MB")
-            if out_conn is None and tlog is None:
-                return
+        if bin_path is not None:
+            from mavframes.sim.dataflash import write_bin
+
+            b = write_bin(bin_path, config=cfg)
+            out.print(f"wrote {b.path}: {sum(b.counts.values())} records, {b.bytes / 1e6:.1f} MB")
+        if (ulog is not None or bin_path is not None) and out_conn is None and tlog is None:
+            return
         if out_conn is None and tlog is not None:
             with progress_bar() as bar:
                 task = bar.add_task(f"simulating {duration:g} s", total=duration)

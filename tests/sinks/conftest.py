@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
+from mavframes.ingest.columns import geodetic_from_local_ned
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined, Vehicle
 
 from support.rrd import Recording
@@ -22,6 +23,8 @@ from support.rrd import Recording
 G = 9.80665
 T_UNIX0 = 1_700_000_000.0
 T_BOOT0 = 120.0
+#: Where the synthetic flights' local origin is on the map (lat, lon) [deg].
+MAP_ORIGIN_DEG = (47.4, 8.5)
 
 #: Vehicle 1: rows of the NaN stretches, known before the flight is built.
 LOW_SPEED_ROWS = slice(0, 80)  # airspeed 1 -> 5 m/s: alpha, beta undefined
@@ -133,6 +136,15 @@ def synthetic_flight(
         temperature_k=nan,
         alt_amsl_m=100.0 - position[:, 2],
         undefined=undefined.copy(),
+        extra=dict(
+            zip(
+                ("lat_deg", "lon_deg"),
+                geodetic_from_local_ned(
+                    MAP_ORIGIN_DEG[0], MAP_ORIGIN_DEG[1], position[:, 0], position[:, 1]
+                ),
+                strict=True,
+            )
+        ),  # fmt: skip
     )
     derived = Derived(
         aligned=aligned,

@@ -207,7 +207,7 @@ def test_rerun_save_opens_a_log_through_the_loader(tmp_path):
     [entry] = rec.recordings
     assert entry.application_id == TLOG.stem  # what the viewer asked for
     assert "/world/sys1_comp1/vehicle" in rec.entities
-    assert "Frames (NED)" in {v["name"] for v in rec.views()}
+    assert {"Frames (NED)", "Map"} <= {v["name"] for v in rec.views()}
 
 
 def _free_port() -> int:
@@ -243,7 +243,7 @@ def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
                 client = None
                 time.sleep(0.1)
                 continue
-            if state.recordings and not state.loading and len(state.views) >= 11:
+            if state.recordings and not state.loading and len(state.views) >= 12:
                 break
             time.sleep(0.1)
         assert state is not None and state.recordings
@@ -253,6 +253,7 @@ def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
         assert ("3D", "Frames (NED)", "/world") in views
         assert ("TimeSeries", "Airspeed V_a [m/s]", "/plots/airspeed") in views
         assert ("TextLog", "Events", "/events") in views
+        assert ("Map", "Map", "/map") in views
     finally:
         viewer.terminate()
         viewer.wait(timeout=30)

@@ -30,6 +30,8 @@ from mavframes.tables import WIND_SOURCES, Aligned, Undefined, Vehicle
 
 #: Default staleness limit [s]: an input older than this at an attitude sample is NaN there.
 STALE_S = 1.0
+#: Latitude and longitude both closer to 0 than this [deg] (about 1 km) mean no GPS fix.
+NULL_ISLAND_DEG = 0.01
 #: A wall clock running backwards by more than this [s] starts a new segment.
 WALL_CLOCK_JUMP_S = 1.0
 
@@ -323,6 +325,16 @@ def align_vehicle(
     if sim is not None and len(sim["t_unix_s"]):
         for k in ("roll", "pitch", "yaw"):
             extra[f"sim_{k}"] = rs(sim, k, angle=True)
+    if gpi is not None and len(gpi["t_unix_s"]):
+        # Latitude and longitude of the fixes [deg] (for maps). Without a fix autopilots send
+        # (0, 0) or a few hundred degE7 from it (ArduPilot SITL): within NULL_ISLAND_DEG of
+        # (0, 0) counts as no fix, NaN.
+        fix = (np.abs(gpi["lat_deg"]) > NULL_ISLAND_DEG) | (
+            np.abs(gpi["lon_deg"]) > NULL_ISLAND_DEG
+        )
+        geo = {**gpi, **{k: np.where(fix, gpi[k], np.nan) for k in ("lat_deg", "lon_deg")}}
+        extra["lat_deg"] = rs(geo, "lat_deg")
+        extra["lon_deg"] = rs(geo, "lon_deg")
     gps = get("GPS_RAW_INT")
     if gps is not None and len(gps["t_unix_s"]):
         extra["gps_groundspeed_mps"] = rs(gps, "groundspeed_mps")

@@ -264,3 +264,17 @@ def local_ned_from_geodetic(
     north = np.deg2rad(_f(lat_deg) - lat0) * EARTH_RADIUS_M
     east = np.deg2rad(_f(lon_deg) - lon0) * EARTH_RADIUS_M * np.cos(np.deg2rad(lat0))
     return np.stack([north, east, -(_f(alt_m) - alt0)], axis=-1)
+
+
+def geodetic_from_local_ned(
+    lat0_deg: np.ndarray, lon0_deg: np.ndarray, north_m: np.ndarray, east_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Latitude and longitude [deg] of points ``north_m`` / ``east_m`` from ``(lat0, lon0)``.
+
+    The inverse of :func:`local_ned_from_geodetic` (same tangent plane), broadcast over arrays:
+    e.g. where the tip of an arrow of a few hundred metres drawn at the aircraft lies.
+    """
+    lat0 = _f(lat0_deg)
+    lat = lat0 + np.rad2deg(_f(north_m) / EARTH_RADIUS_M)
+    lon = _f(lon0_deg) + np.rad2deg(_f(east_m) / (EARTH_RADIUS_M * np.cos(np.deg2rad(lat0))))
+    return lat, lon

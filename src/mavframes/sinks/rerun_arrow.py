@@ -5,8 +5,9 @@ rerun-sdk converts archetype arguments (NumPy arrays, lists) to Arrow on every c
 here and handing it to ``rr.log`` / ``send_columns`` under the archetype's own component
 descriptor skips that (``bench/bench_rerun_sink.py``). The Arrow types are rerun-sdk's:
 ``fixed_size_list<float32 not null>[k]`` for positions and vectors (k=3) and quaternions (k=4,
-x y z w), ``list<that, not null>`` for line strips, ``uint32`` RGBA for colours, ``utf8`` for
-text and ``float64`` for scalars. Reading the recordings back in the tests checks them.
+x y z w), ``list<that, not null>`` for line strips, ``fixed_size_list<float64>[2]`` for
+latitude/longitude and lists of those for geographic line strings, ``uint32`` RGBA for colours,
+``utf8`` for text and ``float64`` for scalars. Reading the recordings back in the tests checks them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from numpy.typing import ArrayLike
 
 _F32_LIST = {k: pa.list_(pa.field("item", pa.float32(), nullable=False), k) for k in (3, 4)}
 _STRIP = pa.list_(pa.field("item", _F32_LIST[3], nullable=False))
+_LAT_LON = pa.list_(pa.field("item", pa.float64(), nullable=False), 2)
+_GEO_STRIP = pa.list_(pa.field("item", _LAT_LON, nullable=False))
 TRANSLATION = rr.Transform3D.descriptor_translation()
 QUATERNION = rr.Transform3D.descriptor_quaternion()
 SCALARS = rr.Scalars.descriptor_scalars()
@@ -59,6 +62,19 @@ def strips_array(strips: np.ndarray) -> pa.Array:
     return pa.ListArray.from_arrays(
         offsets, fixed_list_array(strips.reshape(-1, 3), 3), type=_STRIP
     )
+
+
+def lat_lon_array(lat_lon_deg: np.ndarray) -> pa.FixedSizeListArray:
+    """``(k, 2)`` (latitude, longitude) [deg] as Rerun's float64 ``LatLon`` pairs."""
+    flat = pa.array(np.ascontiguousarray(lat_lon_deg, dtype=np.float64).reshape(-1))
+    return pa.FixedSizeListArray.from_arrays(flat, type=_LAT_LON)
+
+
+def geo_strips_array(strips: np.ndarray) -> pa.Array:
+    """``(k, m, 2)`` (lat, lon) [deg] as k geographic line strings of m points (k may be 0)."""
+    k, m = strips.shape[0], strips.shape[1]
+    offsets = pa.array(np.arange(k + 1, dtype=np.int32) * m)
+    return pa.ListArray.from_arrays(offsets, lat_lon_array(strips.reshape(-1, 2)), type=_GEO_STRIP)
 
 
 def text_array(texts: list[str]) -> pa.Array:

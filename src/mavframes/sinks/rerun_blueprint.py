@@ -6,6 +6,8 @@ The blueprint travels inside the recording (the loggers send it with ``send_blue
 * a 3D view of ``/world`` (NED, see :mod:`~mavframes.sinks.rerun_scene`) whose camera follows
   the first vehicle's aircraft; each vehicle's trail shows its whole history up to the time
   cursor (a per-entity visible time range on both timelines), everything else its latest value;
+* below it a map of ``/map`` (:func:`map_view`): the track so far (the same visible time
+  range), the aircraft and its wind arrow;
 * one time-series view per :data:`~mavframes.sinks.rerun_scene.PLOT_SPECS` entry, each showing
   that plot of every vehicle, all on the shared timeline;
 * a text log of the events (wind source and undefined-flag changes) with their reasons.
@@ -24,6 +26,7 @@ from numpy.typing import NDArray
 
 from mavframes.sinks.rerun_scene import (
     EVENTS,
+    MAP,
     PLOT_SPECS,
     PLOTS,
     TIMELINE_BOOT,
@@ -61,6 +64,9 @@ def _whole_recording() -> rrb.VisibleTimeRanges:
     )
 
 
+#: The map's zoom level (web-map tiles: at 15 the view spans about 2 km, a small UAV's field).
+MAP_ZOOM = 15.0
+
 Camera = tuple[NDArray[np.float64], NDArray[np.float64]]  # eye position, look target [m, NED]
 
 
@@ -91,6 +97,20 @@ def scene_view(
         contents=[f"{prefix}{WORLD}/**"],
         overrides={prefix + paths(k).trail: _whole_history() for k in keys},
         eye_controls=eye,
+    )
+
+
+def map_view(vehicle_keys: Sequence[str], prefix: str = "") -> rrb.MapView:
+    """The map of ``/map``: each vehicle's track up to the time cursor, the aircraft where it
+    is now, and the wind arrow at it (where the air moves in
+    :data:`~mavframes.sinks.rerun_scene.MAP_WIND_ARROW_S`)."""
+    return rrb.MapView(
+        name="Map",
+        origin=prefix + MAP,
+        contents=[f"{prefix}{MAP}/**"],
+        overrides={prefix + paths(k).map_track: _whole_history() for k in vehicle_keys},
+        zoom=MAP_ZOOM,
+        background=rrb.MapProvider.OpenStreetMap,
     )
 
 
@@ -126,7 +146,11 @@ def default_blueprint(
     plots.append(rrb.TextLogView(name="Events", origin=events, contents=[f"{events}/**"]))
     return rrb.Blueprint(
         rrb.Horizontal(
-            scene_view(vehicle_keys, camera, prefix),
+            rrb.Vertical(
+                scene_view(vehicle_keys, camera, prefix),
+                map_view(vehicle_keys, prefix),
+                row_shares=[3, 2],
+            ),
             rrb.Grid(*plots, grid_columns=2),
             column_shares=[5, 4],
         ),

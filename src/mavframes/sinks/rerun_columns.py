@@ -9,6 +9,8 @@ rows). Every entity gets one row per attitude sample, except:
   viewer keeps the last one;
 * the stability and wind triads: sent where they appear or disappear (zero length, no label);
 * the wind plots: each source's series gets its own rows plus one NaN to end its line;
+* the map: the aircraft where its position is known (the track segment and the wind arrow
+  are empty where undefined, like the trail);
 * the event log: one line where the undefined flags or the wind source change.
 
 Rows whose boot clock is unknown are sent on the ``log_time`` timeline only; rows without a
@@ -133,6 +135,23 @@ def _send_rows(
             m.astype(np.int32)
         ),
     )
+
+    m = rows.lat_lon_ok[idx]
+    if m.any():
+        rec.send_columns(
+            p.map_aircraft,
+            indexes=times.columns(m),
+            columns=rr.GeoPoints.columns(positions=rows.lat_lon_deg[idx][m]),
+        )
+    for path, strips, m in (
+        (p.map_track, rows.map_segment[idx], rows.map_segment_ok[idx]),
+        (p.map_wind, rows.map_wind[idx], rows.map_wind_ok[idx]),
+    ):
+        rec.send_columns(
+            path,
+            indexes=times.columns(),
+            columns=rr.GeoLineStrings.columns(line_strings=strips[m]).partition(m.astype(np.int32)),
+        )
 
     ok = rows.tri_ok[idx]
     per_row = ok.sum(axis=1).astype(np.int32)

@@ -40,6 +40,8 @@ from mavframes.sinks.rerun_arrow import (
     batch,
     colors_array,
     fixed_list_array,
+    geo_strips_array,
+    lat_lon_array,
     scalars_batch,
     strips_array,
     text_array,
@@ -74,6 +76,8 @@ from mavframes.tables import Derived, concat_rows
 
 _NO_POINTS = np.empty((0, 3), dtype=np.float32)
 _STRIPS = rr.LineStrips3D.descriptor_strips()
+_GEO_POINTS = rr.GeoPoints.descriptor_positions()
+_GEO_STRIPS = rr.GeoLineStrings.descriptor_line_strings()
 _VECTORS = rr.Arrows3D.descriptor_vectors()
 _ORIGINS = rr.Arrows3D.descriptor_origins()
 _ARROW_COLORS = rr.Arrows3D.descriptor_colors()
@@ -264,6 +268,16 @@ class LiveLogger:
 
         segment = rows.trail_segment[i : i + 1] if rows.trail_ok[i] else rows.trail_segment[:0]
         rec.log(p.trail, [batch(_STRIPS, strips_array(segment))])
+
+        if rows.lat_lon_ok[i]:
+            rec.log(
+                p.map_aircraft, [batch(_GEO_POINTS, lat_lon_array(rows.lat_lon_deg[i : i + 1]))]
+            )
+        for path, strips, ok in (
+            (p.map_track, rows.map_segment, rows.map_segment_ok),
+            (p.map_wind, rows.map_wind, rows.map_wind_ok),
+        ):
+            rec.log(path, [batch(_GEO_STRIPS, geo_strips_array(strips[i : i + int(ok[i])]))])
 
         ok = rows.tri_ok[i]
         colors = colors_array(v.colors[ok])

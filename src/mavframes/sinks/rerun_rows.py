@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavframes import frames
-from mavframes.sinks.rerun_scene import ARROWS, SERIES_SOURCES, SceneStyle
+from mavframes.ingest.columns import geodetic_from_local_ned
+from mavframes.sinks.rerun_scene import ARROWS, MAP_WIND_ARROW_S, SERIES_SOURCES, SceneStyle
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
 F64 = NDArray[np.float64]
@@ -103,6 +104,7 @@ class RowCarry:
     wind_source: int | None = None  # ends the previous source's plot line
     air_ok: bool | None = None  # stability/wind triads: shown or hidden before
     event: tuple[int, int] | None = None  # (undefined, wind_source) of the previous row
+    lat_lon_deg: F64 | None = None  # (2,) map track: the previous fix, if finite
 
 
 @dataclass
@@ -134,6 +136,12 @@ class SceneRows:
     undefined: NDArray[np.uint32]  # (N,) Undefined flags
     wind_source: NDArray[np.int8]  # (N,) index into WIND_SOURCES
     event: BOOL  # (N,) undefined flags or wind source changed: an event line
+    lat_lon_deg: F64  # (N, 2) the aircraft on the map [deg]
+    lat_lon_ok: BOOL  # (N,)
+    map_segment: F64  # (N, 2, 2) map track: previous -> current fix [deg]
+    map_segment_ok: BOOL  # (N,)
+    map_wind: F64  # (N, 5, 2) wind arrow at the aircraft: tail, tip, barb, tip, barb [deg]
+    map_wind_ok: BOOL  # (N,)
 
     def __len__(self) -> int:
         return int(self.t_unix_s.shape[0])
@@ -148,6 +156,7 @@ class SceneRows:
             wind_source=int(self.wind_source[-1]),
             air_ok=bool(self.air_ok[-1]),
             event=(int(self.undefined[-1]), int(self.wind_source[-1])),
+            lat_lon_deg=self.lat_lon_deg[-1].copy() if bool(self.lat_lon_ok[-1]) else None,
         )
 
 
@@ -232,6 +241,16 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
         "wind_from": np.where(is_src, d.wind_from_deg[:, None], np.nan),
     }
 
+    lat_lon = np.stack([a.extra.get("lat_deg", nan), a.extra.get("lon_deg", nan)], axis=1).astype(
+        np.float64
+    )
+    lat_lon_ok = np.isfinite(lat_lon).all(axis=1)
+    prev_geo = _previous(lat_lon, None, np.nan)
+    prev_geo[0] = np.full(2, np.nan) if c.lat_lon_deg is None else c.lat_lon_deg
+    map_segment_ok = lat_lon_ok & np.isfinite(prev_geo).all(axis=1)
+    map_wind = wind_arrow_lat_lon(lat_lon, wind)
+    map_wind_ok = np.isfinite(map_wind).all(axis=(1, 2))
+
     undefined = np.asarray(d.undefined, dtype=np.uint32)
     key = undefined.astype(np.int64) * 16 + src
     prev_key = None if c.event is None else c.event[0] * 16 + c.event[1]
@@ -258,7 +277,47 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
         undefined=undefined,
         wind_source=src,
         event=event,
+        lat_lon_deg=lat_lon,
+        lat_lon_ok=lat_lon_ok,
+        map_segment=np.stack([prev_geo, lat_lon], axis=1),
+        map_segment_ok=map_segment_ok,
+        map_wind=map_wind,
+        map_wind_ok=map_wind_ok,
     )
+
+
+#: The wind arrow's head: barbs this fraction of the shaft long, this far off its direction.
+_BARB_FRACTION, _BARB_ANGLE_RAD = 0.25, np.deg2rad(150.0)
+
+
+def wind_arrow_lat_lon(lat_lon_deg: F64, wind_ned: F64) -> F64:
+    """The map's wind arrow of each row: one polyline ``(N, 5, 2)`` of (lat, lon) [deg].
+
+    It starts at the aircraft and points where the air moves (``wind_ned`` is toward), as far
+    as it moves in :data:`~mavframes.sinks.rerun_scene.MAP_WIND_ARROW_S`; the head is drawn
+    as tip -> barb -> tip -> barb. NaN where the position or the wind is unknown or the wind
+    is calm (below 0.1 m/s, where it has no direction).
+    """
+    w = np.asarray(wind_ned, dtype=np.float64)[:, :2]
+    speed = np.hypot(w[:, 0], w[:, 1])
+    with np.errstate(invalid="ignore"):
+        calm = ~(speed >= 0.1)
+    toward = np.arctan2(w[:, 1], w[:, 0])
+    shaft = MAP_WIND_ARROW_S * speed
+    barb = _BARB_FRACTION * shaft
+    left, right = toward + _BARB_ANGLE_RAD, toward - _BARB_ANGLE_RAD
+    tip_n, tip_e = shaft * np.cos(toward), shaft * np.sin(toward)
+    north = np.stack(
+        [0 * shaft, tip_n, tip_n + barb * np.cos(left), tip_n, tip_n + barb * np.cos(right)], 1
+    )
+    east = np.stack(
+        [0 * shaft, tip_e, tip_e + barb * np.sin(left), tip_e, tip_e + barb * np.sin(right)], 1
+    )
+    lat0, lon0 = lat_lon_deg[:, :1], lat_lon_deg[:, 1:]
+    lat, lon = geodetic_from_local_ned(lat0, lon0, north, east)
+    out = np.stack([lat, lon], axis=-1)
+    out[calm] = np.nan
+    return out
 
 
 def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:

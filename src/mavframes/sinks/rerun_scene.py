@@ -19,6 +19,9 @@ Conventions, stated once:
   only place that reorders them.
 * Each frame's triad is its own entity (``<frame>/axes``), so any of them can be hidden without
   hiding the frames below it.
+* ``/map/<Vehicle.key>``: the map's ``track`` (a segment per row, like the trail), ``aircraft``
+  (GeoPoints) and ``wind`` (an arrow drawn as a geographic line string, see
+  :func:`~mavframes.sinks.rerun_rows.wind_arrow_lat_lon`); latitude and longitude in degrees.
 * Plots are in degrees and m/s; an undefined value is logged as NaN, which the 0.41 viewer draws
   as a gap in that series (and leaves the other series of the same entity alone).
 * Timelines: :data:`TIMELINE_BOOT` (the autopilot's boot clock, a duration) and
@@ -46,6 +49,11 @@ TIMELINE_LOG = "log_time"
 WORLD = "/world"
 PLOTS = "/plots"
 EVENTS = "/events"
+MAP = "/map"
+#: The map's wind arrow shows where the air moves in this many seconds (8 m/s: 240 m).
+MAP_WIND_ARROW_S = 30.0
+_MAP_TRACK_RGB: RGB = (255, 120, 60)
+_MAP_AIRCRAFT_RGB: RGB = (255, 255, 255)
 
 
 @dataclass(frozen=True)
@@ -248,6 +256,9 @@ class VehiclePaths:
     plots: dict[str, str] = field(init=False)  # PlotSpec.key -> entity (or parent, by source)
     source_plots: dict[str, tuple[str, ...]] = field(init=False)  # key -> one per SERIES_SOURCES
     events: str = field(init=False)
+    map_track: str = field(init=False)  # the map: track so far (segments), aircraft, wind arrow
+    map_aircraft: str = field(init=False)
+    map_wind: str = field(init=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -275,6 +286,9 @@ class VehiclePaths:
             },
         )
         set_(self, "events", f"{EVENTS}/{self.key}")
+        set_(self, "map_track", f"{MAP}/{self.key}/track")
+        set_(self, "map_aircraft", f"{MAP}/{self.key}/aircraft")
+        set_(self, "map_wind", f"{MAP}/{self.key}/wind")
 
 
 def paths(vehicle: Vehicle | str) -> VehiclePaths:
@@ -335,6 +349,30 @@ def log_vehicle_static(
         p.triangle,
         rr.Arrows3D.from_fields(radii=rr.components.Radius.ui_points(style.arrow_width_ui)),
         rr.Points3D.from_fields(radii=_LABEL_RADIUS, show_labels=True),
+        static=True,
+    )
+    rec.log(
+        p.map_track,
+        rr.GeoLineStrings.from_fields(
+            colors=[vehicle_rgb(_MAP_TRACK_RGB, index)],
+            radii=rr.components.Radius.ui_points(style.trail_width_ui + 0.5),
+        ),
+        static=True,
+    )
+    rec.log(
+        p.map_aircraft,
+        rr.GeoPoints.from_fields(
+            colors=[vehicle_rgb(_MAP_AIRCRAFT_RGB, index)],
+            radii=rr.components.Radius.ui_points(6.0),
+        ),
+        static=True,
+    )
+    rec.log(
+        p.map_wind,
+        rr.GeoLineStrings.from_fields(
+            colors=[vehicle_rgb(style.wind_rgb, index)],
+            radii=rr.components.Radius.ui_points(style.arrow_width_ui),
+        ),
         static=True,
     )
     for plot in PLOT_SPECS:

@@ -61,7 +61,7 @@ def replay(tmp_path_factory, flight1):
 def test_map_aircraft_and_track_follow_the_flight(replay, flight1):
     d, _ = flight1
     p = paths(d.vehicle)
-    lat_lon = np.stack([d.aligned.extra["lat_deg"], d.aligned.extra["lon_deg"]], axis=1)
+    lat_lon = np.stack([d.aligned.lat_deg, d.aligned.lon_deg], axis=1)
     aircraft = replay.column(p.map_aircraft, "GeoPoints:positions")
     np.testing.assert_allclose(aircraft.values(), lat_lon, rtol=0, atol=1e-12)
     # Back to metres from the origin: the synthetic flight's own NED positions.

@@ -23,6 +23,12 @@ from mavframes import frames
 from mavframes.tables import Derived, Undefined
 
 
+#: Every kind of flag :func:`check` raises, in the order the checks run.
+FLAG_KINDS: tuple[str, ...] = (
+    "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
+)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class CheckConfig:
     """Thresholds of the flags (speeds m/s, angles deg, times s)."""

@@ -1,0 +1,176 @@
+"""The driver of a batch: find the logs, skip what is committed, run the rest, compact.
+
+The work runs in a local process pool (:class:`concurrent.futures.ProcessPoolExecutor`, fresh
+``spawn``-ed interpreters) or on an existing Dask cluster (``scheduler="tcp://host:8786"``,
+needs ``dask.distributed``: ``pip install 'mavframes[fleet]'``). Both run the same function,
+:func:`mavframes.fleet.work.process_log`, on the same paths, and every output is a pure function
+of the log's bytes and the settings, so the dataset is the same either way. On a cluster the
+workers open the paths the driver found and write into the dataset folder themselves: both must
+be the same paths on every machine (one shared filesystem, mounted at the same place).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+from mavframes.fleet.discover import find_logs
+from mavframes.fleet.store import Dataset, path_id
+from mavframes.fleet.work import ERRORS_SCHEMA, FLIGHTS_SCHEMA, Outcome, error_row, process_log
+
+
+@dataclass
+class BatchResult:
+    """Counts of one run; ``dataset`` the output folder."""
+
+    dataset: Path
+    found: int = 0  # logs among the inputs
+    ignored: int = 0  # files in folders that are not logs
+    known: int = 0  # skipped without opening: committed by an earlier run (same path, size, mtime)
+    done: int = 0  # read and committed by this run
+    skipped: int = 0  # opened and hashed, but its content was committed already
+    errors: int = 0  # could not be read (this run)
+    flights_rows: int = 0  # rows of flights.parquet after this run
+    errors_rows: int = 0  # rows of errors.parquet after this run
+    bytes_read: int = 0  # bytes of the logs read by this run
+    elapsed_s: float = 0.0
+    dashboard: str | None = None  # the Dask dashboard, when a cluster ran it
+    failures: list[Outcome] = field(default_factory=list)
+
+
+class SchedulerError(ValueError):
+    """The Dask scheduler cannot be used (one line)."""
+
+
+@contextmanager
+def _local_pool(workers: int) -> Iterator[tuple[Callable, Callable, None]]:
+    from concurrent.futures import as_completed
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    try:
+        yield (lambda path, *args: pool.submit(process_log, path, *args)), as_completed, None
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+@contextmanager
+def _dask(address: str) -> Iterator[tuple[Callable, Callable, str | None]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise SchedulerError(
+            "--scheduler needs dask.distributed: pip install 'mavframes[fleet]'"
+        ) from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as e:
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address}: {e}") from None
+    try:
+
+        def submit(path, *args):
+            return client.submit(process_log, path, *args, pure=False)
+
+        yield submit, as_completed, client.dashboard_link
+    finally:
+        client.close()
+
+
+def _result(future, path: str) -> Outcome:
+    try:
+        return future.result()
+    except Exception as e:  # the worker died (out of memory?) or the task could not run
+        return Outcome("error", path, reason=f"worker failed: {type(e).__name__}: {e}")
+
+
+def run_batch(
+    paths: list[str | Path],
+    out: str | Path,
+    config=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    retry_errors: bool = False,
+    on_start: Callable[[int, BatchResult], None] | None = None,
+    on_outcome: Callable[[Outcome, BatchResult], None] | None = None,
+) -> BatchResult:
+    """Read every log under ``paths`` into the dataset ``out`` (see :mod:`mavframes.fleet`).
+
+    Parameters
+    ----------
+    paths
+        Files, folders (searched recursively) and glob patterns.
+    out
+        The dataset folder (created; an existing one is added to).
+    config
+        Settings (:class:`mavframes.config.Config`); an existing dataset must have been made
+        with the same ones.
+    workers
+        Local worker processes (default: the machine's cores); ignored with ``scheduler``.
+    scheduler
+        Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
+    retry_errors
+        Read again the logs an earlier run could not read (e.g. after an upgrade).
+    on_start, on_outcome
+        ``on_start(to_read, result)`` once the logs are found; ``on_outcome(outcome, result)``
+        after each log.
+    """
+    from mavframes.config import Config
+
+    t0 = time.perf_counter()
+    config = config or Config()
+    ds = Dataset(out)
+    found = find_logs(list(paths), exclude=[out])
+    ds.open(config)
+    result = BatchResult(ds.root, found=len(found.logs), ignored=found.ignored)
+    committed = ds.committed()
+    known = ds.known_paths()
+    todo = []
+    for p in found.logs:
+        try:
+            st = os.stat(p)
+        except OSError:
+            todo.append(p)  # the worker records why
+            continue
+        k = known.get(p)
+        kind = committed.get(k[2]) if k and k[:2] == (st.st_size, st.st_mtime_ns) else None
+        if kind == "flights" or (kind == "error" and not retry_errors):
+            result.known += 1
+        else:
+            todo.append(p)
+    runner = _dask(scheduler) if scheduler else _local_pool(workers or os.cpu_count() or 1)
+    try:
+        with runner as (submit, as_completed, dashboard):
+            result.dashboard = dashboard
+            if on_start:
+                on_start(len(todo), result)
+            futures = {submit(p, str(ds.root), config, retry_errors): p for p in todo}
+            for fut in as_completed(list(futures)):
+                o = _result(fut, futures[fut])
+                if o.log_id is None:  # the task never ran to its end: record it here
+                    pid = path_id(o.path)
+                    ds.commit(pid, [], "error", error_row(pid, o.path, None, RuntimeError(o.reason)))
+                    o = Outcome("error", o.path, pid, reason=o.reason)
+                if o.status == "done":
+                    result.done += 1
+                    result.bytes_read += o.size
+                elif o.status == "skipped":
+                    result.skipped += 1
+                else:
+                    result.errors += 1
+                    result.failures.append(o)
+                if o.log_id and not o.log_id.startswith("path-"):
+                    known[o.path] = (o.size, o.mtime_ns, o.log_id)
+                if on_outcome:
+                    on_outcome(o, result)
+    finally:
+        ds.remember_paths(known)
+        result.flights_rows, result.errors_rows = ds.compact(FLIGHTS_SCHEMA, ERRORS_SCHEMA)
+        result.elapsed_s = time.perf_counter() - t0
+    return result

@@ -1,0 +1,246 @@
+"""One log's work, run in a worker process (local pool or Dask): read, tabulate, commit.
+
+:func:`process_log` never raises for a bad log: every failure becomes the log's error part with
+a one-line reason, so the batch goes on. The tables it writes:
+
+* row files: the ``mavframes export`` table of each vehicle (:func:`mavframes.sinks.export.to_table`,
+  the same columns and values), with ``log_id`` and ``log_path`` in front; ``sysid`` and the UTC
+  ``date`` of each row's wall clock are the Hive partition keys (in the folder names, not in the
+  files), so ``rows/sysid=S/`` holds one aircraft and ``rows/*/date=D/`` one day;
+* the flights part: one row per vehicle, :data:`FLIGHT_COLUMNS` (the statistics from
+  :mod:`mavframes.flight_stats`, the log's identity and the decoder's damage counts);
+* the error part: one row, :data:`ERROR_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+
+from mavframes import __version__
+from mavframes.checks import FLAG_KINDS
+from mavframes.fleet.store import Dataset, content_id, path_id
+
+_RES = ("median", "median_abs", "p95_abs", "samples")
+
+
+def _residual_columns(name: str, unit: str) -> list[tuple[str, pa.DataType, str]]:
+    return [
+        (f"{name}_median_{unit}", pa.float64(), f"{name}: signed median [{unit}]"),
+        (f"{name}_median_abs_{unit}", pa.float64(), f"{name}: median of |.| [{unit}]"),
+        (f"{name}_p95_abs_{unit}", pa.float64(), f"{name}: 95th percentile of |.| [{unit}]"),
+        (f"{name}_samples", pa.int64(), f"{name}: rows where it is defined"),
+    ]
+
+
+#: ``flights.parquet``: name, type, meaning. Null where a value cannot be known (see README).
+FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
+    ("log_id", pa.string(), "first 16 hex digits of the SHA-256 of the log's bytes"),
+    ("log_path", pa.string(), "absolute path the log was read from"),
+    ("log_bytes", pa.int64(), "size of the log [bytes]"),
+    ("log_format", pa.string(), "format the log was read as (tlog, ...)"),
+    ("mavframes_version", pa.string(), "version of mavframes that read it"),
+    ("sysid", pa.int32(), "MAVLink system id of the vehicle (null: no vehicle in the log)"),
+    ("compid", pa.int32(), "MAVLink component id of the vehicle"),
+    ("vehicle_type", pa.string(), "MAV_TYPE name from the HEARTBEAT, e.g. FIXED_WING"),
+    ("autopilot", pa.string(), "MAV_AUTOPILOT name, e.g. ARDUPILOTMEGA"),
+    ("flies", pa.bool_(), "an aircraft (air data derived)"),
+    ("firmware", pa.string(), "firmware version (null: not yet read from logs)"),
+    ("start_time", pa.timestamp("us", tz="UTC"), "wall clock of the first attitude sample"),
+    ("duration_s", pa.float64(), "time the samples span on the boot clock, per segment [s]"),
+    ("airborne_s", pa.float64(), "time airborne [s] (null: not yet read from logs)"),
+    ("distance_m", pa.float64(), "distance flown [m] (null: not yet read from logs)"),
+    ("rows", pa.int64(), "attitude samples (rows in rows/)"),
+    ("wind_mean_n_mps", pa.float64(), "mean wind vector, north (toward) [m/s]"),
+    ("wind_mean_e_mps", pa.float64(), "mean wind vector, east (toward) [m/s]"),
+    ("wind_mean_speed_mps", pa.float64(), "speed of the mean wind vector [m/s]"),
+    ("wind_mean_from_deg", pa.float64(), "direction the mean wind blows from [deg]"),
+    ("wind_max_mps", pa.float64(), "largest horizontal wind speed [m/s]"),
+    ("wind_source", pa.string(), "wind source most rows used"),
+    ("airspeed_scale", pa.float64(), "median fitted airspeed scale k, V_a = k V_reported"),
+    ("airspeed_scale_samples", pa.int64(), "rows where k was fitted"),
+    ("airspeed_calibration", pa.string(), "parameter change suggested (null: not yet computed)"),
+    *_residual_columns("alpha_minus_aoa", "deg"),
+    *_residual_columns("beta_minus_ssa", "deg"),
+    *_residual_columns("airspeed_residual", "mps"),
+    *_residual_columns("wind_estimate_minus_autopilot", "mps"),
+    *(
+        col
+        for kind in FLAG_KINDS
+        for col in (
+            (f"flag_{kind.lower()}_spans", pa.int64(), f"{kind}: spans raised"),
+            (f"flag_{kind.lower()}_s", pa.float64(), f"{kind}: total duration [s]"),
+        )
+    ),
+    ("frames_seen", pa.int64(), "decoder: frames found in the log (all senders)"),
+    ("frames_kept", pa.int64(), "decoder: intact frames of known types"),
+    ("bad_crc", pa.int64(), "decoder: frames with a wrong checksum"),
+    ("bad_flags", pa.int64(), "decoder: MAVLink 2 frames with unknown incompat flags"),
+    ("unknown_id", pa.int64(), "decoder: frames of ids the dialect lacks"),
+    ("skipped_bytes", pa.int64(), "decoder: garbage bytes between records"),
+    ("truncated_bytes", pa.int64(), "decoder: bytes of a last record cut short"),
+    ("note", pa.string(), "why a log has no vehicle row, else null"),
+)
+
+FLIGHTS_SCHEMA = pa.schema([pa.field(n, t) for n, t, _ in FLIGHT_COLUMNS])
+
+#: ``errors.parquet``: name, type, meaning.
+ERROR_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
+    ("log_id", pa.string(), "content id as in flights (path-...: the file could not be read)"),
+    ("log_path", pa.string(), "absolute path"),
+    ("log_bytes", pa.int64(), "size [bytes] (null: unknown)"),
+    ("error", pa.string(), "exception class"),
+    ("reason", pa.string(), "one line: why the log could not be read"),
+    ("mavframes_version", pa.string(), "version of mavframes that tried"),
+)
+
+ERRORS_SCHEMA = pa.schema([pa.field(n, t) for n, t, _ in ERROR_COLUMNS])
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What became of one log: ``status`` is ``done``, ``error`` or ``skipped`` (committed before)."""
+
+    status: str
+    path: str
+    log_id: str | None = None
+    size: int = 0
+    mtime_ns: int = 0
+    vehicles: int = 0
+    rows: int = 0
+    reason: str = ""
+
+
+def one_line(e: BaseException) -> str:
+    """The exception as one line (its message, else its class with where it was raised)."""
+    text = " ".join(str(e).split())
+    if text:
+        return text
+    tb = traceback.extract_tb(e.__traceback__)
+    where = f" at {tb[-1].filename}:{tb[-1].lineno}" if tb else ""
+    return f"{type(e).__name__}{where}"
+
+
+def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
+    from mavframes.flight_stats import vehicle_stats
+
+    s = flight.stats
+    common = {
+        "log_id": log_id, "log_path": path, "log_bytes": size, "log_format": "tlog",
+        "mavframes_version": __version__, "frames_seen": s.frames_seen,
+        "frames_kept": s.frames_kept, "bad_crc": s.bad_crc, "bad_flags": s.bad_flags,
+        "unknown_id": s.unknown_id, "skipped_bytes": s.skipped_bytes,
+        "truncated_bytes": s.truncated_bytes,
+    }  # fmt: skip
+    rows = []
+    for d in flight.vehicles:
+        st = vehicle_stats(d, flags[d.vehicle.key])
+        row = dict(common)
+        row.update(
+            sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,
+            autopilot=st.autopilot, flies=st.flies, rows=st.rows,
+            start_time=None if math.isnan(st.start_unix_s) else int(st.start_unix_s * 1e6),
+            duration_s=st.duration_s, wind_mean_n_mps=st.wind_mean_n_mps,
+            wind_mean_e_mps=st.wind_mean_e_mps, wind_mean_speed_mps=st.wind_mean_speed_mps,
+            wind_mean_from_deg=st.wind_mean_from_deg, wind_max_mps=st.wind_max_mps,
+            wind_source=st.wind_source, airspeed_scale=st.airspeed_scale,
+            airspeed_scale_samples=st.airspeed_scale_samples,
+        )  # fmt: skip
+        for name, unit in (
+            ("alpha_minus_aoa", "deg"), ("beta_minus_ssa", "deg"),
+            ("airspeed_residual", "mps"), ("wind_estimate_minus_autopilot", "mps"),
+        ):  # fmt: skip
+            r = getattr(st, f"{name}_{unit}")
+            for stat in _RES:
+                key = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
+                row[key] = getattr(r, stat)
+        for kind, total in st.flags.items():
+            row[f"flag_{kind.lower()}_spans"] = total.spans
+            row[f"flag_{kind.lower()}_s"] = total.total_s
+        rows.append(row)
+    if not rows:
+        rows.append({**common, "note": "no vehicle sent attitude messages: nothing to derive"})
+    return pa.Table.from_pylist(rows, schema=FLIGHTS_SCHEMA)
+
+
+def _row_files(flight, log_id: str, path: str) -> list[tuple[str, pa.Table]]:
+    """``(path under rows/, table)`` per vehicle and UTC day of its rows."""
+    from mavframes.sinks.export import to_table
+
+    out = []
+    for d in flight.vehicles:
+        table = to_table([d])
+        n = table.num_rows
+        table = table.drop_columns(["sysid"])
+        table = table.add_column(0, "log_path", pa.array([path] * n, pa.string()))
+        table = table.add_column(0, "log_id", pa.array([log_id] * n, pa.string()))
+        t = d.aligned.t_unix_s
+        day = np.floor(t / 86400.0)
+        name = f"{log_id}-c{d.vehicle.compid}.parquet"
+        for value in np.unique(day):  # NaN sorts last and is unique once
+            if np.isnan(value):
+                sel, date = np.isnan(day), "__HIVE_DEFAULT_PARTITION__"
+            else:
+                sel = day == value
+                date = str(np.datetime64(int(value), "D"))
+            part = table if sel.all() else table.filter(pa.array(sel))
+            out.append((f"sysid={d.vehicle.sysid}/date={date}/{name}", part))
+            if np.isnan(value):
+                break
+    return out
+
+
+def error_row(log_id: str, path: str, size: int | None, e: BaseException) -> pa.Table:
+    row = {
+        "log_id": log_id, "log_path": path, "log_bytes": size, "error": type(e).__name__,
+        "reason": one_line(e), "mavframes_version": __version__,
+    }  # fmt: skip
+    return pa.Table.from_pylist([row], schema=ERRORS_SCHEMA)
+
+
+def read_log(path: str, config):
+    """Decode, align, derive and check one log (the pipeline ``export`` and ``info`` use)."""
+    from mavframes.checks import check
+    from mavframes.pipeline import read_tlog
+
+    flight = read_tlog(path, config)
+    flags = {d.vehicle.key: check(d, config.checks) for d in flight.vehicles}
+    return flight, flags
+
+
+def process_log(path: str, root: str, config, retry_errors: bool = False) -> Outcome:
+    """Read one log into the dataset at ``root`` unless it is committed already.
+
+    Safe to run for the same content twice at once (both write the same files).
+    """
+    ds = Dataset(root)
+    try:
+        st = os.stat(path)
+        log_id = content_id(path)
+    except OSError as e:
+        pid = path_id(path)
+        ds.commit(pid, [], "error", error_row(pid, path, None, e))
+        return Outcome("error", path, pid, reason=one_line(e))
+    ds.part(path_id(path), "error").unlink(missing_ok=True)  # it can be read now
+    size, mtime = st.st_size, st.st_mtime_ns
+    done = ds.part(log_id, "flights").exists() or (
+        not retry_errors and ds.part(log_id, "error").exists()
+    )
+    if done:
+        return Outcome("skipped", path, log_id, size, mtime)
+    try:
+        flight, flags = read_log(path, config)
+        rows = _row_files(flight, log_id, path)
+        part = _flight_rows(flight, flags, log_id, path, size)
+    except Exception as e:  # a bad log, or a bug: either way one line, and the batch goes on
+        ds.commit(log_id, [], "error", error_row(log_id, path, size, e))
+        return Outcome("error", path, log_id, size, mtime, reason=one_line(e))
+    ds.commit(log_id, rows, "flights", part)
+    n_rows = int(sum(len(d) for d in flight.vehicles))
+    return Outcome("done", path, log_id, size, mtime, len(flight.vehicles), n_rows)
+

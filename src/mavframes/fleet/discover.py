@@ -51,8 +51,9 @@ def _walk(folder: str, skip: frozenset[str]):
             d for d in dirs if not d.startswith(".") and os.path.join(root, d) not in skip
         )
         for name in sorted(files):
-            if not name.startswith("."):
-                yield os.path.join(root, name)
+            path = os.path.join(root, name)
+            if not name.startswith(".") and os.path.isfile(path):  # regular files (no FIFOs)
+                yield path
 
 
 def find_logs(paths: list[str | Path], exclude: list[str | Path] = ()) -> Found:

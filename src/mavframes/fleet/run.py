@@ -24,6 +24,10 @@ from mavframes.fleet.discover import find_logs
 from mavframes.fleet.store import Dataset, path_id
 from mavframes.fleet.work import ERRORS_SCHEMA, FLIGHTS_SCHEMA, Outcome, error_row, process_log
 
+#: ``flights.parquet`` and ``errors.parquet`` are rewritten after this many logs (and at the end),
+#: so a long batch can be looked at while it runs.
+COMPACT_EVERY = 100
+
 
 @dataclass
 class BatchResult:
@@ -78,16 +82,44 @@ def _dask(address: str) -> Iterator[tuple[Callable, Callable, str | None]]:
         def submit(path, *args):
             return client.submit(process_log, path, *args, pure=False)
 
-        yield submit, as_completed, client.dashboard_link
+        served = "dashboard" in client.scheduler_info().get("services", {})
+        yield submit, as_completed, client.dashboard_link if served else None
     finally:
         client.close()
+
+
+class WorkerFailed(RuntimeError):
+    """The task of a log did not finish: its worker died (out of memory?) or could not run it."""
 
 
 def _result(future, path: str) -> Outcome:
     try:
         return future.result()
-    except Exception as e:  # the worker died (out of memory?) or the task could not run
+    except Exception as e:
         return Outcome("error", path, reason=f"worker failed: {type(e).__name__}: {e}")
+
+
+def _tally(o: Outcome, ds: Dataset, result: BatchResult, flights, errors, known) -> Outcome:
+    """Count one outcome, take its part into the catalogues and its path into the cache."""
+    if o.log_id is None:  # the task never ran to its end: record it here
+        pid = path_id(o.path)
+        ds.commit(pid, [], "error", error_row(pid, o.path, None, WorkerFailed(o.reason)))
+        o = Outcome("error", o.path, pid, reason=o.reason)
+    if o.status == "done":
+        result.done += 1
+        result.bytes_read += o.size
+        flights.add(o.log_id)
+        errors.discard(o.log_id)
+    elif o.status == "skipped":
+        result.skipped += 1
+    else:
+        result.errors += 1
+        result.failures.append(o)
+        errors.add(o.log_id)
+    if not o.log_id.startswith("path-"):
+        known[o.path] = (o.size, o.mtime_ns, o.log_id)
+        errors.discard(path_id(o.path))  # the file can be opened now
+    return o
 
 
 def run_batch(
@@ -131,6 +163,9 @@ def run_batch(
     result = BatchResult(ds.root, found=len(found.logs), ignored=found.ignored)
     committed = ds.committed()
     known = ds.known_paths()
+    known_before = dict(known)
+    flights = ds.catalogue("flights", FLIGHTS_SCHEMA)
+    errors = ds.catalogue("error", ERRORS_SCHEMA)
     todo = []
     for p in found.logs:
         try:
@@ -151,26 +186,16 @@ def run_batch(
             if on_start:
                 on_start(len(todo), result)
             futures = {submit(p, str(ds.root), config, retry_errors): p for p in todo}
-            for fut in as_completed(list(futures)):
-                o = _result(fut, futures[fut])
-                if o.log_id is None:  # the task never ran to its end: record it here
-                    pid = path_id(o.path)
-                    ds.commit(pid, [], "error", error_row(pid, o.path, None, RuntimeError(o.reason)))
-                    o = Outcome("error", o.path, pid, reason=o.reason)
-                if o.status == "done":
-                    result.done += 1
-                    result.bytes_read += o.size
-                elif o.status == "skipped":
-                    result.skipped += 1
-                else:
-                    result.errors += 1
-                    result.failures.append(o)
-                if o.log_id and not o.log_id.startswith("path-"):
-                    known[o.path] = (o.size, o.mtime_ns, o.log_id)
+            for finished, fut in enumerate(as_completed(list(futures)), 1):
+                o = _tally(_result(fut, futures[fut]), ds, result, flights, errors, known)
+                if finished % COMPACT_EVERY == 0:
+                    flights.write()
+                    errors.write()
                 if on_outcome:
                     on_outcome(o, result)
     finally:
-        ds.remember_paths(known)
-        result.flights_rows, result.errors_rows = ds.compact(FLIGHTS_SCHEMA, ERRORS_SCHEMA)
+        if known != known_before:
+            ds.remember_paths(known)
+        result.flights_rows, result.errors_rows = flights.write(), errors.write()
         result.elapsed_s = time.perf_counter() - t0
     return result

@@ -138,21 +138,23 @@ class Dataset:
         )
         self.write_table(table, self.paths_cache)
 
-    def compact(self, flights_schema: pa.Schema, errors_schema: pa.Schema) -> tuple[int, int]:
-        """Rebuild ``flights.parquet`` and ``errors.parquet`` from the parts; their row counts."""
-        counts = []
-        for kind, schema, target, keys in (
-            ("flights", flights_schema, self.flights, ["log_path", "sysid", "compid"]),
-            ("error", errors_schema, self.errors, ["log_path"]),
-        ):
-            files = sorted(self.parts.glob(f"*.{kind}.parquet"))
-            tables = [pq.read_table(f, schema=schema) for f in files]
-            table = pa.concat_tables(tables) if tables else schema.empty_table()
-            if table.num_rows:
-                table = table.sort_by([(k, "ascending") for k in keys])
-            self.write_table(table, target)
-            counts.append(table.num_rows)
-        return counts[0], counts[1]
+    def catalogue(self, kind: str, schema: pa.Schema) -> Catalogue:
+        """The committed parts of one kind (``"flights"`` or ``"error"``), to be compacted.
+
+        Reads the compacted file of the last run and only the parts it lacks (a run that was
+        interrupted before compacting), so a dataset of many logs opens quickly.
+        """
+        target = self.flights if kind == "flights" else self.errors
+        ids = {i for i, k in self.committed().items() if k == kind}
+        cat = Catalogue(self, kind, schema, target)
+        if target.exists():
+            base = pq.read_table(target, schema=schema)
+            for log_id, rows in _split_by_log(base).items():
+                if log_id in ids:
+                    cat.tables[log_id] = rows
+        for log_id in ids - cat.tables.keys():
+            cat.add(log_id)
+        return cat
 
     # -- the workers --------------------------------------------------------------------------
     def part(self, log_id: str, kind: str) -> Path:
@@ -189,3 +191,52 @@ class Dataset:
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(tmp, target)
+
+
+def _split_by_log(table: pa.Table) -> dict[str, pa.Table]:
+    ids = table["log_id"].to_pylist()
+    out: dict[str, list[int]] = {}
+    for i, log_id in enumerate(ids):
+        out.setdefault(log_id, []).append(i)
+    return {k: table.take(v) for k, v in out.items()}
+
+
+class Catalogue:
+    """The rows of every committed part of one kind, kept by the driver and written out whole.
+
+    ``flights.parquet`` is sorted by ``(log_path, sysid, compid)``, ``errors.parquet`` by
+    ``log_path``: the same files whatever order the logs were read in.
+    """
+
+    def __init__(self, ds: Dataset, kind: str, schema: pa.Schema, target: Path) -> None:
+        self.ds, self.kind, self.schema, self.target = ds, kind, schema, target
+        self.tables: dict[str, pa.Table] = {}
+        self.changed = not target.exists()
+
+    def add(self, log_id: str) -> None:
+        """Take the log's part from disk (if it is there)."""
+        self.changed = True
+        try:
+            self.tables[log_id] = pq.read_table(self.ds.part(log_id, self.kind), schema=self.schema)
+        except FileNotFoundError:
+            self.tables.pop(log_id, None)
+
+    def discard(self, log_id: str) -> None:
+        if self.tables.pop(log_id, None) is not None:
+            self.changed = True
+
+    def rows(self) -> int:
+        return sum(t.num_rows for t in self.tables.values())
+
+    def write(self) -> int:
+        """Write the compacted file atomically if anything changed; its row count."""
+        if not self.changed:
+            return self.rows()
+        self.changed = False
+        tables = list(self.tables.values())
+        table = pa.concat_tables(tables) if tables else self.schema.empty_table()
+        keys = ["log_path", "sysid", "compid"] if self.kind == "flights" else ["log_path"]
+        if table.num_rows:
+            table = table.sort_by([(k, "ascending") for k in keys])
+        self.ds.write_table(table, self.target)
+        return table.num_rows

@@ -3,10 +3,11 @@
 :func:`process_log` never raises for a bad log: every failure becomes the log's error part with
 a one-line reason, so the batch goes on. The tables it writes:
 
-* row files: the ``mavframes export`` table of each vehicle (:func:`mavframes.sinks.export.to_table`,
-  the same columns and values), with ``log_id`` and ``log_path`` in front; ``sysid`` and the UTC
-  ``date`` of each row's wall clock are the Hive partition keys (in the folder names, not in the
-  files), so ``rows/sysid=S/`` holds one aircraft and ``rows/*/date=D/`` one day;
+* row files: the ``mavframes export`` table of each vehicle
+  (:func:`mavframes.sinks.export.to_table`, the same columns and values), with ``log_id`` and
+  ``log_path`` in front; ``sysid`` and the UTC ``date`` of each row's wall clock are the Hive
+  partition keys (in the folder names, not in the files), so ``rows/sysid=S/`` holds one
+  aircraft and ``rows/*/date=D/`` one day;
 * the flights part: one row per vehicle, :data:`FLIGHT_COLUMNS` (the statistics from
   :mod:`mavframes.flight_stats`, the log's identity and the decoder's damage counts);
 * the error part: one row, :data:`ERROR_COLUMNS`.
@@ -77,13 +78,15 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
             (f"flag_{kind.lower()}_s", pa.float64(), f"{kind}: total duration [s]"),
         )
     ),
-    ("frames_seen", pa.int64(), "decoder: frames found in the log (all senders)"),
-    ("frames_kept", pa.int64(), "decoder: intact frames of known types"),
-    ("bad_crc", pa.int64(), "decoder: frames with a wrong checksum"),
-    ("bad_flags", pa.int64(), "decoder: MAVLink 2 frames with unknown incompat flags"),
-    ("unknown_id", pa.int64(), "decoder: frames of ids the dialect lacks"),
-    ("skipped_bytes", pa.int64(), "decoder: garbage bytes between records"),
-    ("truncated_bytes", pa.int64(), "decoder: bytes of a last record cut short"),
+    ("records_kept", pa.int64(), "reader: intact records of known types (all senders)"),
+    ("records_damaged", pa.int64(), "reader: records found but not kept (all senders)"),
+    ("bad_crc", pa.int64(), "reader: records with a wrong checksum"),
+    ("bad_flags", pa.int64(), "reader: MAVLink 2 frames with incompat flags it cannot honour"),
+    ("unknown_id", pa.int64(), "reader: records of types it does not know"),
+    ("bytes_skipped", pa.int64(), "reader: bytes between records that belong to none"),
+    ("truncated_bytes", pa.int64(), "reader: bytes of a last record cut short"),
+    ("sender_damaged", pa.int64(), "reader: damaged records whose header names this vehicle"),
+    ("sender_lost", pa.int64(), "frames of this vehicle lost by sequence number (tlog)"),
     ("note", pa.string(), "why a log has no vehicle row, else null"),
 )
 
@@ -104,7 +107,8 @@ ERRORS_SCHEMA = pa.schema([pa.field(n, t) for n, t, _ in ERROR_COLUMNS])
 
 @dataclass(frozen=True)
 class Outcome:
-    """What became of one log: ``status`` is ``done``, ``error`` or ``skipped`` (committed before)."""
+    """What became of one log: ``status`` is ``done``, ``error`` or ``skipped`` (committed
+    before)."""
 
     status: str
     path: str
@@ -129,18 +133,22 @@ def one_line(e: BaseException) -> str:
 def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     from mavframes.flight_stats import vehicle_stats
 
-    s = flight.stats
+    dmg = flight.source.damage
     common = {
-        "log_id": log_id, "log_path": path, "log_bytes": size, "log_format": "tlog",
-        "mavframes_version": __version__, "frames_seen": s.frames_seen,
-        "frames_kept": s.frames_kept, "bad_crc": s.bad_crc, "bad_flags": s.bad_flags,
-        "unknown_id": s.unknown_id, "skipped_bytes": s.skipped_bytes,
-        "truncated_bytes": s.truncated_bytes,
+        "log_id": log_id, "log_path": path, "log_bytes": size, "log_format": flight.source.format,
+        "mavframes_version": __version__, "records_kept": dmg.records_kept,
+        "records_damaged": dmg.records_damaged, "bad_crc": dmg.total("bad_crc"),
+        "bad_flags": dmg.total("bad_flags"), "unknown_id": dmg.total("unknown_id"),
+        "bytes_skipped": dmg.bytes_skipped, "truncated_bytes": dmg.truncated_bytes,
     }  # fmt: skip
+    by_sender = dmg.by_sender()
+    lost = {(q.sysid, q.compid): q.lost for q in dmg.sequence}
     rows = []
     for d in flight.vehicles:
         st = vehicle_stats(d, flags[d.vehicle.key])
-        row = dict(common)
+        key = (st.sysid, st.compid)
+        row = dict(common, sender_damaged=sum(by_sender.get(key, {}).values()))
+        row["sender_lost"] = lost.get(key) if dmg.sequence else None
         row.update(
             sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,
             autopilot=st.autopilot, flies=st.flies, rows=st.rows,
@@ -204,11 +212,11 @@ def error_row(log_id: str, path: str, size: int | None, e: BaseException) -> pa.
 
 
 def read_log(path: str, config):
-    """Decode, align, derive and check one log (the pipeline ``export`` and ``info`` use)."""
+    """Read (any registered format), align, derive and check one log, as ``export`` does."""
     from mavframes.checks import check
-    from mavframes.pipeline import read_tlog
+    from mavframes.pipeline import read_log as read
 
-    flight = read_tlog(path, config)
+    flight = read(path, config)
     flags = {d.vehicle.key: check(d, config.checks) for d in flight.vehicles}
     return flight, flags
 
@@ -243,4 +251,3 @@ def process_log(path: str, root: str, config, retry_errors: bool = False) -> Out
     ds.commit(log_id, rows, "flights", part)
     n_rows = int(sum(len(d) for d in flight.vehicles))
     return Outcome("done", path, log_id, size, mtime, len(flight.vehicles), n_rows)
-

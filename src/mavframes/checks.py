@@ -22,7 +22,6 @@ import numpy as np
 from mavframes import frames
 from mavframes.tables import Derived, Undefined
 
-
 #: Every kind of flag :func:`check` raises, in the order the checks run.
 FLAG_KINDS: tuple[str, ...] = (
     "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",

@@ -1,4 +1,7 @@
-"""The ``info`` report: what a log holds and what can be derived from it, from which sources."""
+"""The ``info`` report: what a log holds and what can be derived from it, from which sources.
+
+Its numbers come from :mod:`mavframes.flight_stats`, which ``batch`` tabulates as well.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ from rich.table import Table
 
 from mavframes.checks import Flag
 from mavframes.derive import AIRSPEED_KIND_BY_AUTOPILOT, DEFAULT_AIRSPEED_KIND
-from mavframes.frames import wind_estimate as we
+from mavframes.flight_stats import vehicle_stats
 from mavframes.ingest.align import MAV_TYPE_GCS
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
@@ -115,33 +118,22 @@ def _undefined(d: Derived) -> str:
 
 
 def _cross_checks(d: Derived) -> list[str]:
+    st = vehicle_stats(d, [])
     lines = []
-    a = d.aligned
-    for name, col in (("alpha - AOA", "alpha_minus_aoa"), ("beta - SSA", "beta_minus_ssa")):
-        r = d.extra.get(col)
-        if r is not None and np.isfinite(r).any():
-            r = np.abs(np.rad2deg(r))
-            lines.append(
-                f"{name}: median {np.nanmedian(r):.2f} deg, 95% {np.nanpercentile(r, 95):.2f} deg"
-            )
-    r = d.extra.get("airspeed_residual")
-    if r is not None and np.isfinite(r).any():
+    for name, r in (("alpha - AOA", st.alpha_minus_aoa_deg), ("beta - SSA", st.beta_minus_ssa_deg)):
+        if r.samples:
+            lines.append(f"{name}: median {r.median_abs:.2f} deg, 95% {r.p95_abs:.2f} deg")
+    r = st.airspeed_residual_mps
+    if r.samples:
         lines.append(
-            f"|V_g - V_w| - TAS: median {np.nanmedian(r):+.2f} m/s,"
-            f" 95% of |.| {np.nanpercentile(np.abs(r), 95):.2f} m/s"
+            f"|V_g - V_w| - TAS: median {r.median:+.2f} m/s, 95% of |.| {r.p95_abs:.2f} m/s"
         )
-    est = d.extra.get("wind_estimate_ned")
-    ap = a.extra.get("wind_autopilot_ned")
-    if est is not None and ap is not None:
-        ok = np.isfinite(est[:, :2]).all(axis=1) & np.isfinite(ap[:, :2]).all(axis=1)
-        mode = d.extra["wind_estimate_mode"]
-        ok &= (mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE)
-        if ok.any():
-            diff = np.linalg.norm(est[ok, :2] - ap[ok, :2], axis=1)
-            lines.append(
-                f"estimated wind vs the autopilot's: median difference {np.median(diff):.2f} m/s"
-                f" over {ok.sum()} samples"
-            )
+    r = st.wind_estimate_minus_autopilot_mps
+    if r.samples:
+        lines.append(
+            f"estimated wind vs the autopilot's: median difference {r.median:.2f} m/s"
+            f" over {r.samples} samples"
+        )
     return lines
 
 

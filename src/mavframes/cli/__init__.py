@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import typer
 
-from mavframes.cli import demo, export, info, live, replay, simulate
+from mavframes.cli import batch, demo, export, info, live, replay, simulate
 
 app = typer.Typer(
     name="mavframes",
@@ -22,7 +22,7 @@ app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-for _module in (replay, live, export, info, simulate, demo):
+for _module in (replay, live, export, info, batch, simulate, demo):
     _name = _module.__name__.rsplit(".", 1)[1]
     app.command(_name, epilog=_module.EPILOG)(getattr(_module, _name))
 

@@ -65,6 +65,16 @@ def _local_pool(workers: int) -> Iterator[tuple[Callable, Callable, None]]:
     pool.shutdown(wait=True)
 
 
+def _probe(address: str) -> None:
+    """Fail at once (connection refused, unknown host) for a ``tcp://host:port`` nobody serves."""
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme == "tcp" and u.hostname and u.port:
+        socket.create_connection((u.hostname, u.port), timeout=10).close()
+
+
 @contextmanager
 def _dask(address: str) -> Iterator[tuple[Callable, Callable, str | None]]:
     try:
@@ -74,6 +84,7 @@ def _dask(address: str) -> Iterator[tuple[Callable, Callable, str | None]]:
             "--scheduler needs dask.distributed: pip install 'mavframes[fleet]'"
         ) from None
     try:
+        _probe(address)
         client = Client(address, timeout="10s")
     except (OSError, TimeoutError) as e:
         raise SchedulerError(f"cannot reach the Dask scheduler at {address}: {e}") from None

@@ -85,7 +85,12 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("unknown_id", pa.int64(), "reader: records of types it does not know"),
     ("bytes_skipped", pa.int64(), "reader: bytes between records that belong to none"),
     ("truncated_bytes", pa.int64(), "reader: bytes of a last record cut short"),
-    ("sender_damaged", pa.int64(), "reader: damaged records whose header names this vehicle"),
+    (
+        "sender_damaged",
+        pa.int64(),
+        "reader: damaged records whose header names this vehicle"
+        " (null: the reader does not tell senders apart)",
+    ),
     ("sender_lost", pa.int64(), "frames of this vehicle lost by sequence number (tlog)"),
     ("note", pa.string(), "why a log has no vehicle row, else null"),
 )
@@ -147,7 +152,9 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     for d in flight.vehicles:
         st = vehicle_stats(d, flags[d.vehicle.key])
         key = (st.sysid, st.compid)
-        row = dict(common, sender_damaged=sum(by_sender.get(key, {}).values()))
+        row = dict(common)
+        if all(c.sysid is not None for c in dmg.counts):  # else the reader names no senders
+            row["sender_damaged"] = sum(by_sender.get(key, {}).values())
         row["sender_lost"] = lost.get(key) if dmg.sequence else None
         row.update(
             sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,

@@ -7,7 +7,7 @@ is NaN (or ``None`` for text), never a made-up number:
 * time: ``start_unix_s`` is the wall clock of the vehicle's first attitude sample;
   ``duration_s`` is the time the vehicle's samples span on its boot clock, summed over its clock
   segments (a reboot starts a new one), or on the wall clock where the boot clock is missing;
-* wind: over the rows where the wind of the triangle (``wind_ned``, toward) is defined, its
+* wind: over the rows where the wind of the triangle (``Derived.wind_ned``, toward) is defined, its
   horizontal mean vector (north, east), the speed and "from" direction of that mean
   (:func:`mavframes.frames.meteo_from_wind_ned`), the largest horizontal speed, and the source
   most rows used;
@@ -102,27 +102,17 @@ def _duration_s(d: Derived) -> float:
     return total if len(d) else np.nan
 
 
-def _deg(r: np.ndarray | None) -> np.ndarray | None:
-    return None if r is None else np.rad2deg(r)
-
-
 def vehicle_stats(d: Derived, flags: list[Flag]) -> VehicleStats:
     """The statistics of one vehicle's derived table and its flags."""
-    a, x, v = d.aligned, d.extra, d.vehicle
-    w = a.wind_ned[:, :2]
+    a, r, est, v = d.aligned, d.residuals, d.wind_estimate, d.vehicle
+    w = d.wind_ned[:, :2]
     ok = np.isfinite(w).all(axis=1)
     mean = w[ok].mean(axis=0) if ok.any() else np.full(2, np.nan)
     speed, from_deg = frames.meteo_from_wind_ned(np.array([mean[0], mean[1], 0.0]))
-    counts = np.bincount(a.wind_source, minlength=len(WIND_SOURCES)) if len(d) else None
+    counts = np.bincount(d.wind_source, minlength=len(WIND_SOURCES)) if len(d) else None
     source = WIND_SOURCES[int(np.argmax(counts))] if counts is not None else "none"
-    scale = x.get("wind_estimate_airspeed_scale")
-    fitted = np.zeros(len(d), bool)
-    posed = np.zeros(len(d), bool)
-    if scale is not None:
-        mode = x["wind_estimate_mode"]
-        fitted = (mode == we.MODE_FIT) & np.isfinite(scale)
-        posed = (mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE)
-    est_minus_ap = x.get("wind_estimate_minus_autopilot")
+    fitted = (est.mode == we.MODE_FIT) & np.isfinite(est.airspeed_scale)
+    posed = (est.mode == we.MODE_FIT) | (est.mode == we.MODE_HELD_SCALE)
     totals: dict[str, FlagTotal] = {k: FlagTotal() for k in FLAG_KINDS}
     for f in flags:
         t = totals.get(f.kind, FlagTotal())
@@ -141,15 +131,19 @@ def vehicle_stats(d: Derived, flags: list[Flag]) -> VehicleStats:
         wind_mean_e_mps=float(mean[1]),
         wind_mean_speed_mps=float(speed) if ok.any() else np.nan,
         wind_mean_from_deg=float(from_deg),
-        wind_max_mps=float(np.nanmax(d.wind_speed)) if np.isfinite(d.wind_speed).any() else np.nan,
+        wind_max_mps=(
+            float(np.nanmax(d.wind_speed_horizontal))
+            if np.isfinite(d.wind_speed_horizontal).any()
+            else np.nan
+        ),
         wind_source=source,
-        airspeed_scale=float(np.median(scale[fitted])) if fitted.any() else np.nan,
+        airspeed_scale=float(np.median(est.airspeed_scale[fitted])) if fitted.any() else np.nan,
         airspeed_scale_samples=int(fitted.sum()),
-        alpha_minus_aoa_deg=Residual.of(_deg(x.get("alpha_minus_aoa"))),
-        beta_minus_ssa_deg=Residual.of(_deg(x.get("beta_minus_ssa"))),
-        airspeed_residual_mps=Residual.of(x.get("airspeed_residual")),
+        alpha_minus_aoa_deg=Residual.of(np.rad2deg(r.alpha_minus_aoa)),
+        beta_minus_ssa_deg=Residual.of(np.rad2deg(r.beta_minus_ssa)),
+        airspeed_residual_mps=Residual.of(r.airspeed_minus_tas_mps),
         wind_estimate_minus_autopilot_mps=Residual.of(
-            None if est_minus_ap is None else np.where(posed, est_minus_ap, np.nan)
+            np.where(posed, r.wind_estimate_minus_autopilot_mps, np.nan)
         ),
         flags=totals,
     )

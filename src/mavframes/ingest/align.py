@@ -32,6 +32,8 @@ from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle,
 STALE_S = 1.0
 #: A wall clock running backwards by more than this [s] starts a new segment.
 WALL_CLOCK_JUMP_S = 1.0
+#: Latitude and longitude both closer to 0 than this [deg] (about 1 km) mean no GPS fix.
+NULL_ISLAND_DEG = 0.01
 
 MAV_TYPE_GCS = 6
 #: MAV_TYPE values of vehicles that do not fly, so air data is not derived for them.
@@ -190,6 +192,15 @@ def airspeed_kind_of(vehicle: Vehicle, configured: str = "auto") -> str:
     return AIRSPEED_KIND_BY_AUTOPILOT.get(vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
 
 
+def has_fix(gpi: Columns) -> np.ndarray:
+    """Rows of GLOBAL_POSITION_INT SI columns with a position fix.
+
+    Without one autopilots send (0, 0), or a few hundred degE7 from it (ArduPilot SITL before
+    its EKF has an origin): within :data:`NULL_ISLAND_DEG` of (0, 0) is no fix.
+    """
+    return (np.abs(gpi["lat_deg"]) > NULL_ISLAND_DEG) | (np.abs(gpi["lon_deg"]) > NULL_ISLAND_DEG)
+
+
 def local_origin(gpi: Columns | None) -> tuple[float, float, float] | None:
     """The local NED frame's origin from GLOBAL_POSITION_INT: (lat, lon, alt) of the first fix.
 
@@ -197,7 +208,7 @@ def local_origin(gpi: Columns | None) -> tuple[float, float, float] | None:
     """
     if gpi is None or len(gpi["t_unix_s"]) == 0:
         return None
-    fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
+    fixed = has_fix(gpi)
     if not fixed.any():
         return None
     k = int(np.argmax(fixed))
@@ -331,13 +342,18 @@ def align_vehicle(
     if position is None and gpi is not None:
         used_origin = origin or local_origin(gpi)
     if used_origin is not None:
-        fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
+        fixed = has_fix(gpi)
         lat, lon, alt = gpi["lat_deg"], gpi["lon_deg"], gpi["alt_amsl_m"]
         ned = local_ned_from_geodetic(lat, lon, alt, used_origin)
         ned[~fixed] = np.nan
         position = rs({**gpi, "position_ned": ned}, "position_ned")
         position_source = "GLOBAL_POSITION_INT"
     flag(position, Undefined.NO_POSITION, Undefined.NO_POSITION)
+    lat_lon: dict[str, np.ndarray | None] = {"lat_deg": None, "lon_deg": None}
+    if gpi is not None:  # for maps: NaN without a fix
+        fix = has_fix(gpi)
+        for k in lat_lon:
+            lat_lon[k] = rs({**gpi, k: np.where(fix, gpi[k], np.nan)}, k)
 
     # The autopilot's wind, row by row from the preferred message that is fresh (auto order
     # unless one message is asked for): recorded whether or not it is used, for the cross-check.
@@ -415,6 +431,8 @@ def align_vehicle(
             press_abs_pa=or_nan(press),
             temperature_k=or_nan(temp),
             alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
+            lat_deg=or_nan(lat_lon["lat_deg"]),
+            lon_deg=or_nan(lat_lon["lon_deg"]),
             gps_groundspeed_mps=or_nan(rs(gps, "groundspeed_mps")),
             gps_course_rad=or_nan(rs(gps, "course", angle=True)),
             sim_roll=or_nan(rs(sim, "roll", angle=True)),

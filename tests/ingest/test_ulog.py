@@ -5,7 +5,6 @@ why the air data is undefined."""
 from __future__ import annotations
 
 import datetime as dt
-import os
 from pathlib import Path
 
 import numpy as np
@@ -20,21 +19,12 @@ from mavframes.ingest.columns import to_si
 from mavframes.ingest.ulog import UlogError, is_ulog, read_ulog
 from mavframes.tables import Undefined
 
-from support.shared import SHARED_TLOGS
-
-SHARED_ULOG = SHARED_TLOGS.parent / "ulog"
-BENCH = "px4_vtol_bench_cubeorange.ulg"
+from support.shared import PX4_BENCH_ULG, SHARED_ULOG, shared_log
 
 
 @pytest.fixture(scope="module")
 def bench_path() -> Path:
-    p = SHARED_ULOG / BENCH
-    if not p.is_file():
-        msg = f"real PX4 log not found at {p}"
-        if os.environ.get("CI"):
-            pytest.fail(msg + " (CI must provide ../shared/data/ulog)")
-        pytest.skip(msg)
-    return p
+    return shared_log(SHARED_ULOG / PX4_BENCH_ULG)
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +61,6 @@ def test_same_keys_as_the_tlog_path(bench):
     from pymavlink.dialects.v20 import ardupilotmega as mav
 
     for name, cols in bench.messages.items():
-        if name == "STATUSTEXT":
-            continue
         cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
         raw = {f: np.zeros(2) for f in cls.fieldnames}
         raw.update({"t_unix_s": np.zeros(2), "sysid": np.ones(2), "compid": np.ones(2)})
@@ -170,7 +158,7 @@ def test_derive_says_why_air_data_is_undefined(bench):
     assert np.isnan(d.alpha).all() and np.isnan(d.beta).all()
     # Not flying: the air-relative speed is far below the threshold on every row, and that
     # (not a missing wind or velocity) is the reason given.
-    assert np.nanmax(d.airspeed) < 1.0
+    assert np.nanmax(d.airspeed_tas) < 1.0
     assert np.all(d.undefined & Undefined.LOW_AIRSPEED)
     assert not np.any(d.undefined & (Undefined.NO_WIND | Undefined.NO_VELOCITY))
 
@@ -204,3 +192,77 @@ def test_registered_by_content(tmp_path, bench_path):
     t = log.messages["ATTITUDE"]["t_unix_s"]
     assert 1.0 <= t[0] - whole.t_first_s < 1.01 and 2.99 < t[-1] - whole.t_first_s <= 3.0
     assert any("dropout" in w for w in log.damage.warnings)
+
+
+def test_the_flights_story_reads_the_ulog_columns(bench):
+    from mavframes.ingest.story import flight_events
+
+    ev = flight_events(bench.messages)
+    rows = list(zip(ev.kind.tolist(), ev.text.tolist(), strict=True))
+    assert rows[:2] == [("mode", "MANUAL"), ("arm", "ARMED")]
+    assert rows[-1] == ("disarm", "DISARMED")
+    said = ev.t_boot_s[list(ev.text).index("[commander] Disarmed by landing")]
+    assert abs(ev.t_boot_s[-1] - said) < 0.1  # vehicle_status follows the message at once
+    assert np.isfinite(ev.t_unix_s).all() and np.isfinite(ev.t_boot_s).all()
+
+
+def _records(raw: bytes):
+    """(offset, type, payload) of every ULog message after the header."""
+    import struct
+
+    pos = 16
+    while pos + 3 <= len(raw):
+        size, kind = struct.unpack_from("<HB", raw, pos)
+        yield pos, chr(kind), raw[pos + 3 : pos + 3 + size]
+        pos += 3 + size
+
+
+def test_damaged_timestamps_are_dropped_and_counted(tmp_path):
+    """A log with known damage: the high byte of three vehicle_attitude timestamps flipped."""
+    from mavframes.ingest.sources import read_source
+    from mavframes.sim import SimConfig
+    from mavframes.sim.ulog import TOPICS, write_ulog
+
+    path = tmp_path / "sim.ulg"
+    write_ulog(path, config=SimConfig(duration_s=20.0))
+    raw = bytearray(path.read_bytes())
+    att_id = list(TOPICS).index("vehicle_attitude")
+    att = [
+        pos for pos, kind, body in _records(bytes(raw))
+        if kind == "D" and int.from_bytes(body[:2], "little") == att_id
+    ]  # fmt: skip
+    assert len(att) == 200
+    for k in (0, 57, 199):  # first, middle, last sample
+        raw[att[k] + 3 + 2 + 5] ^= 0x40  # byte 5 of the uint64 timestamp: +-2^46 us
+    damaged = tmp_path / "damaged.ulg"
+    damaged.write_bytes(bytes(raw))
+    log = read_ulog(damaged)
+    assert log.out_of_order == {"vehicle_attitude": 3}
+    clean = read_ulog(path)
+    keep = np.ones(200, dtype=bool)
+    keep[[0, 57, 199]] = False
+    np.testing.assert_array_equal(
+        log.messages["ATTITUDE"]["t_boot_s"], clean.messages["ATTITUDE"]["t_boot_s"][keep]
+    )
+    for name in set(clean.messages) - {"ATTITUDE", "ATTITUDE_QUATERNION"}:  # nothing else lost
+        assert len(log.messages[name]["t_boot_s"]) == len(clean.messages[name]["t_boot_s"])
+    src = read_source(damaged)
+    assert src.damage.records_damaged == 3 and src.damage.total("bad_timestamp") == 3
+    assert src.duration_s < 21.0  # the damaged times do not stretch the log
+
+
+def test_cut_and_broken_files(tmp_path, bench_path):
+    raw = bench_path.read_bytes()
+    cut = tmp_path / "cut.ulg"
+    cut.write_bytes(raw[: len(raw) // 2])  # as when the logger lost power
+    log = read_ulog(cut)
+    n = len(ULog(str(cut)).get_dataset("vehicle_attitude").data["timestamp"])
+    assert 0 < len(log.messages["ATTITUDE"]["t_boot_s"]) == n < 1298
+    broken = bytearray(raw)
+    first_data = next(pos for pos, kind, _ in _records(raw) if kind in "AL")
+    broken[16:first_data] = bytes(first_data - 16)  # every definition overwritten
+    bad = tmp_path / "broken.ulg"
+    bad.write_bytes(bytes(broken))
+    with pytest.raises(UlogError, match="no readable data") as exc:
+        read_ulog(bad)
+    assert "\n" not in str(exc.value)

@@ -112,7 +112,7 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
                 "--export", tmp_path / "k.parquet", "--config", cfg)  # fmt: skip
     mon.wait_for("listening on")
     frames = _attitude_frames(60000)
-    marker = _attitude_frames(5, sysid=2)
+    marker = _attitude_frames(80, sysid=2)
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sender.sendto(frames[0], ("127.0.0.1", port))
@@ -121,9 +121,16 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
             sender.sendto(buf, ("127.0.0.1", port))
         os.kill(mon.proc.pid, signal.SIGCONT)
         mon.wait_for("receiving sys1_comp1")  # the receiver has emptied the socket once
-        for buf in marker:  # these carry the drop count; their rows say they were read
-            sender.sendto(buf, ("127.0.0.1", port))
-        mon.wait_for("receiving sys2_comp1")
+        sent_marker = 0
+        for _ in range(30):  # another vehicle's frames carry the drop count; its row says so
+            for buf in marker[sent_marker : sent_marker + 2]:
+                sender.sendto(buf, ("127.0.0.1", port))
+            sent_marker += 2
+            try:
+                mon.wait_for("receiving sys2_comp1", timeout_s=3.0)
+                break
+            except AssertionError:
+                continue
     finally:
         sender.close()
     mon.signal(signal.SIGINT)
@@ -135,11 +142,8 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
     unread = (
         int(summary.split(" unread at close")[0].rsplit(", ", 1)[1]) if "unread" in summary else 0
     )
-    sent = len(frames) + len(marker)
-    assert drops > 0, summary
-    # every frame sent before the marker is either received or a counted kernel drop; of the
-    # marker, the frames still in hand when the monitor was interrupted may be neither
-    assert sent - len(marker) <= received + drops + unread <= sent, summary
+    sent = len(frames) + sent_marker
+    assert drops > 0 and received + drops + unread == sent, summary
     meta = json.loads(pq.read_schema(tmp_path / "k.parquet").metadata[b"mavframes.link"])
     assert meta["losses"]["kernel_drops"] == drops
     # sequence numbers see only gaps followed by a frame of the same sender, modulo 256

@@ -494,11 +494,11 @@ class Link:
                             try:
                                 yield t_recv, msg
                             except GeneratorExit:
-                                pending[:0] = batch[i + 1 :]  # unread: counted at the close
+                                self._unread(batch[i + 1 :])
                                 raise
                             self._executing = True
                             if self._closed:
-                                pending[:0] = batch[i + 1 :]
+                                self._unread(batch[i + 1 :])
                                 return
                 if self._receiver is not receiver:
                     pending.clear()  # the transport went away: what was queued behind it is moot
@@ -507,6 +507,14 @@ class Link:
             self._running = False
             if self._closed:
                 self._shutdown()
+
+    def _unread(self, items: list[tuple[float, Any]]) -> None:
+        """Items taken but not handled when the loop ended: counted at the close (or now)."""
+        with self._lock:
+            if not self._shut:
+                self._pending[:0] = items
+                return
+        self.stats.unread_at_close += sum(not isinstance(it, Event) for _t, it in items)
 
     def _parse(self, data: bytes) -> list[Any]:
         """The frames of one datagram (parsed on its own) or of the next run of a stream."""
@@ -817,19 +825,19 @@ class Link:
             pass
 
     def _shutdown(self) -> None:
+        receiver = self._receiver
+        if receiver is not None:
+            receiver.stop()
         with self._lock:
             if self._shut:
                 return
             self._shut = True
+            left = self._pending + (receiver.take() if receiver is not None else [])
+            self._pending.clear()
+        self.stats.unread_at_close += sum(not isinstance(it, Event) for _t, it in left)
         if self._gap_index is not None:
             self._end_gap(time.time())
         self.refresh_stats()
-        receiver = self._receiver
-        if receiver is not None:
-            receiver.stop()
-            left = self._pending + receiver.take()
-            self.stats.unread_at_close += sum(not isinstance(it, Event) for _t, it in left)
-            self._pending.clear()
         self._stop_transport()
         self.refresh_stats()
         for fd in (self._wake_r, self._wake_w):

@@ -311,8 +311,11 @@ def _read_bytes(path: Path) -> np.ndarray:
 def _gather(data: np.ndarray, pos: NDArray[np.int64], fmt: Format) -> np.ndarray:
     """The bodies of the records at ``pos`` as one structured array of ``fmt.dtype``."""
     body = fmt.length - 3
-    idx = pos[:, None] + (3 + np.arange(body))
-    return np.ascontiguousarray(data[idx]).view(fmt.dtype).reshape(len(pos))
+    if len(pos) == 0:
+        return np.zeros(0, fmt.dtype)
+    # rows of a strided (copy-free) view, one per possible start: only the records are copied
+    windows = np.lib.stride_tricks.sliding_window_view(data[3:], body)
+    return np.ascontiguousarray(windows[pos]).view(fmt.dtype).reshape(len(pos))
 
 
 def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> DataFlashLog:
@@ -324,8 +327,8 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     data = _read_bytes(path)
     n_bytes = len(data)
     stats = DataFlashStats(bytes_total=n_bytes)
-    is_head = (data[:-2] == HEAD1) & (data[1:-1] == HEAD2)
-    heads = np.flatnonzero(is_head).astype(np.int64)
+    heads = np.flatnonzero(data[:-2] == HEAD1)  # one pass; then the second byte of those
+    heads = heads[data[heads + 1] == HEAD2].astype(np.int64)
     tid = data[heads + 2]
 
     # Layouts from every FMT record; those off the chain are checked again below.

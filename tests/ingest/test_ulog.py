@@ -73,7 +73,7 @@ def test_same_keys_as_the_tlog_path(bench):
 def test_clocks(bench, pyulog_bench):
     att = bench.messages["ATTITUDE"]
     ts = pyulog_bench.get_dataset("vehicle_attitude").data["timestamp"]
-    np.testing.assert_array_equal(att["t_boot_s"], ts.astype(np.float64) * 1e-6)
+    np.testing.assert_array_equal(att["t_boot_s"], ts.astype(np.float64) / 1e6)
     assert 20.0 < att["t_boot_s"][0] < att["t_boot_s"][-1] < 27.0  # 6.5 s on the bench
     # Wall clock from the GPS: its own UTC time at its own samples, to a millisecond.
     gps = pyulog_bench.get_dataset("vehicle_gps_position").data

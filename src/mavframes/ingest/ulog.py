@@ -75,6 +75,7 @@ MAV_TYPE_FIXED_WING = 1
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE = 3, 4
+US_PER_S = 1e6
 #: vehicle_status.arming_state when armed (the same value in every PX4 release).
 ARMING_STATE_ARMED = 2
 
@@ -220,7 +221,8 @@ def _first_field(data: Mapping[str, np.ndarray], *names: str) -> tuple[str, np.n
 
 
 def _boot_s(data: Mapping[str, np.ndarray]) -> np.ndarray:
-    return np.asarray(data["timestamp"], dtype=np.uint64).astype(np.float64) * 1e-6
+    # Divided (not multiplied by 1e-6): the nearest double to the exact time in seconds.
+    return np.asarray(data["timestamp"], dtype=np.uint64).astype(np.float64) / US_PER_S
 
 
 def _at(t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray) -> np.ndarray:
@@ -257,7 +259,7 @@ def unix_offset_s(gps: Mapping[str, np.ndarray] | None) -> float:
     ok = utc > 0
     if not ok.any():
         return float("nan")
-    return float(np.median(utc[ok] - boot[ok])) * 1e-6
+    return float(np.median(utc[ok] - boot[ok])) / US_PER_S
 
 
 def custom_mode_of(nav_state: np.ndarray) -> np.ndarray:
@@ -536,7 +538,7 @@ def _statustext(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     if not msgs:
         return
     msgs.sort(key=lambda m: m.timestamp)
-    t = np.array([m.timestamp for m in msgs], dtype=np.float64) * 1e-6
+    t = np.array([m.timestamp for m in msgs], dtype=np.float64) / US_PER_S
     level = np.array([m.log_level for m in msgs], dtype=np.int64)
     # PX4 writes the syslog level as an ASCII digit ('0' EMERGENCY .. '7' DEBUG), MAV_SEVERITY.
     severity = np.where((level >= 0x30) & (level <= 0x37), level - 0x30, np.minimum(level, 7))

@@ -47,7 +47,7 @@ def sitl():
     t = a.t_boot_s
     v_true = sample_interp(truth["t_boot_s"], truth["v_ground_ned"], t, 0.1)
     w_true = sample_interp(truth["t_boot_s"], truth["wind_ned"], t, 0.1)
-    R_true = frames.rot_body_from_ned(a.extra["sim_roll"], a.extra["sim_pitch"], a.extra["sim_yaw"])
+    R_true = frames.rot_body_from_ned(a.sim_roll, a.sim_pitch, a.sim_yaw)
     air_true = frames.air_data(R_true, v_true, w_true, MIN_TRUE_AIRSPEED_MPS)
     pos = m["GLOBAL_POSITION_INT"]
     height = sample_interp(pos["t_boot_s"], pos["alt_rel_m"], t, 1.0)
@@ -62,12 +62,12 @@ def sitl():
 
 
 def test_the_wind_used_is_the_ekfs_and_near_the_truth(sitl):
-    a, w_true, cruise = sitl["a"], sitl["w_true"], sitl["cruise"]
+    d, a, w_true, cruise = sitl["d"], sitl["a"], sitl["w_true"], sitl["cruise"]
     assert cruise.sum() > 10_000  # ~450 s of cruise at 25 Hz
-    assert (a.wind_source == WIND_SOURCES.index("WIND_COV")).all()
-    speed, from_deg = frames.meteo_from_wind_ned(np.median(a.wind_ned[cruise], axis=0))
+    assert (d.wind_source == WIND_SOURCES.index("WIND_COV")).all()
+    speed, from_deg = frames.meteo_from_wind_ned(np.median(d.wind_ned[cruise], axis=0))
     assert abs(speed - 8.0) < 0.7 and abs(frames.wrap_180_deg(from_deg - 270.0)) < 3.0
-    err = np.linalg.norm((a.wind_ned - w_true)[cruise, :2], axis=1)
+    err = np.linalg.norm((d.wind_ned - w_true)[cruise, :2], axis=1)
     assert np.median(err) < 1.0 and np.percentile(err, 95) < 1.2
     # the budget's other terms
     assert np.percentile(sitl["att_err_deg"][sitl["flying"]], 99) < 1.2
@@ -77,9 +77,9 @@ def test_the_wind_used_is_the_ekfs_and_near_the_truth(sitl):
 
 def test_alpha_beta_airspeed_within_the_error_budget_row_by_row(sitl):
     d, a, true, fly = sitl["d"], sitl["a"], sitl["true"], sitl["flying"]
-    dw = np.linalg.norm(a.wind_ned - sitl["w_true"], axis=1)
+    dw = np.linalg.norm(d.wind_ned - sitl["w_true"], axis=1)
     dv = np.linalg.norm(a.v_ground_ned - sitl["v_true"], axis=1)
-    d_va = np.abs(d.airspeed - true.airspeed)[fly]
+    d_va = np.abs(d.airspeed_tas - true.airspeed)[fly]
     assert (d_va <= (dw + dv)[fly] + 1e-9).all()
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = np.rad2deg(np.arcsin(np.minimum((dw + dv) / true.airspeed, 1.0)))
@@ -94,7 +94,7 @@ def test_alpha_beta_airspeed_in_cruise(sitl):
     d, true, cruise = sitl["d"], sitl["true"], sitl["cruise"]
     d_alpha = np.abs(np.rad2deg(d.alpha - true.alpha))[cruise]
     d_beta = np.abs(np.rad2deg(d.beta - true.beta))[cruise]
-    d_va = np.abs(d.airspeed - true.airspeed)[cruise]
+    d_va = np.abs(d.airspeed_tas - true.airspeed)[cruise]
     # measured: alpha 0.15 / 1.26 deg, beta 0.82 / 1.49 deg, V_a 0.48 / 0.85 m/s (median / 95 %)
     assert np.median(d_alpha) < 0.3 and np.percentile(d_alpha, 95) < 1.7
     assert np.median(d_beta) < 1.1 and np.percentile(d_beta, 95) < 2.0

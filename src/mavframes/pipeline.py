@@ -12,12 +12,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive
 from mavframes.ingest.align import align
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.dialect import load_dialect
 from mavframes.ingest.sources import SourceLog, read_source
+from mavframes.ingest.story import Events, flight_events, mode_at
 from mavframes.tables import Derived
 
 
@@ -33,6 +36,18 @@ class Flight:
     def messages(self) -> dict[str, Columns]:
         """SI columns of every message type read, all senders."""
         return self.source.messages
+
+    @functools.cached_property
+    def events(self) -> Events:
+        """Modes, arming and messages: :func:`~mavframes.ingest.story.flight_events`."""
+        return flight_events(self.source.messages)
+
+    def modes(self) -> list[np.ndarray]:
+        """The flight mode at every attitude sample of each vehicle (``""`` before the first)."""
+        return [
+            mode_at(self.events, d.vehicle.sysid, d.vehicle.compid, d.aligned.t_unix_s)
+            for d in self.vehicles
+        ]
 
 
 @functools.lru_cache(maxsize=8)

@@ -7,9 +7,11 @@ from rich.console import Console
 from rich.table import Table
 
 from mavframes.checks import Flag
+from mavframes.flight_story import FlightStory, flight_story
 from mavframes.frames import wind_estimate as we
 from mavframes.ingest.align import is_ground_station, vehicle_of
 from mavframes.ingest.dialect import DEFAULT_DIALECT
+from mavframes.ingest.sources import DAMAGE_LABELS
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
@@ -125,14 +127,79 @@ def _cross_checks(d: Derived) -> list[str]:
     return lines
 
 
+def _sender(sysid: int | None, compid: int | None) -> tuple[str, str]:
+    return ("-" if sysid is None else str(sysid)), ("-" if compid is None else str(compid))
+
+
+def _damage(flight: Flight) -> Table | None:
+    """Damaged records per sender (as their headers claim), kind and record type."""
+    d = flight.source.damage
+    if not d.counts:
+        return None
+    table = Table("sysid", "compid", "damage", "record", "count", title="Damaged records")
+    for c in d.counts:
+        table.add_row(*_sender(c.sysid, c.compid), DAMAGE_LABELS.get(c.kind, c.kind), c.record,
+                      str(c.count))  # fmt: skip
+    return table
+
+
+def _sequence(flight: Flight) -> Table | None:
+    """Sequence-number loss per sender (as pymavlink's mavloss counts it)."""
+    seq = flight.source.damage.sequence
+    if not seq:
+        return None
+    table = Table("sysid", "compid", "received", "lost", "loss", title="Sequence loss per sender")
+    for x in seq:
+        table.add_row(str(x.sysid), str(x.compid), str(x.received), str(x.lost),
+                      f"{100 * x.lost_fraction:.1f}%")  # fmt: skip
+    return table
+
+
+def story(flight: Flight) -> FlightStory:
+    """The flight's story (:func:`mavframes.flight_story.flight_story`) for its vehicles."""
+    return flight_story(
+        flight.source, [(d.vehicle.sysid, d.vehicle.compid) for d in flight.vehicles]
+    )
+
+
+#: Messages listed in the text report (the JSON has them all).
+MAX_MESSAGES_SHOWN = 20
+
+
+def _print_story(console: Console, st: FlightStory) -> None:
+    console.print(
+        f"start {st.start_utc or 'unknown (no wall clock)'}, firmware {st.firmware or 'unknown'}"
+    )
+    for v in st.vehicles:
+        console.print(
+            f"  {v.sysid}:{v.compid}: airborne {v.airborne_s:.0f} s, distance flown"
+            f" {v.distance_m / 1000:.2f} km, highest {v.max_height_m:.0f} m above home"
+        )
+    if st.modes:
+        changes = ", ".join(f"{m.text} at {m.t_s:.0f} s" for m in st.modes)
+        console.print(f"  modes: {changes}")
+    if st.arming:
+        console.print("  arming: " + ", ".join(f"{a.text} at {a.t_s:.0f} s" for a in st.arming))
+    if st.messages:
+        console.print(f"  messages: {len(st.messages)}")
+        for m in st.messages[:MAX_MESSAGES_SHOWN]:
+            console.print(f"    {m.t_s:7.1f} s  {m.severity:<9} {m.text}", markup=False)
+        if len(st.messages) > MAX_MESSAGES_SHOWN:
+            console.print(f"    ... {len(st.messages) - MAX_MESSAGES_SHOWN} more (--json has all)")
+
+
 def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> None:
     """Print the report of one log."""
     s = flight.source
     span = s.duration_s if np.isfinite(s.duration_s) else 0.0
     console.print(f"[bold]{flight.path.name}[/]: {s.summary()}")
     console.print(f"duration {span:.1f} s on the log clock")
+    _print_story(console, story(flight))
     console.print(_senders(flight))
     console.print(_rates(flight))
+    for table in (_damage(flight), _sequence(flight)):
+        if table is not None:
+            console.print(table)
     if not flight.vehicles:
         console.print("no vehicle sent attitude messages: nothing can be derived")
     for d in flight.vehicles:
@@ -185,3 +252,41 @@ def summary(
             console.print(
                 f"    [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s: {f.detail}"
             )
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def report_dict(flight: Flight, flags: dict[str, list[Flag]]) -> dict:
+    """What :func:`report` prints, as plain JSON-ready data."""
+    s = flight.source
+    vehicles = []
+    for d in flight.vehicles:
+        v = d.vehicle
+        vehicles.append({
+            "sysid": v.sysid, "compid": v.compid, "type": v.type_name,
+            "autopilot": v.autopilot_name, "samples": len(d),
+            "alpha_defined_fraction": float(np.isfinite(d.alpha).mean()) if len(d) else 0.0,
+            "undefined": {f.name: int(np.count_nonzero(d.undefined & f)) for f in Undefined
+                          if np.count_nonzero(d.undefined & f)},
+            "flags": [
+                {"kind": f.kind, "t_start_s": f.t_start_s, "t_stop_s": f.t_stop_s,
+                 "detail": f.detail}
+                for f in flags.get(v.key, [])
+            ],
+        })  # fmt: skip
+    return {
+        "path": str(flight.path),
+        "format": s.format,
+        "t_first_unix_s": _finite(s.t_first_s),
+        "t_last_unix_s": _finite(s.t_last_s),
+        "duration_s": _finite(s.duration_s),
+        "clock_note": s.clock_note,
+        "range_s": list(s.range_s),
+        "records": dict(sorted(s.records.items(), key=lambda kv: -kv[1])),
+        "provenance": dict(s.provenance),
+        "damage": s.damage.as_dict(),
+        "story": story(flight).as_dict(),
+        "vehicles": vehicles,
+    }

@@ -47,14 +47,17 @@ def fail(message: str) -> NoReturn:
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the project's known input errors into one line and exit status 2."""
+    """Turn the project's known input errors into one line and exit status 2.
+
+    Rerun is not imported here (``info`` runs without it): the sinks' error type is caught only
+    when its module has been loaded, which is the only way it can have been raised.
+    """
     from mavframes.ingest.link_connection import ConnectionStringError
     from mavframes.ingest.sources import SourceError
-    from mavframes.sinks.rerun_open import SinkError
 
     try:
         yield
-    except (BadInput, ConfigError, SourceError, ConnectionStringError, SinkError) as e:
+    except (BadInput, ConfigError, SourceError, ConnectionStringError) as e:
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -62,6 +65,11 @@ def user_errors() -> Iterator[None]:
         fail(f"is a directory, not a file: {e.filename}")
     except PermissionError as e:
         fail(f"permission denied: {e.filename}")
+    except Exception as e:
+        sinks = sys.modules.get("mavframes.sinks.rerun_open")
+        if sinks is not None and isinstance(e, sinks.SinkError):
+            fail(str(e))
+        raise
 
 
 def say(line: str) -> None:
@@ -115,6 +123,22 @@ WindSource = Annotated[
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
+Logs = Annotated[
+    list[Path],
+    typer.Argument(
+        help="One or more logs: MAVLink .tlog, ArduPilot DataFlash .bin, PX4 .ulg (recognised"
+        " by content).",
+        show_default=False,
+    ),
+]
+Start = Annotated[
+    float | None,
+    typer.Option("--start", help="Begin this many seconds after the log's start.", min=0),
+]
+End = Annotated[
+    float | None,
+    typer.Option("--end", help="Stop this many seconds after the log's start.", min=0),
+]
 
 SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].")]
 WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].")]
@@ -194,7 +218,7 @@ def check_tlog(path: Path) -> None:
     if not path.exists():
         raise BadInput(f"no such file: {path}")
     if path.is_dir():
-        raise BadInput(f"{path} is a directory, not a .tlog")
+        raise BadInput(f"{path} is a directory, not a log file")
 
 
 def check_table_path(path: Path, option: str) -> None:
@@ -207,20 +231,35 @@ def positive(value: float | None, option: str, what: str = "number") -> None:
         raise BadInput(f"{option} must be a positive {what}")
 
 
-def read_flight(tlog: Path, cfg: Config) -> Flight:
-    """Decode, align and derive a log, with a progress bar on stderr."""
-    from mavframes.pipeline import read_tlog
+def read_flight(
+    log: Path, cfg: Config, start_s: float | None = None, end_s: float | None = None
+) -> Flight:
+    """Read (any format), align and derive a log, with a progress bar on stderr."""
+    from mavframes.pipeline import read_log
 
-    check_tlog(tlog)
+    check_tlog(log)
     with progress_bar() as bar:
-        task = bar.add_task(f"reading {tlog.name}", total=max(tlog.stat().st_size, 1))
-        return read_tlog(tlog, cfg, progress=lambda done, total: bar.update(task, completed=done))
+        task = bar.add_task(f"reading {log.name}", total=max(log.stat().st_size, 1))
+        return read_log(
+            log, cfg, start_s, end_s,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )  # fmt: skip
 
 
-def write_export(tables: list[Derived], path: Path) -> None:
+def check_logs(logs: list[Path]) -> None:
+    """Every input exists and is a file, and no two share a name (outputs are named after them)."""
+    for log in logs:
+        check_tlog(log)
+    names = [log.name for log in logs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise BadInput(f"two inputs are named {twice[0]}: outputs are named after the inputs")
+
+
+def write_export(tables: list[Derived], path: Path, modes=None) -> None:
     from mavframes.sinks.export import write_table
 
-    table = write_table(tables, path)
+    table = write_table(tables, path, modes)
     out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns")
 
 

@@ -1,4 +1,4 @@
-"""``mavframes export``: the derived table of a log as Parquet or CSV."""
+"""``mavframes export``: the derived table of each log as Parquet or CSV."""
 
 from __future__ import annotations
 
@@ -8,9 +8,13 @@ from typing import Annotated
 import typer
 
 from mavframes.cli.common import (
+    BadInput,
     ConfigOpt,
-    Tlog,
+    End,
+    Logs,
+    Start,
     WindSource,
+    check_logs,
     check_table_path,
     out,
     read_flight,
@@ -19,26 +23,54 @@ from mavframes.cli.common import (
     write_export,
 )
 
-EPILOG = "Example: mavframes export flight.tlog --out flight.parquet"
+EPILOG = (
+    "Examples: mavframes export flight.tlog --out flight.parquet;"
+    " mavframes export a.tlog b.bin c.ulg --out tables/ (one table per log: tables/a.tlog.parquet,"
+    " ...)"
+)
+
+TableFormat = Annotated[
+    str,
+    typer.Option("--format", help="With several logs: the tables' format, parquet or csv."),
+]
 
 
 def export(
-    tlog: Tlog,
+    logs: Logs,
     out_path: Annotated[
         Path,
-        typer.Option("--out", help="FILE.parquet or FILE.csv", show_default=False),
+        typer.Option(
+            "--out",
+            help="FILE.parquet or FILE.csv; with several logs a folder (one table per log, named"
+            " after it).",
+            show_default=False,
+        ),
     ],
+    start: Start = None,
+    end: End = None,
+    table_format: TableFormat = "parquet",
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
-    """Write the derived table: one row per attitude sample per vehicle (degrees, m/s)."""
+    """Write the derived table: one row per attitude sample per vehicle (degrees, m/s, mode)."""
     with user_errors():
-        check_table_path(out_path, "--out")
+        check_logs(logs)
+        if table_format not in ("parquet", "csv"):
+            raise BadInput(f"--format must be parquet or csv, not {table_format!r}")
+        if len(logs) == 1 and out_path.suffix:
+            check_table_path(out_path, "--out")
+            targets = [out_path]
+        else:
+            if out_path.exists() and not out_path.is_dir():
+                raise BadInput(f"--out {out_path}: with several logs, --out is a folder")
+            out_path.mkdir(parents=True, exist_ok=True)
+            targets = [out_path / f"{log.name}.{table_format}" for log in logs]
         cfg = settings(config, wind_source)
-        flight = read_flight(tlog, cfg)
         from mavframes.checks import check_vehicles
         from mavframes.report import summary
 
-        flags = check_vehicles(flight.vehicles, cfg.checks)
-        write_export(flight.vehicles, out_path)
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
+        for log, target in zip(logs, targets, strict=True):
+            flight = read_flight(log, cfg, start, end)
+            flags = check_vehicles(flight.vehicles, cfg.checks)
+            write_export(flight.vehicles, target, flight.modes())
+            summary(out, flight.vehicles, flags, f"{log.name}: {flight.source.summary()}")

@@ -10,18 +10,21 @@ import typer
 from mavframes.cli.common import (
     GRPC_PORT,
     WEB_PORT,
+    BadInput,
     Bind,
     ConfigOpt,
     Connect,
+    End,
     GrpcPort,
+    Logs,
     Rrd,
     Serve,
     Sinks,
     Spawn,
-    Tlog,
+    Start,
     WebPort,
     WindSource,
-    check_tlog,
+    check_logs,
     open_sinks,
     out,
     positive,
@@ -32,11 +35,14 @@ from mavframes.cli.common import (
     user_errors,
 )
 
-EPILOG = "Example: mavframes replay flight.tlog --rrd flight.rrd"
+EPILOG = (
+    "Examples: mavframes replay flight.tlog --rrd flight.rrd;"
+    " mavframes replay a.tlog b.bin --start 60 --end 300 (one subtree per log)"
+)
 
 
 def replay(
-    tlog: Tlog,
+    logs: Logs,
     rrd: Rrd = None,
     spawn: Spawn = False,
     serve: Serve = False,
@@ -52,54 +58,71 @@ def replay(
             " as possible.",
         ),
     ] = None,
+    start: Start = None,
+    end: End = None,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
-    """Replay a .tlog into the Rerun scene. With no sink named, writes <tlog name>.rrd here."""
+    """Replay logs into the Rerun scene (several: one subtree each). With no sink named, writes
+    <log name>.rrd here (several logs: flights.rrd)."""
     with user_errors():
         cfg = settings(config, wind_source)
-        check_tlog(tlog)
+        check_logs(logs)
         positive(speed, "--speed")
         sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
         if not sinks.any:
-            sinks = Sinks(rrd=Path.cwd() / f"{tlog.stem}.rrd")
+            name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
+            sinks = Sinks(rrd=Path.cwd() / name)
         if speed is not None:
-            _paced(tlog, cfg, speed, sinks)
+            if len(logs) > 1:
+                raise BadInput("--speed plays one log at a time")
+            _paced(logs[0], cfg, speed, sinks, start, end)
         else:
-            _whole(tlog, cfg, sinks)
+            _whole(logs, cfg, sinks, start, end)
 
 
-def _whole(tlog: Path, cfg, sinks: Sinks) -> None:
+def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
     import time
 
     from mavframes.checks import check_vehicles
     from mavframes.report import summary
-    from mavframes.sinks.record import record_flight
+    from mavframes.sinks.record import record_flight, record_flights
 
-    flight = read_flight(tlog, cfg)
-    flags = check_vehicles(flight.vehicles, cfg.checks)
+    flights = [read_flight(log, cfg, start, end) for log in logs]
+    flags = [check_vehicles(f.vehicles, cfg.checks) for f in flights]
     opened = open_sinks(sinks)
     t0 = time.perf_counter()
 
     def logged(rows: int) -> None:
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
+        for log, flight, fl in zip(logs, flights, flags, strict=True):
+            summary(out, flight.vehicles, fl, f"{log.name}: {flight.source.summary()}")
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
-    record_flight(
-        opened, flight.vehicles, flags, cfg.view, keep_serving=sinks.serve, on_logged=logged,
-        say=say,
-    )  # fmt: skip
+    if len(flights) == 1:
+        record_flight(
+            opened, flights[0].vehicles, flags[0], cfg.view, keep_serving=sinks.serve,
+            on_logged=logged, say=say,
+        )  # fmt: skip
+    else:
+        named = [
+            (log.name, f.vehicles, fl) for log, f, fl in zip(logs, flights, flags, strict=True)
+        ]
+        record_flights(opened, named, cfg.view, keep_serving=sinks.serve, on_logged=logged, say=say)
     print_written(opened)
 
 
-def _paced(tlog: Path, cfg, speed: float, sinks: Sinks) -> None:
+def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end) -> None:
     from mavframes.ingest.playback import paced_messages
+    from mavframes.ingest.sources import format_of
     from mavframes.live import run_live
     from mavframes.report import summary
 
+    if format_of(tlog).name != "tlog":
+        raise BadInput(f"--speed plays telemetry logs (.tlog), not {format_of(tlog).description}")
     opened = open_sinks(sinks)
     session = run_live(
-        opened, cfg, lambda stop: paced_messages(tlog, cfg.link.dialect, speed, stop),
+        opened, cfg,
+        lambda stop: paced_messages(tlog, cfg.link.dialect, speed, stop, start_s=start, end_s=end),
         keep_serving=sinks.serve, say=say,
     )  # fmt: skip
     summary(out, session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")

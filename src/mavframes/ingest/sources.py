@@ -52,6 +52,10 @@ if TYPE_CHECKING:  # pragma: no cover
 #: Bytes of the file's start given to every sniffer.
 SNIFF_BYTES = 4096
 
+#: Unix times [s] a log's wall clock can plausibly show (2000-01-01 .. 2100-01-01); outside
+#: them a record's time is damaged or was never set.
+PLAUSIBLE_UNIX_S = (946_684_800.0, 4_102_444_800.0)
+
 Progress = Callable[[int, int], None]
 
 #: How each :class:`DamageCount` kind reads in a report.

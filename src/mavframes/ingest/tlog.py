@@ -55,7 +55,14 @@ from mavframes.ingest.dialect import (
     layouts,
     load_dialect,
 )
-from mavframes.ingest.sources import Damage, DamageCount, SequenceLoss, SourceError, SourceLog
+from mavframes.ingest.sources import (
+    PLAUSIBLE_UNIX_S,
+    Damage,
+    DamageCount,
+    SequenceLoss,
+    SourceError,
+    SourceLog,
+)
 
 #: Bytes of record positions examined per vectorised step (sized for the CPU caches: larger
 #: windows are slower, not faster).
@@ -447,10 +454,6 @@ def _assemble(names, by_name, walk: _Walk):
 
 
 # --- the source interface ---------------------------------------------------------------------
-
-#: Record timestamps outside these unix times [s] (2000-01-01 .. 2100-01-01) cannot be a
-#: ground station's clock: they are damaged or were never set.
-PLAUSIBLE_UNIX_S = (946_684_800.0, 4_102_444_800.0)
 
 
 def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:

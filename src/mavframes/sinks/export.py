@@ -6,7 +6,8 @@ Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column 
 ``wind_source`` names the message the wind came from, or ``none``. After these: theta - alpha,
 the TAS of the reported airspeed, the cross-check residuals (alpha - AOA, beta - SSA,
 |V_g - V_w| - TAS, |estimate - autopilot wind|), the independent wind estimate with its mode and
-quality figures (heading spread in its window, fit residual, airspeed scale), and ``undefined``.
+quality figures (heading spread in its window, fit residual, airspeed scale), ``undefined``,
+and (from the log's HEARTBEATs, names from pymavlink's mode tables) the flight ``mode``.
 """
 
 from __future__ import annotations
@@ -99,21 +100,29 @@ def _describe_masks(masks: np.ndarray) -> np.ndarray:
     return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
 
 
-def to_table(derived: Sequence[Derived]) -> pa.Table:
-    """One pyarrow table of every vehicle's rows, vehicle after vehicle."""
+def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = None) -> pa.Table:
+    """One pyarrow table of every vehicle's rows, vehicle after vehicle.
+
+    ``modes``: per vehicle, the flight mode at each row (a ``mode`` column after the others;
+    :meth:`mavframes.pipeline.Flight.modes`).
+    """
     parts = []
-    for d in derived:
+    for i, d in enumerate(derived):
         cols = _columns(d)
+        if modes is not None:
+            cols["mode"] = np.asarray(modes[i], dtype=object)
         parts.append(pa.table({k: pa.array(v) for k, v in cols.items()}))
     if not parts:
         return pa.table({k: pa.array([], type=pa.float64()) for k in COLUMNS})
     return pa.concat_tables(parts)
 
 
-def write_table(derived: Sequence[Derived], path: str | Path) -> pa.Table:
+def write_table(
+    derived: Sequence[Derived], path: str | Path, modes: Sequence[np.ndarray] | None = None
+) -> pa.Table:
     """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table."""
     path = Path(path)
-    table = to_table(derived)
+    table = to_table(derived, modes)
     suffix = path.suffix.lower()
     if suffix == ".parquet":
         pq.write_table(table, path)

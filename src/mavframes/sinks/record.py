@@ -6,7 +6,7 @@ import threading
 from collections.abc import Callable
 
 from mavframes.checks import Flag
-from mavframes.sinks.rerun_flight import log_flight
+from mavframes.sinks.rerun_flight import log_flight, log_flights
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
 from mavframes.tables import Derived
@@ -36,6 +36,25 @@ def record_flight(
     """
     with StopOnSignals(opened) as guard:
         rows = log_flight(opened.rec, vehicles, flags, style)
+        on_logged(rows)
+        if keep_serving:
+            serve_until_stopped(guard.stop, say)
+    return rows
+
+
+def record_flights(
+    opened: OpenRecording,
+    flights: list[tuple[str, list[Derived], dict[str, list[Flag]]]],
+    style: SceneStyle,
+    *,
+    keep_serving: bool = False,
+    on_logged: Callable[[int], None] = lambda rows: None,
+    say: Callable[[str], None] = lambda line: None,
+) -> int:
+    """:func:`record_flight` of several logs, ``(name, vehicles, flags)``: one subtree each
+    (``/logs/<name>``, :func:`~mavframes.sinks.rerun_flight.log_flights`)."""
+    with StopOnSignals(opened) as guard:
+        rows = log_flights(opened.rec, flights, style)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)

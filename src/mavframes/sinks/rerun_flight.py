@@ -13,6 +13,7 @@ for the prefixed paths.
 
 from __future__ import annotations
 
+import re
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -72,6 +73,48 @@ def log_flight_prefixed(
     camera = chase_camera(derived[0], style) if derived else None
     rec.send_blueprint(
         default_blueprint(vehicle_keys(derived), camera, prefix=prefix),
+        make_active=True,
+        make_default=True,
+    )
+    return rows
+
+
+def entity_name(label: str) -> str:
+    """``label`` (a log's file name) as one entity-path part: letters, digits, ``-_.`` kept."""
+    return re.sub(r"[^A-Za-z0-9_.\-]", "_", label) or "_"
+
+
+def log_flights(
+    rec: rr.RecordingStream,
+    flights: Sequence[tuple[str, Sequence[Derived], Mapping[str, Sequence[Flag]]]],
+    style: SceneStyle | None = None,
+) -> int:
+    """Several logs into one recording, one subtree each: ``/logs/<name>/...``.
+
+    ``flights`` are ``(name, derived, flags)``; the layout has one tab per log, each the
+    default layout of that log's subtree. Returns the rows logged.
+    """
+    import rerun.blueprint as rrb
+
+    style = style or SceneStyle()
+    rows, tabs = 0, []
+    for name, derived, flags in flights:
+        prefix = f"/logs/{entity_name(name)}"
+        rows += log_flight_prefixed(rec, derived, flags, prefix, style)
+        camera = chase_camera(derived[0], style) if derived else None
+        root = default_blueprint(vehicle_keys(derived), camera, prefix=prefix).root_container
+        root.name = name
+        tabs.append(root)
+    first = default_blueprint()
+    rec.send_blueprint(
+        rrb.Blueprint(
+            rrb.Tabs(*tabs),
+            rrb.TimePanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
+            rrb.BlueprintPanel(state="collapsed"),
+            auto_layout=first.auto_layout,
+            auto_views=first.auto_views,
+        ),
         make_active=True,
         make_default=True,
     )

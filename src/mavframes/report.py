@@ -1,4 +1,7 @@
-"""The ``info`` report: what a log holds and what can be derived from it, from which sources."""
+"""The ``info`` report: what a log holds and what can be derived from it, from which sources.
+
+Its numbers come from :mod:`mavframes.flight_stats`, which ``batch`` tabulates as well.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +10,8 @@ from rich.console import Console
 from rich.table import Table
 
 from mavframes.checks import Flag
+from mavframes.flight_stats import vehicle_stats
 from mavframes.flight_story import FlightStory, flight_story
-from mavframes.frames import wind_estimate as we
 from mavframes.ingest.align import is_ground_station, vehicle_of
 from mavframes.ingest.dialect import DEFAULT_DIALECT
 from mavframes.ingest.sources import DAMAGE_LABELS
@@ -101,28 +104,21 @@ def _undefined(d: Derived) -> str:
 
 
 def _cross_checks(d: Derived) -> list[str]:
+    st = vehicle_stats(d, [])
     lines = []
-    r = d.residuals
-    for name, res in (("alpha - AOA", r.alpha_minus_aoa), ("beta - SSA", r.beta_minus_ssa)):
-        if np.isfinite(res).any():
-            res = np.abs(np.rad2deg(res))
-            lines.append(
-                f"{name}: median {np.nanmedian(res):.2f} deg,"
-                f" 95% {np.nanpercentile(res, 95):.2f} deg"
-            )
-    res = r.airspeed_minus_tas_mps
-    if np.isfinite(res).any():
+    for name, r in (("alpha - AOA", st.alpha_minus_aoa_deg), ("beta - SSA", st.beta_minus_ssa_deg)):
+        if r.samples:
+            lines.append(f"{name}: median {r.median_abs:.2f} deg, 95% {r.p95_abs:.2f} deg")
+    r = st.airspeed_residual_mps
+    if r.samples:
         lines.append(
-            f"|V_g - V_w| - TAS: median {np.nanmedian(res):+.2f} m/s,"
-            f" 95% of |.| {np.nanpercentile(np.abs(res), 95):.2f} m/s"
+            f"|V_g - V_w| - TAS: median {r.median:+.2f} m/s, 95% of |.| {r.p95_abs:.2f} m/s"
         )
-    mode = d.wind_estimate.mode
-    diff = r.wind_estimate_minus_autopilot_mps
-    ok = np.isfinite(diff) & ((mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE))
-    if ok.any():
+    r = st.wind_estimate_minus_autopilot_mps
+    if r.samples:
         lines.append(
-            f"estimated wind vs the autopilot's: median difference {np.median(diff[ok]):.2f} m/s"
-            f" over {ok.sum()} samples"
+            f"estimated wind vs the autopilot's: median difference {r.median:.2f} m/s"
+            f" over {r.samples} samples"
         )
     return lines
 

@@ -122,6 +122,8 @@ class Aligned:
     press_abs_pa: F64  # (N,) SCALED_PRESSURE.press_abs [Pa]
     temperature_k: F64  # (N,) SCALED_PRESSURE.temperature [K]
     alt_amsl_m: F64  # (N,) GLOBAL_POSITION_INT.alt [m above mean sea level]
+    lat_deg: F64  # (N,) GLOBAL_POSITION_INT.lat [deg]; NaN without a fix
+    lon_deg: F64  # (N,) GLOBAL_POSITION_INT.lon [deg]; NaN without a fix
     gps_groundspeed_mps: F64  # (N,) GPS_RAW_INT.vel [m/s] (horizontal); NaN where absent
     gps_course_rad: F64  # (N,) GPS_RAW_INT.cog [rad], (-pi, pi]; NaN where absent
     #: (N,) the simulator's true attitude (SIMSTATE) [rad]; NaN where absent (real flights)

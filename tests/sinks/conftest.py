@@ -16,6 +16,7 @@ import pytest
 
 from mavframes import frames
 from mavframes.derive import no_estimate
+from mavframes.ingest.columns import geodetic_from_local_ned
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Sources, Undefined, Vehicle
 
 from support.rrd import Recording
@@ -23,6 +24,8 @@ from support.rrd import Recording
 G = 9.80665
 T_UNIX0 = 1_700_000_000.0
 T_BOOT0 = 120.0
+#: Where the synthetic flights' local origin is on the map (lat, lon) [deg].
+MAP_ORIGIN_DEG = (47.4, 8.5)
 
 #: Vehicle 1: rows of the NaN stretches, known before the flight is built.
 LOW_SPEED_ROWS = slice(0, 80)  # airspeed 1 -> 5 m/s: alpha, beta undefined
@@ -105,6 +108,7 @@ def synthetic_flight(
     if not with_aoa_ssa:
         undefined |= np.uint32(Undefined.NO_AOA_SSA)
     nan = np.full(n, np.nan)
+    lat_deg, lon_deg = geodetic_from_local_ned(*MAP_ORIGIN_DEG, position[:, 0], position[:, 1])
     aligned = Aligned(
         vehicle=Vehicle(
             sysid=sysid,
@@ -142,6 +146,8 @@ def synthetic_flight(
         press_abs_pa=nan,
         temperature_k=nan,
         alt_amsl_m=100.0 - position[:, 2],
+        lat_deg=lat_deg,
+        lon_deg=lon_deg,
         gps_groundspeed_mps=nan,
         gps_course_rad=nan,
         sim_roll=nan,

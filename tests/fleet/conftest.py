@@ -17,6 +17,13 @@ import pytest
 from mavframes.sim import SimConfig, write_tlog
 
 from support.fleet import PITOT_BLOCKED_S, PITOT_SIM, break_frames, frame_offsets, mavframes_batch
+from support.shared import (
+    PLANE45_BIN,
+    PX4_BENCH_ULG,
+    SHARED_DATAFLASH,
+    SHARED_ULOG,
+    shared_log,
+)
 from support.tamper import rewrite_tlog
 
 
@@ -68,10 +75,25 @@ def damaged_real(tmp_path_factory, tlog_dir) -> Path:
 
 
 @pytest.fixture(scope="session")
-def local_batch(tmp_path_factory, fleet_logs, damaged_real, tlog_dir):
+def other_formats() -> list[Path]:
+    """A real ArduPilot DataFlash log and a real PX4 ULog, named on the command line."""
+    return [
+        shared_log(SHARED_DATAFLASH / PLANE45_BIN),
+        shared_log(SHARED_ULOG / PX4_BENCH_ULG),
+    ]
+
+
+@pytest.fixture(scope="session")
+def inputs(fleet_logs, damaged_real, tlog_dir, other_formats) -> list[Path]:
+    """Every input of the batch: two folders of made logs, the shared tlogs, a .BIN, a .ulg."""
+    return [fleet_logs, damaged_real, tlog_dir, *other_formats]
+
+
+@pytest.fixture(scope="session")
+def local_batch(tmp_path_factory, inputs):
     """The batch over every input with the local pool (2 workers): (dataset, the process)."""
     out = tmp_path_factory.mktemp("local") / "fleet"
-    done = mavframes_batch(fleet_logs, damaged_real, tlog_dir, "--out", out, "--workers", 2)
+    done = mavframes_batch(*inputs, "--out", out, "--workers", 2)
     assert done.returncode == 0, done.stderr
     return out, done
 

@@ -64,13 +64,17 @@ def errors(root) -> pd.DataFrame:
     return pq.read_table(root / "errors.parquet").to_pandas()
 
 
-def test_every_log_is_in_the_dataset_exactly_as_its_export(local_batch, fleet_logs, tlog_dir):
+def test_every_log_is_in_the_dataset_exactly_as_its_export(
+    local_batch, fleet_logs, tlog_dir, other_formats
+):
     root, _ = local_batch
     f = flights(root)
     paths = sorted(set(f["log_path"]))
     sim = [p for p in paths if p.startswith(str(fleet_logs))]
     real = [p for p in paths if p.startswith(str(tlog_dir))]
     assert len(sim) == 5 and len(real) == len(list(tlog_dir.glob("*.tlog")))
+    formats = f.set_index("log_path")["log_format"]
+    assert [formats[str(p)] for p in other_formats] == ["dataflash", "ulog"]
     for path in paths:
         (log_id,) = set(f.loc[f["log_path"] == path, "log_id"])
         got = dataset_rows(root, log_id)
@@ -187,11 +191,10 @@ def test_bad_logs_land_in_errors_and_other_files_are_ignored(local_batch, fleet_
     assert f"{len(NOT_LOGS)} errors" in done.stdout
 
 
-def test_a_rerun_reads_nothing_and_changes_no_file(local_batch, fleet_logs, damaged_real,
-                                                   tlog_dir, copy_of):  # fmt: skip
+def test_a_rerun_reads_nothing_and_changes_no_file(local_batch, inputs, fleet_logs, copy_of):
     root = copy_of(local_batch[0])
     before = files_under(root)
-    again = mavframes_batch(fleet_logs, damaged_real, tlog_dir, "--out", root, "--workers", 2)
+    again = mavframes_batch(*inputs, "--out", root, "--workers", 2)
     assert again.returncode == 0, again.stderr
     assert " 0 logs read" in again.stdout and "reading 0 logs" in again.stderr
     assert files_under(root) == before

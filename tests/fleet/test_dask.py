@@ -37,13 +37,11 @@ def _rows(root) -> pd.DataFrame:
 
 
 def test_a_cluster_writes_the_same_dataset_as_the_local_pool(
-    cluster, local_batch, fleet_logs, damaged_real, tlog_dir, tmp_path
+    cluster, local_batch, inputs, tmp_path
 ):
     local, _ = local_batch
     out = tmp_path / "fleet"
-    done = mavframes_batch(
-        fleet_logs, damaged_real, tlog_dir, "--out", out, "--scheduler", cluster.scheduler_address
-    )
+    done = mavframes_batch(*inputs, "--out", out, "--scheduler", cluster.scheduler_address)
     assert done.returncode == 0, done.stderr
     (line,) = [x for x in done.stderr.splitlines() if x.startswith("Dask dashboard: ")]
     url = line.removeprefix("Dask dashboard: ")

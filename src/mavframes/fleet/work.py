@@ -39,7 +39,8 @@ def _residual_columns(name: str, unit: str) -> list[tuple[str, pa.DataType, str]
     ]
 
 
-#: ``flights.parquet``: name, type, meaning. Null where a value cannot be known (see README).
+#: ``flights.parquet``: name, type, meaning. Null where a value is undefined (a statistic over no
+#: rows, a wind "from" direction of a calm) or cannot be known yet (see README), never NaN.
 FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("log_id", pa.string(), "first 16 hex digits of the SHA-256 of the log's bytes"),
     ("log_path", pa.string(), "absolute path the log was read from"),
@@ -177,7 +178,9 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
         for kind, total in st.flags.items():
             row[f"flag_{kind.lower()}_spans"] = total.spans
             row[f"flag_{kind.lower()}_s"] = total.total_s
-        rows.append(row)
+        rows.append(
+            {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
+        )
     if not rows:
         rows.append({**common, "note": "no vehicle sent attitude messages: nothing to derive"})
     return pa.Table.from_pylist(rows, schema=FLIGHTS_SCHEMA)

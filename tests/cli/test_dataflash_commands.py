@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pyarrow.parquet as pq
 
@@ -11,8 +13,10 @@ from support.rrd import Recording
 from support.shared import PLANE45_BIN, PLANE47_WIND_BIN
 
 
-def _row(out: str, name: str) -> str:
-    return next(ln for ln in out.splitlines() if f" {name} " in ln)
+def _count(out: str, name: str) -> int:
+    """The record count in the row of ``name`` of info's rates table (``│ ATT │ 15863 │ ...``)."""
+    rows = (re.match(rf"^\W*{name}\W+(\d+)\W", ln) for ln in out.splitlines())
+    return int(next(m for m in rows if m).group(1))
 
 
 def test_info_shows_the_record_counts():
@@ -20,7 +24,7 @@ def test_info_shows_the_record_counts():
     assert r.returncode == 0, r.stderr
     assert "dataflash" in r.stdout and "FIXED_WING" in r.stdout
     for name, n in (("ATT", 15_863), ("XKF1", 31_726), ("SIM2", 31_725), ("GPS", 3_172)):
-        assert str(n) in _row(r.stdout, name), name
+        assert _count(r.stdout, name) == n, name
     assert "WIND_COV 100%" in r.stdout
 
 

@@ -30,7 +30,8 @@ estimator and sensor selection.
 * ``vehicle_attitude_groundtruth`` (and ``vehicle_global_position_groundtruth``) -> SIMSTATE:
   the simulator's true attitude (and position), in SITL logs.
 * PX4's logged strings -> STATUSTEXT: ``severity`` (MAV_SEVERITY: PX4's log levels are the same
-  syslog numbers, written as ASCII digits) and ``text``.
+  syslog numbers, written as ASCII digits), ``text``, and ``id`` / ``chunk_seq`` 0 (a ULog string
+  is whole, never chunked).
 
 Time: the ULog timestamp (microseconds since boot) becomes ``t_boot_s`` of every entry (also of
 VFR_HUD and WIND_COV, which carry no boot time in MAVLink, so they align on the boot clock).
@@ -57,6 +58,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from mavframes import frames
 from mavframes.ingest.columns import Columns
@@ -70,11 +72,11 @@ from mavframes.ingest.sources import (
 )
 from mavframes.ingest.ulog_format import sniff
 
-MAV_AUTOPILOT_PX4 = 12
-MAV_TYPE_FIXED_WING = 1
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_STANDBY, MAV_STATE_ACTIVE = 3, 4
+MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4
+MAV_TYPE_FIXED_WING = mavlink.MAV_TYPE_FIXED_WING
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+MAV_MODE_FLAG_SAFETY_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+MAV_STATE_STANDBY, MAV_STATE_ACTIVE = mavlink.MAV_STATE_STANDBY, mavlink.MAV_STATE_ACTIVE
 US_PER_S = 1e6
 #: vehicle_status.arming_state when armed (the same value in every PX4 release).
 ARMING_STATE_ARMED = 2

@@ -41,14 +41,16 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from mavframes import frames
+from mavframes.ingest.ulog import ARMING_STATE_ARMED
+from mavframes.ingest.ulog_format import ULOG_MAGIC
 from mavframes.sim.autopilot import Autopilot, due_times_ms
 from mavframes.sim.config import SimConfig
 from mavframes.sim.flight import Flight, Truth
 from mavframes.sim.tlog import SimResult, _configs
 
-ULOG_MAGIC = b"ULog\x01\x12\x35"
 ULOG_VERSION = 1
 SYNC_BYTES = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
 #: Logged-string levels: syslog numbers as ASCII digits (MAV_SEVERITY uses the same numbers).
@@ -317,11 +319,11 @@ TOPIC_TIMES: dict[str, str] = {
     "vehicle_global_position_groundtruth": "ATTITUDE",
 }
 
+#: vehicle_status.nav_state and .vehicle_type values (PX4's VehicleStatus.msg).
 NAV_STATE_AUTO_MISSION = 3
-ARMING_STATE_ARMED = 2
 VEHICLE_TYPE_FIXED_WING = 2
-MAV_TYPE_FIXED_WING = 1
-GPS_FIX_3D = 3
+MAV_TYPE_FIXED_WING = mavlink.MAV_TYPE_FIXED_WING
+GPS_FIX_3D = mavlink.GPS_FIX_TYPE_3D_FIX
 
 
 def _fill(topic: Topic, n: int, values: dict[str, object]) -> np.ndarray:

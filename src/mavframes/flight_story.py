@@ -9,7 +9,8 @@ start (:attr:`~mavframes.ingest.sources.SourceLog.t_first_s`).
 * Start date and time: the log's first record, in UTC (``"2015-07-05 00:26:43 UTC"``; ``None``
   when the log has no wall clock: its times are then seconds since boot).
 * Firmware: the first autopilot message naming a firmware and version
-  (:data:`FIRMWARE_PATTERN`: ``ArduPlane V4.5.7 (1b2c3d4e)``, ``PX4 v1.14.0``, ...).
+  (:data:`FIRMWARE_PATTERN`: ``ArduPlane V4.5.7 (1b2c3d4e)``, ``PX4 v1.14.0``, ...), else the
+  ``firmware`` column of an AUTOPILOT_VERSION entry (a PX4 ULog's version info).
 * Airborne: GLOBAL_POSITION_INT's height above home (``relative_alt``) above
   :data:`AIRBORNE_HEIGHT_M`, between consecutive fixes of one vehicle no more than
   :data:`MAX_FIX_GAP_S` apart; the airborne time is the sum of those intervals and the distance
@@ -105,6 +106,14 @@ def firmware(messages: list[Event]) -> str | None:
     return None
 
 
+def _reported_firmware(source: SourceLog) -> str | None:
+    """The ``firmware`` column of an AUTOPILOT_VERSION entry (a ULog's info), if any."""
+    av = source.messages.get("AUTOPILOT_VERSION")
+    if av is None or "firmware" not in av or not len(av["firmware"]):
+        return None
+    return str(av["firmware"][0])
+
+
 def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:
     """Time in the air, distance flown and highest height above home of one sender."""
     sel = (gpi["sysid"] == sysid) & (gpi["compid"] == compid)
@@ -148,7 +157,7 @@ def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightSt
     return FlightStory(
         start_utc=start,
         duration_s=float(source.duration_s),
-        firmware=firmware(messages),
+        firmware=firmware(messages) or _reported_firmware(source),
         modes=_rows(ev, ("mode",), t0),
         arming=_rows(ev, ("arm", "disarm"), t0),
         messages=messages,

@@ -60,7 +60,12 @@ def test_same_keys_as_the_tlog_path(bench):
     """Each entry carries every key ``to_si`` gives for that message from a tlog."""
     from pymavlink.dialects.v20 import ardupilotmega as mav
 
+    from mavframes.ingest.columns import CONVERTERS
+
+    assert set(bench.messages) - set(CONVERTERS) == {"AUTOPILOT_VERSION"}  # no SI conversion
     for name, cols in bench.messages.items():
+        if name not in CONVERTERS:
+            continue
         cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
         raw = {f: np.zeros(2) for f in cls.fieldnames}
         raw.update({"t_unix_s": np.zeros(2), "sysid": np.ones(2), "compid": np.ones(2)})
@@ -266,3 +271,16 @@ def test_cut_and_broken_files(tmp_path, bench_path):
     with pytest.raises(UlogError, match="no readable data") as exc:
         read_ulog(bad)
     assert "\n" not in str(exc.value)
+
+
+def test_firmware_from_the_version_info(bench, bench_path):
+    from mavframes.flight_story import flight_story
+    from mavframes.ingest.sources import read_source
+
+    av = bench.messages["AUTOPILOT_VERSION"]
+    # ver_sw_release 0x010B0200: v1.11.2 (the log's branch is "v1.11.2_w_rc_sysid")
+    assert list(av["firmware"]) == ["PX4 1.11.2 (8583f1da)"]
+    assert bench.info["ver_sw_branch"].startswith("v1.11.2")
+    story = flight_story(read_source(bench_path), [(1, 1)])
+    assert story.firmware == "PX4 1.11.2 (8583f1da)"
+    assert story.start_utc == "2021-04-21 06:30:58 UTC"

@@ -29,6 +29,9 @@ estimator and sensor selection.
 * ``vehicle_gps_position`` (or ``sensor_gps``) -> GPS_RAW_INT: ground speed, course, fix type.
 * ``vehicle_attitude_groundtruth`` (and ``vehicle_global_position_groundtruth``) -> SIMSTATE:
   the simulator's true attitude (and position), in SITL logs.
+* the info messages ``ver_sw_release`` / ``ver_sw`` / ``sys_name`` -> AUTOPILOT_VERSION (one row
+  at the log's start): ``flight_sw_version``, ``flight_custom_version`` (the git hash) and
+  ``firmware`` (``"PX4 1.11.2 (8583f1da)"``).
 * PX4's logged strings -> STATUSTEXT: ``severity`` (MAV_SEVERITY: PX4's log levels are the same
   syslog numbers, written as ASCII digits), ``text``, and ``id`` / ``chunk_seq`` 0 (a ULog string
   is whole, never chunked).
@@ -556,6 +559,37 @@ def _statustext(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     read["STATUSTEXT"] = "logged messages"
 
 
+def firmware_of(info: Mapping[str, Any]) -> str | None:
+    """``"PX4 1.11.2 (8583f1da)"`` from the ULog info messages, or None without a version.
+
+    ``ver_sw_release`` packs the version as MAVLink's AUTOPILOT_VERSION.flight_sw_version does
+    (major, minor, patch, release type, one byte each from the top); ``ver_sw`` is the git hash.
+    """
+    release = info.get("ver_sw_release")
+    if not isinstance(release, int) or release <= 0:
+        return None
+    release &= 0xFFFFFFFF
+    version = f"{release >> 24}.{(release >> 16) & 0xFF}.{(release >> 8) & 0xFF}"
+    git = str(info.get("ver_sw", ""))[:8]
+    return f"{info.get('sys_name', 'PX4')} {version}" + (f" ({git})" if git else "")
+
+
+def _autopilot_version(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
+    firmware = firmware_of(ulog.msg_info_dict)
+    if firmware is None:
+        return
+    t = np.array([ulog.start_timestamp / US_PER_S])
+    out["AUTOPILOT_VERSION"] = build(
+        t,
+        {
+            "flight_sw_version": np.array([ulog.msg_info_dict["ver_sw_release"]], np.uint32),
+            "flight_custom_version": np.array([str(ulog.msg_info_dict.get("ver_sw", ""))[:8]]),
+            "firmware": np.array([firmware]),
+        },
+    )
+    read["AUTOPILOT_VERSION"] = "info ver_sw_release, ver_sw"
+
+
 def to_mavlink(ulog: Any) -> tuple[dict[str, Columns], dict[str, str], float]:
     """MAVLink-vocabulary SI columns of a parsed pyulog ``ULog``.
 
@@ -577,6 +611,7 @@ def to_mavlink(ulog: Any) -> tuple[dict[str, Columns], dict[str, str], float]:
     _air_data(ulog, build, out, read)
     _gps(ulog, build, out, read)
     _truth(ulog, build, out, read)
+    _autopilot_version(ulog, build, out, read)
     _statustext(ulog, build, out, read)
     return out, read, offset
 

@@ -215,3 +215,50 @@ def test_out_of_range_timestamps_through_the_commands(tmp_path):
     r = mavframes("replay", bad, "--rrd", tmp_path / "x.rrd")
     assert r.returncode == 2 and "cannot be placed in time" in r.stderr
     assert not (tmp_path / "x.rrd").exists()
+
+
+#: Columns every format derives from float32 inputs: held to float32 precision (ten ulps of
+#: their magnitudes, as the pairwise .bin / .ulg tests explain), in degrees or m/s.
+THREE_WAY = {
+    "roll_deg": 5e-5, "pitch_deg": 5e-5, "yaw_deg": 5e-5, "vn_mps": 2e-5, "ve_mps": 2e-5,
+    "vd_mps": 2e-5, "groundspeed_mps": 2e-5, "wind_n_mps": 2e-5, "wind_e_mps": 2e-5,
+    "wind_speed_mps": 2e-5, "wind_from_deg": 1e-4, "u_mps": 2e-5, "v_mps": 2e-5, "w_mps": 2e-5,
+    "ur_mps": 2e-5, "vr_mps": 2e-5, "wr_mps": 2e-5, "airspeed_mps": 2e-5, "alpha_deg": 1e-4,
+    "beta_deg": 1e-4, "course_deg": 5e-5, "crab_deg": 5e-5, "flight_path_deg": 5e-5,
+    "air_flight_path_deg": 1e-4, "theta_minus_alpha_deg": 1e-4,
+}  # fmt: skip
+
+
+def test_the_simulators_three_files_give_the_same_derived_table(tmp_path):
+    """One simulated flight written as .tlog, .bin (records at the tlog's message times) and
+    .ulg; ``export`` of the three in one command (each read by content) gives the same derived
+    table to float32 precision."""
+    from mavframes.sim import SimConfig, write_tlog
+    from mavframes.sim.dataflash import tlog_rates, write_bin
+    from mavframes.sim.ulog import write_ulog
+
+    cfg = SimConfig(duration_s=90.0, wind_speed_mps=8.0, wind_from_deg=300.0)
+    write_tlog(tmp_path / "f.tlog", config=cfg, extra_streams=False)
+    write_bin(tmp_path / "f.bin", cfg, rates_hz=tlog_rates(cfg))
+    write_ulog(tmp_path / "f.ulg", config=cfg)
+    names = ("f.tlog", "f.bin", "f.ulg")
+    r = mavframes("export", *(tmp_path / n for n in names), "--out", tmp_path / "t")
+    assert r.returncode == 0, r.stderr
+    tables = {n: pq.read_table(tmp_path / "t" / f"{n}.parquet") for n in names}
+    ref = tables["f.tlog"]
+    assert ref.num_rows == 900
+    for n in names[1:]:
+        other = tables[n]
+        assert other.column_names == ref.column_names and other.num_rows == ref.num_rows, n
+        np.testing.assert_allclose(
+            other.column("time_boot_s").to_numpy(), ref.column("time_boot_s").to_numpy(),
+            atol=1e-9,
+        )  # fmt: skip
+        for name, tol in THREE_WAY.items():
+            x = ref.column(name).to_numpy().astype(np.float64)
+            y = other.column(name).to_numpy().astype(np.float64)
+            assert np.array_equal(np.isnan(x), np.isnan(y)), (n, name)
+            diff = x - y
+            if name in ("yaw_deg", "course_deg", "wind_from_deg"):
+                diff = (diff + 180.0) % 360.0 - 180.0
+            assert np.nanmax(np.abs(diff), initial=0.0) <= tol, (n, name, np.nanmax(diff))

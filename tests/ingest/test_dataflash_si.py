@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from mavframes import frames
 from mavframes.ingest import sources
+from mavframes.ingest.align import align
 from mavframes.ingest.columns import CONVERTERS, to_si
 from mavframes.ingest.dataflash import read_dataflash
 from mavframes.ingest.dataflash_si import TYPES, messages_from_dataflash, sitl_wind_ned
 from mavframes.ingest.dialect import load_dialect
 from mavframes.ingest.story import flight_events
+from mavframes.sim import SimConfig
+from mavframes.sim.dataflash import write_bin
 
 from support.dataflash import shared_bin
 from support.shared import PLANE45_BIN, PLANE47_WIND_BIN
@@ -125,3 +130,64 @@ def test_registered_and_sniffed_by_content(tmp_path):
     junk.write_bytes(b"\xa3\x95\x80" + bytes(200))
     with pytest.raises(sources.SourceError):
         sources.read_source(junk)
+
+
+def _without(log, *names):
+    """The log as if it had no records of ``names``."""
+    return dataclasses.replace(
+        log,
+        records={k: v for k, v in log.records.items() if k not in names},
+        file_order={k: v for k, v in log.file_order.items() if k not in names},
+    )
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    path = tmp_path_factory.mktemp("df") / "sim.bin"
+    res = write_bin(path, SimConfig(duration_s=20.0, wind_speed_mps=7.0, wind_from_deg=250.0))
+    return res, read_dataflash(path, types=TYPES)
+
+
+def test_without_ekf_the_velocity_comes_from_gps(simulated):
+    res, log = simulated
+    m, provenance = messages_from_dataflash(_without(log, "XKF1", "XKF2", "XKQ", "XKF4"))
+    assert "LOCAL_POSITION_NED" not in m and "WIND_COV" not in m
+    gpi = m["GLOBAL_POSITION_INT"]
+    truth = res.flight.truth(gpi["t_boot_s"] - res.flight.config.boot_offset_s)
+    # GPS at 5 Hz, resampled linearly at POS times: the turn's curvature over 0.2 s
+    inner = slice(5, -5)
+    err = np.abs(gpi["v_ground_ned"] - truth.v_ground_ned)[inner]
+    assert err.max() < 0.05
+    (a,) = align(m)
+    assert np.isfinite(a.v_ground_ned).all(axis=1).mean() > 0.95
+
+
+def test_without_gps_the_log_runs_on_the_boot_clock(simulated, tmp_path):
+    _, log = simulated
+    m, _ = messages_from_dataflash(_without(log, "GPS"))
+    assert np.isnan(m["ATTITUDE"]["t_unix_s"]).all()
+    assert np.isfinite(m["ATTITUDE"]["t_boot_s"]).all()
+    (a,) = align(m)  # every message carries the boot clock: alignment needs nothing else
+    assert np.isfinite(a.v_ground_ned).all() and np.isfinite(a.wind_autopilot_ned).all()
+
+
+def test_without_airspeed_sensor_ctun_is_the_reported_airspeed(simulated):
+    res, log = simulated
+    m, provenance = messages_from_dataflash(_without(log, "ARSP"))
+    assert provenance["VFR_HUD"] == "DataFlash CTUN" and "AIRSPEED_SENSOR" not in m
+    hud = m["VFR_HUD"]
+    truth = res.flight.truth(hud["t_boot_s"] - res.flight.config.boot_offset_s)
+    np.testing.assert_allclose(hud["airspeed_mps"], truth.eas, atol=1e-5)  # EAS, float32
+
+
+def test_ekf2_when_ahrs_says_so(plane45):
+    log, _, _ = plane45
+    parm = log.records["PARM"].copy()
+    parm["Value"][parm["Name"] == b"AHRS_EKF_TYPE"] = 2.0
+    ekf2 = dataclasses.replace(log, records={**log.records, "PARM": parm})
+    m, provenance = messages_from_dataflash(ekf2)
+    assert provenance["WIND_COV"] == "DataFlash NKF2 (EKF2 primary core)"
+    nk = log.records["NKF1"]
+    np.testing.assert_array_equal(
+        m["LOCAL_POSITION_NED"]["v_ground_ned"][:, 1], nk["VE"][nk["C"] == 0]
+    )

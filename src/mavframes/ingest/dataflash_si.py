@@ -23,8 +23,9 @@ LOCAL_POSITION_NED      XKF1/NKF1 PN/PE/PD [m] (from the EKF origin), VN/VE/VD [
 GLOBAL_POSITION_INT     POS Lat/Lng [deg], Alt (AMSL) and RelHomeAlt [m]; velocity: the EKF's at
                         POS times, else GPS Spd/GCrs/VZ
 GPS_RAW_INT             GPS (instance 0) Spd [m/s], GCrs [deg], Status (the fix type)
-VFR_HUD                 ARSP Airspeed (primary sensor), else CTUN As: ArduPilot's airspeed is
-                        **EAS**; groundspeed and climb from the EKF (else GPS), heading from ATT
+VFR_HUD                 ARSP Airspeed (the ARSPD_PRIMARY sensor), else CTUN As: ArduPilot's
+                        airspeed is **EAS**; groundspeed and climb from the EKF (else GPS),
+                        heading from ATT
 WIND_COV                XKF2/NKF2 VWN/VWE of the primary core: NED, toward which the air moves
                         (the EKF has no vertical wind: 0); variances unknown (NaN)
 AOA_SSA                 AOA AOA/SSA [deg]
@@ -67,7 +68,7 @@ from mavframes.ingest.dataflash import DataFlashLog
 #: Every record type the mapping reads (the reader decodes only these).
 TYPES: tuple[str, ...] = (
     "ATT", "IMU", "XKQ", "NKQ", "XKF1", "NKF1", "XKF2", "NKF2", "XKF4", "NKF4", "POS", "GPS",
-    "ARSP", "CTUN", "AOA", "BARO", "SIM", "SIM2", "MODE", "ARM", "MSG", "PARM",
+    "ARSP", "ASP2", "CTUN", "AOA", "BARO", "SIM", "SIM2", "MODE", "ARM", "MSG", "PARM",
 )  # fmt: skip
 
 #: Holding limit [s] when one record is resampled at another's times (e.g. the EKF velocity at
@@ -116,7 +117,7 @@ class _Mapper:
         self.offset_s = log.unix_offset_s()
         self.sysid = int(self.params.get("SYSID_THISMAV", 1)) or 1
         self.ekf = self._ekf_prefix()
-        self.notes: dict[str, str] = {}
+        self.airspeed_record = ""
 
     # -- helpers ----------------------------------------------------------------------------
     def has(self, name: str) -> bool:
@@ -187,8 +188,7 @@ class _Mapper:
 
     def body_rates(self, t_boot_s: NDArray[np.float64]) -> NDArray[np.float64]:
         """IMU gyro [rad/s] of the primary core's IMU at ``t_boot_s`` (NaN without IMU)."""
-        if not self.has("IMU"):
-            self.notes["omega_body"] = "no IMU records: body rates unknown"
+        if not self.has("IMU"):  # no gyro logged: the rates are unknown
             return np.full((len(t_boot_s), 3), np.nan)
         core = int(self.primary_core_at(t_boot_s[:1])[0]) if len(t_boot_s) else 0
         mask_bits = int(self.params.get("EK3_IMU_MASK" if self.ekf == "X" else "EK2_IMU_MASK", 1))
@@ -278,21 +278,26 @@ class _Mapper:
         out["fix_type"] = np.asarray(self.log.records["GPS"]["Status"][sel])
         return out
 
-    def airspeed_sensor(self) -> tuple[NDArray[np.bool_], Columns] | None:
-        if not self.has("ARSP"):
+    def airspeed_sensor(self) -> tuple[str, NDArray[np.bool_], Columns] | None:
+        """The primary airspeed sensor's records: ARSP of instance ``ARSPD_PRIMARY`` (default 0);
+        in logs from before the instance field, ARSP or (``ARSPD_PRIMARY`` 1) ASP2."""
+        primary = int(self.params.get("ARSPD_PRIMARY", 0))
+        name = "ASP2" if primary == 1 and self.has("ASP2") else "ARSP"
+        if not self.has(name):
             return None
-        rec = self.log.records["ARSP"]
-        cols = self.log.formats["ARSP"].columns
-        if "Pri" in cols and np.any(rec["Pri"] != 0):
-            sel = rec["Pri"] != 0  # ArduPilot flags the primary sensor's records
-        else:
-            sel = self.instance0("ARSP")
-        out = self.base("ARSP", sel)
-        out["airspeed_mps"] = _si(self.log, "ARSP", "Airspeed", "m/s")[sel]
-        out["press_diff_pa"] = _si(self.log, "ARSP", "DiffPress", "Pa")[sel]
-        temp = _si(self.log, "ARSP", "Temp", "degC")[sel]
+        inst = self.log.instance(name)
+        sel = np.ones(self.log.count(name), bool)
+        if inst is not None:
+            sel = inst == primary
+            if not sel.any():  # the primary sensor logged nothing: the lowest instance that did
+                sel = inst == inst.min()
+        self.airspeed_record = name
+        out = self.base(name, sel)
+        out["airspeed_mps"] = _si(self.log, name, "Airspeed", "m/s")[sel]
+        out["press_diff_pa"] = _si(self.log, name, "DiffPress", "Pa")[sel]
+        temp = _si(self.log, name, "Temp", "degC")[sel]
         out["temperature_k"] = np.where(temp == ZERO_CELSIUS_K, np.nan, temp)
-        return sel, out
+        return name, sel, out
 
     def vfr_hud(self, sensor: Columns | None) -> Columns | None:
         if sensor is not None:
@@ -344,8 +349,8 @@ class _Mapper:
         out["press_abs_pa"] = _si(self.log, "BARO", "Press", "Pa")[sel]
         out["temperature_k"] = _si(self.log, "BARO", "Temp", "degC")[sel]
         if sensor is not None:
-            asel, cols = sensor
-            out["press_diff_pa"] = self.at("ARSP", asel, cols["press_diff_pa"], out["t_boot_s"])
+            name, asel, cols = sensor
+            out["press_diff_pa"] = self.at(name, asel, cols["press_diff_pa"], out["t_boot_s"])
         else:
             out["press_diff_pa"] = np.full(int(sel.sum()), np.nan)
         return out
@@ -446,7 +451,7 @@ class _Mapper:
             "LOCAL_POSITION_NED": self.local_position(),
             "GLOBAL_POSITION_INT": self.global_position(),
             "GPS_RAW_INT": self.gps_raw(),
-            "VFR_HUD": self.vfr_hud(sensor[1] if sensor else None),
+            "VFR_HUD": self.vfr_hud(sensor[2] if sensor else None),
             "WIND_COV": self.wind(),
             "AOA_SSA": self.aoa_ssa(),
             "SCALED_PRESSURE": self.scaled_pressure(sensor),
@@ -455,7 +460,7 @@ class _Mapper:
             "STATUSTEXT": self.statustext(),
             "PARAM_VALUE": self.param_value(),
             "SIM_TRUTH": self.sim_truth(),
-            "AIRSPEED_SENSOR": sensor[1] if sensor else None,
+            "AIRSPEED_SENSOR": sensor[2] if sensor else None,
         }
         return {k: v for k, v in built.items() if v is not None and len(v["t_boot_s"])}
 
@@ -500,7 +505,7 @@ def messages_from_dataflash(log: DataFlashLog) -> tuple[dict[str, Columns], dict
         "LOCAL_POSITION_NED": f"DataFlash {m.ekf}KF1 ({ekf} primary core)",
         "GLOBAL_POSITION_INT": "DataFlash POS (+ EKF or GPS velocity)",
         "GPS_RAW_INT": "DataFlash GPS",
-        "VFR_HUD": "DataFlash ARSP" if "AIRSPEED_SENSOR" in messages else "DataFlash CTUN",
+        "VFR_HUD": f"DataFlash {m.airspeed_record or 'CTUN'}",
         "WIND_COV": f"DataFlash {m.ekf}KF2 ({ekf} primary core)",
         "AOA_SSA": "DataFlash AOA",
         "SCALED_PRESSURE": "DataFlash BARO (+ ARSP)",
@@ -509,6 +514,6 @@ def messages_from_dataflash(log: DataFlashLog) -> tuple[dict[str, Columns], dict
         "STATUSTEXT": "DataFlash MSG",
         "PARAM_VALUE": "DataFlash PARM",
         "SIM_TRUTH": "DataFlash SIM2, BARO, SIM_WIND_* parameters",
-        "AIRSPEED_SENSOR": "DataFlash ARSP",
+        "AIRSPEED_SENSOR": f"DataFlash {m.airspeed_record}",
     }
     return messages, {k: src[k] for k in messages}

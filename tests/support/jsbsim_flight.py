@@ -51,11 +51,45 @@ class Leg:
     A straight leg (``bank_deg == 0``) lasts ``duration_s``. A turning leg holds ``bank_deg``
     (positive: right wing down, a right turn) until the heading has turned by ``turn_deg``
     (the magnitude counts; the direction follows the bank), then rolls out.
+
+    ``beta_deg`` is the sideslip the rudder holds (0: coordinated). On a straight leg a
+    non-zero one is a steady-heading slip: the ailerons then hold the leg's initial heading and
+    the aircraft banks as much as the slip needs; in a turn it makes the turn uncoordinated.
     """
 
     bank_deg: float = 0.0
     turn_deg: float = 0.0
     duration_s: float = 0.0
+    beta_deg: float = 0.0
+
+
+def box_legs(
+    leg_s: tuple[float, ...] = (75.0, 60.0, 90.0, 70.0),
+    bank_deg: float = 25.0,
+    slips_deg: tuple[float, ...] = (),
+    skid_beta_deg: float = 0.0,
+    laps: int = 1,
+) -> tuple[Leg, ...]:
+    """A survey box: straight legs of ``leg_s`` joined by 90 deg right turns at ``bank_deg``.
+
+    ``slips_deg`` puts a 20 s steady-heading slip of that sideslip in the middle of the first
+    legs (one per leg); ``skid_beta_deg`` flies the third turn with that sideslip.
+    """
+    legs: list[Leg] = []
+    for _ in range(laps):
+        for i, d in enumerate(leg_s):
+            if i < len(slips_deg) and slips_deg[i]:
+                half = (d - 20.0) / 2.0
+                legs += [
+                    Leg(duration_s=half),
+                    Leg(duration_s=20.0, beta_deg=slips_deg[i]),
+                    Leg(duration_s=half),
+                ]
+            else:
+                legs.append(Leg(duration_s=d))
+            beta = skid_beta_deg if i == 2 else 0.0
+            legs.append(Leg(bank_deg=bank_deg, turn_deg=90.0, beta_deg=beta))
+    return tuple(legs)
 
 
 #: Default plan: straight, two full right turns, straight, one full left turn, straight.
@@ -167,7 +201,7 @@ class _Autopilot:
         self.i_v = self.i_hdot = self.i_beta = 0.0
         self.bank_cmd = 0.0
 
-    def step(self, bank_target: float, dt: float) -> None:
+    def step(self, bank_target: float, dt: float, beta_cmd: float = 0.0) -> None:
         f = self.fdm
         # Roll toward the target bank at most 10 deg/s.
         step = math.radians(10.0) * dt
@@ -180,8 +214,8 @@ class _Autopilot:
         hdot = -f["velocities/v-down-fps"] * FT_M
 
         ail = self.trim["aileron"] + 2.0 * (self.bank_cmd - phi) - 0.3 * p
-        self.i_beta += beta * dt
-        rud = self.trim["rudder"] - 4.0 * beta - 2.0 * self.i_beta
+        self.i_beta += (beta - beta_cmd) * dt
+        rud = self.trim["rudder"] - 4.0 * (beta - beta_cmd) - 2.0 * self.i_beta
         hdot_cmd = _clip(0.25 * (self.h_cmd - h), -3.0, 3.0)
         e_hdot = hdot_cmd - hdot
         self.i_hdot += e_hdot * dt
@@ -203,13 +237,35 @@ def _set_wind(fdm, wind_ned: F64) -> None:
     fdm["atmosphere/wind-down-fps"] = float(wind_ned[2]) / FT_M
 
 
-class _VeeringWind:
-    """Wind turning at a constant rate, computed a block of steps at a time (vectorised)."""
+class _Wind:
+    """The wind of a flight, computed a block of steps at a time (vectorised).
+
+    The mean wind veers at ``veer_deg_per_min`` and its speed swings sinusoidally by
+    ``swing_mps`` with period ``swing_period_s``; light turbulence adds a smooth random gust
+    field of ``turbulence_mps`` RMS per horizontal axis (12 sinusoids of periods 2-60 s, random
+    phases from ``seed``), as the built-in simulator does.
+    """
 
     BLOCK = 4096
 
-    def __init__(self, speed_mps: float, from_deg: float, veer_deg_per_min: float) -> None:
+    def __init__(
+        self,
+        speed_mps: float,
+        from_deg: float,
+        veer_deg_per_min: float = 0.0,
+        swing_mps: float = 0.0,
+        swing_period_s: float = 120.0,
+        turbulence_mps: float = 0.0,
+        seed: int = 0,
+    ) -> None:
         self.speed, self.from_deg, self.rate = speed_mps, from_deg, veer_deg_per_min
+        self.swing, self.omega_swing = swing_mps, 2.0 * math.pi / swing_period_s
+        periods = np.geomspace(2.0, 60.0, 12)
+        amp = np.sqrt(periods)
+        self.gust_amp = amp * (turbulence_mps / np.sqrt(0.5 * np.sum(amp**2)))
+        self.gust_omega = 2.0 * np.pi / periods
+        self.gust_phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, (12, 2))
+        self.steady = not (veer_deg_per_min or swing_mps or turbulence_mps)
         self.block = -1
         self.table = np.empty((0, 3))
 
@@ -217,9 +273,10 @@ class _VeeringWind:
         block, i = divmod(step_i, self.BLOCK)
         if block != self.block:
             t_s = (block * self.BLOCK + np.arange(self.BLOCK)) * DT_S
-            self.table = frames.wind_ned_from_meteo(
-                self.speed, self.from_deg + self.rate * t_s / 60.0
-            )
+            speed = self.speed + self.swing * np.sin(self.omega_swing * t_s)
+            self.table = frames.wind_ned_from_meteo(speed, self.from_deg + self.rate * t_s / 60.0)
+            arg = self.gust_omega[None, :, None] * t_s[:, None, None] + self.gust_phase[None]
+            self.table[:, :2] += np.einsum("k,nkj->nj", self.gust_amp, np.sin(arg))
             self.block = block
         return self.table[i]
 
@@ -241,6 +298,10 @@ def fly(
     wind_speed_mps: float = 8.0,
     wind_from_deg: float = 250.0,
     wind_veer_deg_per_min: float = 0.0,
+    wind_swing_mps: float = 0.0,
+    wind_swing_period_s: float = 120.0,
+    turbulence_mps: float = 0.0,
+    turbulence_seed: int = 0,
     airspeed_mps: float = 40.0,
     alt_m: float = 1000.0,
     heading_deg: float = 0.0,
@@ -252,7 +313,8 @@ def fly(
     """Trim, settle for ``run_in_s`` (not recorded), then fly ``legs`` and record at 25 Hz.
 
     The wind is horizontal, ``wind_speed_mps`` from ``wind_from_deg`` (meteorological), turned
-    clockwise at ``wind_veer_deg_per_min`` from the first recorded sample on. ``airspeed_mps`` is
+    clockwise at ``wind_veer_deg_per_min`` from the first recorded sample on, its speed swinging
+    and gusting as :class:`_Wind` says (all part of the recorded truth). ``airspeed_mps`` is
     the true airspeed the autopilot holds, ``alt_m`` the altitude above mean sea level.
     """
     import jsbsim  # a test dependency: imported here so the module loads without it
@@ -284,13 +346,22 @@ def fly(
         fdm.run()
 
     every = int(round(1.0 / (RECORD_HZ * DT_S)))
-    veer = _VeeringWind(wind_speed_mps, wind_from_deg, wind_veer_deg_per_min)
+    wind = _Wind(
+        wind_speed_mps,
+        wind_from_deg,
+        wind_veer_deg_per_min,
+        wind_swing_mps,
+        wind_swing_period_s,
+        turbulence_mps,
+        turbulence_seed,
+    )
     rec: dict[str, list[float]] = {k: [] for k in _PROPS}
     rec["bank_cmd"] = []
     step_i = 0
     for leg in legs:
         bank = math.radians(leg.bank_deg)
-        psi_prev = fdm["attitude/psi-rad"]
+        beta_cmd = math.radians(leg.beta_deg)
+        psi_prev = psi_hold = fdm["attitude/psi-rad"]
         turned = 0.0
         t_leg = 0.0
         while True:
@@ -303,9 +374,13 @@ def fly(
                 for k, prop in _PROPS.items():
                     rec[k].append(fdm[prop])
                 rec["bank_cmd"].append(ap.bank_cmd)
-            if wind_veer_deg_per_min:
-                _set_wind(fdm, veer.at(step_i))
-            ap.step(bank, DT_S)
+            if not wind.steady:
+                _set_wind(fdm, wind.at(step_i))
+            target = bank
+            if bank == 0.0 and beta_cmd:  # steady-heading slip: the ailerons hold the heading
+                err = math.remainder(psi_hold - fdm["attitude/psi-rad"], 2.0 * math.pi)
+                target = _clip(1.5 * err - 0.8 * fdm["velocities/r-rad_sec"], -0.5, 0.5)
+            ap.step(target, DT_S, beta_cmd)
             fdm.run()
             step_i += 1
             t_leg += DT_S

@@ -27,8 +27,11 @@ of the autopilot's own air data).
   rate that is not the bank's. The imbalance ``TAS * psi_dot - g tan(phi)`` [m/s^2] (with
   ``psi_dot = (q sin phi + r cos phi) / cos theta`` from the body rates) is the lateral
   acceleration the bank does not explain; with the log's lateral specific force (IMU y
-  acceleration) it is checked too. A filter step is coordinated when both bin means are below
-  ``max_lateral_imbalance_mps2`` and it has been so for ``settle_s``.
+  acceleration) it is checked too. Both are averaged over the bins by an exponential moving
+  average of time constant ``coordination_tau_s`` (the lateral acceleration of gusts, which the
+  aircraft weathervanes into without slipping, averages out over a few seconds; a slip stays),
+  and a filter step is coordinated when both averages are below ``max_lateral_imbalance_mps2``
+  and have been so for ``settle_s``.
 * **Gating**: each measurement is fused only when its normalised innovation is within
   ``gate_sigma``; after ``gate_timeout_s`` of continuous rejection it is fused anyway (a
   filter that has lost the truth must be able to return).
@@ -90,9 +93,14 @@ class WindFilterConfig:
     initial_wind_sigma_mps: float = 4.0
     initial_scale: float = 1.0
     initial_scale_sigma: float = 0.05
-    gate_sigma: float = 4.0
+    gate_sigma: float = 4.0  # airspeed magnitude
     gate_timeout_s: float = 10.0
-    max_lateral_imbalance_mps2: float = 0.3
+    sideslip_gate_sigma: float = 3.0
+    sideslip_gate_timeout_s: float = 60.0
+    max_lateral_imbalance_mps2: float = 0.3  # of the moving average
+    max_lateral_imbalance_bin_mps2: float = 0.6  # of one bin's mean
+    max_roll_rate_rad_s: float = math.radians(3.0)  # of one bin's mean |p|
+    coordination_tau_s: float = 3.0
     settle_s: float = 1.0
     coast_s: float = 3.0
     min_airspeed_mps: float = MIN_AIRSPEED_MPS
@@ -124,7 +132,8 @@ class WindFilterEstimate:
     residual_mps : (N,) float
         ``|v_ground_ned - w| - k TAS`` of the sample at the estimate [m/s].
     coordinated : (N,) bool
-        The sample's bin was judged coordinated (the sideslip could be fused).
+        The filter step whose state the row carries was judged coordinated (the sideslip was
+        fusable there).
     mode : (N,) int8
         :data:`MODE_NONE`, :data:`MODE_FILTER`, :data:`MODE_SMOOTHED` or :data:`MODE_COASTING`.
     """
@@ -160,7 +169,9 @@ class _Bins:
     yd: list
     xn: list  # horizontal body x axis (the heading approximation at start-up)
     xe: list
-    coordinated: list  # (B,) bool: the bin's lateral imbalance is small
+    imbalance: list  # (B,) mean lateral imbalance [m/s^2] (0 where unknown)
+    lateral_accel: list  # (B,) mean lateral specific force [m/s^2] (0 where unknown)
+    roll_rate: list  # (B,) mean |p| [rad/s] (0 where unknown)
 
 
 def lateral_imbalance_mps2(
@@ -187,6 +198,7 @@ def _bin_means(
     R_body_from_ned: F64,
     imbalance_mps2: F64,
     lateral_accel_mps2: F64,
+    roll_rate_rad_s: F64,
     cfg: WindFilterConfig,
 ) -> tuple[_Bins, NDArray[np.int64]]:
     """Bin the samples (sorted by time) and average the valid ones; also each sample's bin."""
@@ -194,7 +206,7 @@ def _bin_means(
     n = len(t_s)
     if n == 0:
         e: list = []
-        return _Bins(np.zeros(0, np.int64), *([e] * 11)), np.zeros(0, np.int64)
+        return _Bins(np.zeros(0, np.int64), *([e] * 12)), np.zeros(0, np.int64)
     starts = np.concatenate([[0], np.flatnonzero(np.diff(b_abs)) + 1])
     sample_bin = np.cumsum(np.concatenate([[0], (np.diff(b_abs) != 0).astype(np.int64)]))
     y_ned = R_body_from_ned[:, 1, :]
@@ -208,10 +220,11 @@ def _bin_means(
     with np.errstate(invalid="ignore", divide="ignore"):
         means = np.add.reduceat(cols, starts, axis=0) / cnt[:, None]
         imb = np.where(valid & np.isfinite(imbalance_mps2), imbalance_mps2, 0.0)
-        imb_mean = np.abs(np.add.reduceat(imb, starts) / cnt)
-        coord = ~(imb_mean > cfg.max_lateral_imbalance_mps2)
+        imb_mean = np.nan_to_num(np.add.reduceat(imb, starts) / cnt)
         fy = np.where(valid & np.isfinite(lateral_accel_mps2), lateral_accel_mps2, 0.0)
-        coord &= ~(np.abs(np.add.reduceat(fy, starts) / cnt) > cfg.max_lateral_imbalance_mps2)
+        fy_mean = np.nan_to_num(np.add.reduceat(fy, starts) / cnt)
+        p = np.where(valid & np.isfinite(roll_rate_rad_s), np.abs(roll_rate_rad_s), 0.0)
+        p_mean = np.nan_to_num(np.add.reduceat(p, starts) / cnt)
     m = means.T.tolist()
     bins = _Bins(
         b_abs[starts],
@@ -225,7 +238,9 @@ def _bin_means(
         m[6],
         m[7],
         m[8],
-        coord.tolist(),
+        imb_mean.tolist(),
+        fy_mean.tolist(),
+        p_mean.tolist(),
     )
     return bins, sample_bin
 
@@ -241,6 +256,8 @@ class _FilterState:
         "t_tas_ok",
         "t_beta_ok",
         "t_uncoord",
+        "imb_ema",
+        "fy_ema",
         "t_tas_try",
         "t_beta_try",
     )
@@ -253,24 +270,29 @@ class _FilterState:
         self.t_tas_ok = -math.inf
         self.t_beta_ok = -math.inf
         self.t_uncoord = -math.inf
+        self.imb_ema = 0.0
+        self.fy_ema = 0.0
         self.t_tas_try = math.inf  # start of the current run of rejections
         self.t_beta_try = math.inf
 
 
 class _History:
-    """Forward pass per bin: posterior x (B, 3), P (B, 6), predicted P (B, 6), coasting (B,)."""
+    """Forward pass per bin: posterior x (B, 3), P (B, 6), predicted P (B, 6), flags (B,).
+
+    Flags: bit 0 coasting, bit 1 coordinated.
+    """
 
     def __init__(self) -> None:
         self.x, self.P, self.P_pred = array("d"), array("d"), array("d")
-        self.coasting = array("b")
+        self.flags = array("b")
 
-    def arrays(self) -> tuple[F64, F64, F64, NDArray[np.bool_]]:
+    def arrays(self) -> tuple[F64, F64, F64, NDArray[np.int8]]:
         """The history as NumPy arrays (views of the buffers)."""
         return (
             np.frombuffer(self.x, np.float64).reshape(-1, 3),
             np.frombuffer(self.P, np.float64).reshape(-1, 6),
             np.frombuffer(self.P_pred, np.float64).reshape(-1, 6),
-            np.frombuffer(self.coasting, np.int8).astype(bool),
+            np.frombuffer(self.flags, np.int8),
         )
 
 
@@ -281,15 +303,20 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
     qk2 = cfg.scale_walk_per_sqrt_s**2
     r_tas = cfg.airspeed_noise_mps_sqrt_s**2 / dt_bin
     r_beta = cfg.sideslip_noise_rad_sqrt_s**2 / dt_bin
-    gate2 = cfg.gate_sigma**2
-    timeout, settle, coast = cfg.gate_timeout_s, cfg.settle_s, cfg.coast_s
+    gate2, gate2_beta = cfg.gate_sigma**2, cfg.sideslip_gate_sigma**2
+    timeout, timeout_beta = cfg.gate_timeout_s, cfg.sideslip_gate_timeout_s
+    settle, coast = cfg.settle_s, cfg.coast_s
     started, t_prev = st.started, st.t
     wn, we, k = st.x
     p00, p01, p02, p11, p12, p22 = st.P
     t_tas_ok, t_beta_ok, t_uncoord = st.t_tas_ok, st.t_beta_ok, st.t_uncoord
+    imb_ema, fy_ema = st.imb_ema, st.fy_ema
+    lim, lim_bin = cfg.max_lateral_imbalance_mps2, cfg.max_lateral_imbalance_bin_mps2
+    lim_p = cfg.max_roll_rate_rad_s
+    tau = cfg.coordination_tau_s
     t_tas_try, t_beta_try = st.t_tas_try, st.t_beta_try
     sqrt = math.sqrt
-    hx, hP, hPp, hc = hist.x.extend, hist.P.extend, hist.P_pred.extend, hist.coasting.append
+    hx, hP, hPp, hc = hist.x.extend, hist.P.extend, hist.P_pred.extend, hist.flags.append
     for i, b in enumerate(bins.index.tolist()):
         t = (b + 0.5) * dt_bin
         valid = bins.valid[i]
@@ -312,11 +339,22 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
         hPp((p00, p01, p02, p11, p12, p22))
         if started:
             t_prev = t
+        coordinated = False
         if valid and started:
             vn, ve, vd, tas = bins.vn[i], bins.ve[i], bins.vd[i], bins.tas[i]
-            coordinated = bins.coordinated[i] and t - t_uncoord >= settle
-            if not bins.coordinated[i]:
+            a = min(1.0, dt_bin / tau) if tau > 0 else 1.0
+            imb_ema += a * (bins.imbalance[i] - imb_ema)
+            fy_ema += a * (bins.lateral_accel[i] - fy_ema)
+            imb, fy = bins.imbalance[i], bins.lateral_accel[i]
+            if (
+                abs(imb_ema) > lim
+                or abs(fy_ema) > lim
+                or abs(imb) > lim_bin
+                or abs(fy) > lim_bin
+                or bins.roll_rate[i] > lim_p
+            ):
                 t_uncoord = t
+            coordinated = t - t_uncoord >= settle
             # -- airspeed magnitude: h = |v - w| - k tas = 0
             an, ae = vn - wn, ve - we
             A = sqrt(an * an + ae * ae + vd * vd)
@@ -356,7 +394,7 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
                     q2 = p02 * h0 + p12 * h1
                     S = h0 * q0 + h1 * q1 + r_beta
                     y = -beta
-                    if y * y <= gate2 * S or t - t_beta_try > timeout:
+                    if y * y <= gate2_beta * S or t - t_beta_try > timeout_beta:
                         g = y / S
                         wn += q0 * g
                         we += q1 * g
@@ -372,11 +410,13 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
                         t_beta_try = t
         hx((wn, we, k))
         hP((p00, p01, p02, p11, p12, p22))
-        hc(started and (t - t_beta_ok > coast or t - t_tas_ok > coast))
+        coasting = started and (t - t_beta_ok > coast or t - t_tas_ok > coast)
+        hc(coasting | (coordinated << 1))
     st.started, st.t = started, t_prev
     st.x = [wn, we, k]
     st.P = [p00, p01, p02, p11, p12, p22]
     st.t_tas_ok, st.t_beta_ok, st.t_uncoord = t_tas_ok, t_beta_ok, t_uncoord
+    st.imb_ema, st.fy_ema = imb_ema, fy_ema
     st.t_tas_try, st.t_beta_try = t_tas_try, t_beta_try
 
 
@@ -466,6 +506,7 @@ def _per_sample(
     k = np.full(n, np.nan)
     sk = np.full(n, np.nan)
     mode = np.zeros(n, np.int8)
+    coord = np.zeros(n, bool)
     if len(x_b):
         with np.errstate(invalid="ignore"):
             xs, Ps = x_b[ti], P_b[ti]
@@ -477,12 +518,13 @@ def _per_sample(
             k[started] = xs[started, 2]
             sk[started] = np.sqrt(np.maximum(Ps[started, 5], 0.0))
             mode[started] = np.where(coast_b[ti][started], MODE_COASTING, mode_ok)
+            coord[started] = coord_b[ti][started]
     with np.errstate(invalid="ignore"):
         residual = np.linalg.norm(v_ground_ned - wind, axis=1) - k * tas_mps
-    return WindFilterEstimate(wind, sig, k, sk, residual, np.asarray(coord_b, bool), mode)
+    return WindFilterEstimate(wind, sig, k, sk, residual, coord, mode)
 
 
-def _inputs(t_s, v_ground_ned, tas_mps, R_body_from_ned, imbalance, lateral_accel):
+def _inputs(t_s, v_ground_ned, tas_mps, R_body_from_ned, imbalance, lateral_accel, roll_rate):
     t = np.asarray(t_s, np.float64).reshape(-1)
     n = t.shape[0]
     v = np.asarray(v_ground_ned, np.float64).reshape(n, 3)
@@ -491,9 +533,11 @@ def _inputs(t_s, v_ground_ned, tas_mps, R_body_from_ned, imbalance, lateral_acce
     imb = np.broadcast_to(np.asarray(imbalance, np.float64), (n,))
     fy = np.zeros(n) if lateral_accel is None else np.asarray(lateral_accel, np.float64)
     fy = np.broadcast_to(fy, (n,))
+    p = np.zeros(n) if roll_rate is None else np.asarray(roll_rate, np.float64)
+    p = np.broadcast_to(p, (n,))
     if not np.all(np.isfinite(t)):
         raise ValueError("t_s must be finite")
-    return t, v, tas, R, imb, fy
+    return t, v, tas, R, imb, fy, p
 
 
 def filter_wind(
@@ -503,6 +547,7 @@ def filter_wind(
     R_body_from_ned: ArrayLike,
     lateral_imbalance: ArrayLike = 0.0,
     lateral_accel_mps2: ArrayLike | None = None,
+    roll_rate_rad_s: ArrayLike | None = None,
     *,
     smooth: bool = False,
     config: WindFilterConfig | None = None,
@@ -524,6 +569,9 @@ def filter_wind(
         :func:`lateral_imbalance_mps2` of the samples [m/s^2] (0: assumed coordinated).
     lateral_accel_mps2 : (N,) float, optional
         Lateral specific force from an IMU (body y) [m/s^2], where the log has it.
+    roll_rate_rad_s : (N,) float, optional
+        Body roll rate p [rad/s]: rolling into or out of a turn is where adverse yaw slips
+        (no sideslip is fused while the bin's mean |p| exceeds ``max_roll_rate_rad_s``).
     smooth : bool
         RTS-smoothed (replay) instead of causal (live).
     config : WindFilterConfig, optional
@@ -539,20 +587,26 @@ def filter_wind(
         Times that are not finite and non-decreasing, or shapes that do not match.
     """
     cfg = config or WindFilterConfig()
-    t, v, tas, R, imb, fy = _inputs(
-        t_s, v_ground_ned, tas_mps, R_body_from_ned, lateral_imbalance, lateral_accel_mps2
+    t, v, tas, R, imb, fy, p = _inputs(
+        t_s,
+        v_ground_ned,
+        tas_mps,
+        R_body_from_ned,
+        lateral_imbalance,
+        lateral_accel_mps2,
+        roll_rate_rad_s,
     )
     if np.any(np.diff(t) < 0):
         raise ValueError("t_s must be non-decreasing (split the log at clock jumps)")
-    bins, sample_bin = _bin_means(t, v, tas, R, imb, fy, cfg)
+    bins, sample_bin = _bin_means(t, v, tas, R, imb, fy, p, cfg)
     hist = _History()
     _run(bins, _FilterState(), cfg, hist)
-    x_f, P_f, P_pred, coast = hist.arrays()
-    coord_s = _coordinated(imb, fy, cfg)
+    x_f, P_f, P_pred, flags = hist.arrays()
+    coast, coord = (flags & 1) != 0, (flags & 2) != 0
     if smooth:
         x_s, P_s = _smooth(x_f, P_f, P_pred)
-        return _per_sample(x_s, P_s, coast, coord_s, sample_bin, v, tas, MODE_SMOOTHED)
-    return _per_sample(x_f, P_f, coast, coord_s, sample_bin - 1, v, tas, MODE_FILTER)
+        return _per_sample(x_s, P_s, coast, coord, sample_bin, v, tas, MODE_SMOOTHED)
+    return _per_sample(x_f, P_f, coast, coord, sample_bin - 1, v, tas, MODE_FILTER)
 
 
 class OnlineWindFilter:
@@ -573,7 +627,7 @@ class OnlineWindFilter:
         self._state = _FilterState()
         self._open: tuple | None = None  # samples of the last bin, not yet run
         self._t_last = -math.inf
-        self._last = (np.full(3, np.nan), np.full(6, np.nan), False)
+        self._last = (np.full(3, np.nan), np.full(6, np.nan), np.int8(0))
 
     def update_many(
         self,
@@ -583,10 +637,18 @@ class OnlineWindFilter:
         R_body_from_ned: ArrayLike,
         lateral_imbalance: ArrayLike = 0.0,
         lateral_accel_mps2: ArrayLike | None = None,
+        roll_rate_rad_s: ArrayLike | None = None,
     ) -> WindFilterEstimate:
-        """Add M samples in time order; their causal estimates (M rows)."""
+        """Add M samples in time order; their causal estimates (M rows). Arguments as
+        :func:`filter_wind`'s."""
         cols = _inputs(
-            t_s, v_ground_ned, tas_mps, R_body_from_ned, lateral_imbalance, lateral_accel_mps2
+            t_s,
+            v_ground_ned,
+            tas_mps,
+            R_body_from_ned,
+            lateral_imbalance,
+            lateral_accel_mps2,
+            roll_rate_rad_s,
         )
         t = cols[0]
         m = len(t)
@@ -601,7 +663,7 @@ class OnlineWindFilter:
             return parts[0] if len(parts) == 1 else _concat(*parts)
         x_rows = np.empty((m, 3))
         P_rows = np.empty((m, 6))
-        coast_rows = np.empty(m, bool)
+        flag_rows = np.empty(m, np.int8)
         if m:
             self._t_last = float(t[-1])
             cfg = self.config
@@ -618,31 +680,24 @@ class OnlineWindFilter:
                 bins, sbin = _bin_means(*(c[:nc] for c in allc), cfg)
                 hist = _History()
                 _run(bins, self._state, cfg, hist)
-                xb, Pb, _, cb = hist.arrays()
+                xb, Pb, _, cb = hist.arrays()  # cb: the flags
                 # previous bin of each sample: in this run, or the last one of the run before
                 prev = sbin[n_open:] - 1
                 first = prev < 0
                 lx, lP, lc = self._last
                 x_rows[:k_new] = np.where(first[:, None], lx, xb[np.maximum(prev, 0)])
                 P_rows[:k_new] = np.where(first[:, None], lP, Pb[np.maximum(prev, 0)])
-                coast_rows[:k_new] = np.where(first, lc, cb[np.maximum(prev, 0)])
-                self._last = (xb[-1], Pb[-1], bool(cb[-1]))
+                flag_rows[:k_new] = np.where(first, lc, cb[np.maximum(prev, 0)])
+                self._last = (xb[-1], Pb[-1], cb[-1])
             lx, lP, lc = self._last
             x_rows[k_new:] = lx
             P_rows[k_new:] = lP
-            coast_rows[k_new:] = lc
+            flag_rows[k_new:] = lc
             self._open = tuple(c[nc:] for c in allc)
         return _per_sample(
-            x_rows, P_rows, coast_rows, _coordinated(cols[4], cols[5], self.config),
-            np.arange(m), cols[1], cols[2], MODE_FILTER,
+            x_rows, P_rows, (flag_rows & 1) != 0, (flag_rows & 2) != 0, np.arange(m),
+            cols[1], cols[2], MODE_FILTER,
         )  # fmt: skip
-
-
-def _coordinated(imbalance: F64, lateral_accel: F64, cfg: WindFilterConfig) -> NDArray[np.bool_]:
-    """Per-sample coordination check (NaN counts as coordinated: nothing says otherwise)."""
-    lim = cfg.max_lateral_imbalance_mps2
-    with np.errstate(invalid="ignore"):
-        return ~(np.abs(imbalance) > lim) & ~(np.abs(lateral_accel) > lim)
 
 
 def _cut(a, i, j):

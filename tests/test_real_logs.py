@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.frames.wind_estimate import MODE_FIT, MODE_HELD_SCALE
+from mavframes.frames.wind_filter import MODE_SMOOTHED
 from mavframes.pipeline import read_tlog
 from mavframes.tables import WIND_SOURCES, Undefined
 
@@ -41,14 +41,20 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
     assert abs(np.nanmedian(wind_from) - 270.0) < 3.0
     assert 7.0 < np.nanmedian(d.wind_speed[high]) < 8.5
     # The independent estimate (ground velocity, attitude, airspeed; no WIND message used)
-    # recovers the simulator's 8 m/s from 270 deg.
-    est = d.extra["wind_estimate_ned"][high]
-    mode = d.extra["wind_estimate_mode"][high]
-    fit = (mode == MODE_FIT) | (mode == MODE_HELD_SCALE)
-    assert (mode == MODE_FIT).mean() > 0.3 and fit.mean() > 0.9
-    speed, from_deg = frames.meteo_from_wind_ned(est[fit])
-    assert abs(np.median(speed) - 8.0) < 0.5
-    assert abs(np.median(from_deg) - 270.0) < 5.0
+    # recovers the simulator's 8 m/s from 270 deg (east +8 m/s, toward): RMS <= 0.3 m/s per
+    # axis above 60 m (the issue's goal; the simulator's wind is only known there), and closer
+    # than ArduPilot's own WIND over the same rows. Measured: 0.17 / 0.23 m/s (north / east)
+    # against ArduPilot's 0.41 / 0.72.
+    truth = np.array([0.0, 8.0])
+    est = d.extra["wind_estimate_ned"][:, :2]
+    ap = a.extra["wind_autopilot_ned"][:, :2]
+    rows = high & np.isfinite(est).all(axis=1) & np.isfinite(ap).all(axis=1)
+    assert rows.sum() > 0.99 * high.sum()  # the estimate starts 10 s after take-off
+    rms_est = np.sqrt(np.mean((est[rows] - truth) ** 2, axis=0))
+    rms_ap = np.sqrt(np.mean((ap[rows] - truth) ** 2, axis=0))
+    assert np.all(rms_est <= 0.3), rms_est
+    assert np.all(rms_est < rms_ap), (rms_est, rms_ap)
+    assert (d.extra["wind_estimate_mode"][rows] == MODE_SMOOTHED).mean() > 0.8
 
 
 @pytest.mark.parametrize(
@@ -126,9 +132,13 @@ def test_rover_in_wind_keeps_the_wind_but_no_air_data(flight):
     assert np.isfinite(d.aligned.v_ground_ned).all(axis=-1).mean() > 0.95
 
 
-def test_copter_without_wind_message_uses_the_estimate(flight):
+def test_copter_without_wind_message_gets_no_made_up_wind(flight):
+    """A multirotor's VFR_HUD airspeed (a ground-speed figure, below 5 m/s for 90 % of this
+    flight) never keeps the wind filter's airspeed valid for its 10 s airborne confirmation: no
+    estimate, and the wind is undefined with its reason rather than guessed."""
     (d,) = flight("real_copter_dronekit_flight.tlog").vehicles
     names = {WIND_SOURCES[i] for i in np.unique(d.aligned.wind_source)}
-    assert "WIND" not in names and names & {"estimate", "heading_approx"}
-    approx = d.aligned.wind_source == WIND_SOURCES.index("heading_approx")
-    assert np.all(d.undefined[approx] & Undefined.WIND_APPROXIMATE)
+    assert names == {"none"}
+    assert (d.extra["wind_estimate_mode"] == 0).all()
+    assert np.all(d.undefined & Undefined.NO_WIND)
+    assert np.isnan(d.wind_speed).all()

@@ -10,7 +10,10 @@ Pure NumPy over a :class:`~mavframes.tables.Derived` table. Residual columns (pe
 * ``VELOCITY_MISMATCH``: the course of the ground velocity the frames use (LOCAL_POSITION_NED
   or GLOBAL_POSITION_INT) disagrees with the GPS's own course over ground (GPS_RAW_INT.cog): a
   velocity sent in the wrong axes or with a wrong sign;
-* ``STALE``: an input the row needs (velocity, wind) is stale or missing.
+* ``STALE``: an input the row needs (velocity, wind) is stale or missing;
+* ``WIND_COASTING``: the wind filter has not been able to fuse a measurement for a while (the
+  synthetic sideslip in a slip, a skid or while rolling; the airspeed when it is gated out): the
+  estimate there is its prediction, not a measurement, and its sigma grows.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.tables import Derived, Undefined
+from mavframes.frames.wind_filter import MODE_COASTING
+from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
 
 @dataclass(frozen=True)
@@ -164,6 +168,19 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 " GPS_RAW_INT's course over ground (median)"
             ),
         )
+    mode = d.extra.get("wind_estimate_mode")
+    if mode is not None:
+        coasting = mode == MODE_COASTING
+        sig = d.extra.get("wind_estimate_sigma_ned", np.full((len(d), 3), np.nan))
+        in_use = a.wind_source == WIND_SOURCES.index("estimate")
+
+        def _coast_detail(s: slice) -> str:
+            with np.errstate(invalid="ignore"):
+                worst = np.nanmax(sig[s, :2]) if np.isfinite(sig[s, :2]).any() else np.nan
+            use = "the wind in use" if in_use[s].any() else "a cross-check only"
+            return f"the wind estimate ({use}) predicts only; sigma up to {worst:.2f} m/s"
+
+        flags += _flags("WIND_COASTING", d, coasting, cfg.hold_s, _coast_detail)
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

@@ -66,7 +66,13 @@ class DeriveSection:
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
     #: What VFR_HUD.airspeed is: auto (from the autopilot type) | EAS | CAS | TAS
     airspeed_kind: str = "auto"
-    #: The wind estimate: window length, the trim angle of attack it assumes, and the heading
+    #: The wind estimator: filter (recursive, smoothed in replay; the default) | window (the
+    #: sliding least-squares fit of earlier versions, whose settings follow).
+    estimator: str = "filter"
+    #: The filter: its rate [Hz] and how fast it lets the wind wander [m/s per sqrt(s)].
+    estimate_rate_hz: float = 2.0
+    estimate_wind_walk_mps_per_sqrt_s: float = 0.2
+    #: The window estimator: window length, the trim angle of attack it assumes, and the heading
     #: spread it needs before it trusts its fit (below it: the heading approximation).
     estimate_window_s: float = 60.0
     estimate_trim_alpha_deg: float = 3.0
@@ -97,6 +103,7 @@ class Config:
 
 WIND_SOURCE_CHOICES = ("auto", "WIND", "WIND_COV", "estimate", "none")
 AIRSPEED_KINDS = ("auto", "EAS", "CAS", "TAS")
+ESTIMATORS = ("filter", "window")
 
 
 def _coerce(value: Any, typ: Any, where: str) -> Any:
@@ -163,6 +170,8 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
         raise ConfigError(
             f"{source}: align.wind_source must be one of {', '.join(WIND_SOURCE_CHOICES)}"
         )
+    if cfg.derive.estimator not in ESTIMATORS:
+        raise ConfigError(f"{source}: derive.estimator must be one of {', '.join(ESTIMATORS)}")
     if cfg.derive.airspeed_kind not in AIRSPEED_KINDS:
         raise ConfigError(
             f"{source}: derive.airspeed_kind must be one of {', '.join(AIRSPEED_KINDS)}"

@@ -13,12 +13,19 @@ Choices stated once:
   reported airspeed is shown beside it, and converted to TAS in ``extra["airspeed_tas"]``.
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
-* The wind estimate (:mod:`mavframes.frames.wind_estimate`) runs whenever a flying vehicle
-  reports an airspeed: it fills the rows without an autopilot wind (``wind_source`` auto) or
-  every row (``estimate``), and always goes to ``extra`` for the cross-check. It is fed the
-  reported airspeed converted to TAS and a fixed trim angle of attack, never the autopilot's own
-  wind or AOA_SSA, so that it stays an independent witness. Replay centres its window; live is
-  causal.
+* The wind estimate runs whenever a flying vehicle reports an airspeed: it fills the rows
+  without an autopilot wind (``wind_source`` auto) or every row (``estimate``), and always goes
+  to ``extra`` for the cross-check. It is fed the reported airspeed converted to TAS, the
+  attitude and the body rates, never the autopilot's own wind or AOA_SSA, so that it stays an
+  independent witness. The default estimator is the recursive filter of
+  :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters causally; rows where it
+  coasts are flagged ``WIND_COASTING``); ``estimator = "window"`` selects the sliding fit of
+  :mod:`mavframes.frames.wind_estimate` (replay centres its window; live is causal).
+* Estimate columns in ``extra`` (both estimators): ``wind_estimate_ned``, ``_mode``,
+  ``_airspeed_scale``, ``_residual_mps`` (``|V_g - V_w| - k TAS``), ``_sigma_ned`` (1 sigma per
+  axis, [m/s]; NaN for the window estimator, which has no covariance),
+  ``_airspeed_scale_sigma``, ``_coordinated``, and ``_heading_spread_deg`` (the window
+  estimator's quality figure; NaN for the filter, which has no window: its sigmas replace it).
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ import numpy as np
 from mavframes import frames
 from mavframes.checks import residuals
 from mavframes.frames import wind_estimate as we
+from mavframes.frames import wind_filter as wf
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined
 
 #: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
@@ -51,11 +59,14 @@ class DeriveConfig:
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
     airspeed_kind: str = "auto"  # auto (from the autopilot type), EAS, CAS or TAS
     wind_source: str = "auto"  # auto | WIND | WIND_COV | estimate | none
+    estimator: str = "filter"  # filter | window
+    estimate_rate_hz: float = 2.0
+    estimate_wind_walk_mps_per_sqrt_s: float = 0.2
     estimate_window_s: float = 60.0
     estimate_trim_alpha_deg: float = 3.0
     estimate_min_heading_spread_deg: float = 180.0
     estimate_hold_s: float = 300.0
-    estimate_centred: bool = True  # replay; the live path estimates causally
+    estimate_centred: bool = True  # replay (smoothed / centred); the live path is causal
     chunk_rows: int = 65536
     workers: int = max(1, min(4, os.cpu_count() or 1))
 
@@ -151,43 +162,73 @@ AIR_COLUMNS = (
 )
 
 
-def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> we.WindEstimate:
+AnyEstimate = we.WindEstimate | wf.WindFilterEstimate
+
+
+def filter_config(cfg: DeriveConfig) -> wf.WindFilterConfig:
+    """The wind filter's settings of a :class:`DeriveConfig`."""
+    return wf.WindFilterConfig(
+        rate_hz=cfg.estimate_rate_hz,
+        wind_walk_mps_per_sqrt_s=cfg.estimate_wind_walk_mps_per_sqrt_s,
+        min_airspeed_mps=cfg.min_airspeed_mps,
+    )
+
+
+def filter_inputs(aligned: Aligned, tas: np.ndarray, rows: np.ndarray | slice) -> tuple:
+    """The wind filter's arguments for some rows: t, v_ground_ned, TAS, R, imbalance, -, p."""
+    t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
+    roll, pitch, omega = aligned.roll[rows], aligned.pitch[rows], aligned.omega_body[rows]
+    R = frames.rot_body_from_ned(roll, pitch, aligned.yaw[rows])
+    imb = wf.lateral_imbalance_mps2(roll, pitch, omega, tas[rows])
+    return t[rows], aligned.v_ground_ned[rows], tas[rows], R, imb, None, omega[:, 0]
+
+
+def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> AnyEstimate:
     """Batch wind estimate of one vehicle, segment by segment (the clock restarts at a reboot)."""
     n = len(aligned)
     t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
+    fcfg = filter_config(cfg)
     parts = []
     for seg in np.unique(aligned.segment):
         rows = np.flatnonzero(aligned.segment == seg)
         tt = t[rows]
         order = rows[np.argsort(tt, kind="stable")] if np.any(np.diff(tt) < 0) else rows
-        est = we.estimate_wind(
-            t[order],
-            aligned.v_ground_ned[order],
-            tas[order],
-            roll=aligned.roll[order],
-            pitch=aligned.pitch[order],
-            yaw=aligned.yaw[order],
-            alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
-            window_s=cfg.estimate_window_s,
-            centred=cfg.estimate_centred,
-            min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
-            min_airspeed=cfg.min_airspeed_mps,
-            hold_s=cfg.estimate_hold_s,
-        )
+        if cfg.estimator == "filter":
+            est = wf.filter_wind(
+                *filter_inputs(aligned, tas, order), smooth=cfg.estimate_centred, config=fcfg
+            )
+        else:
+            est = we.estimate_wind(
+                t[order],
+                aligned.v_ground_ned[order],
+                tas[order],
+                roll=aligned.roll[order],
+                pitch=aligned.pitch[order],
+                yaw=aligned.yaw[order],
+                alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
+                window_s=cfg.estimate_window_s,
+                centred=cfg.estimate_centred,
+                min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
+                min_airspeed=cfg.min_airspeed_mps,
+                hold_s=cfg.estimate_hold_s,
+            )
         parts.append((order, est))
-    fields = [f.name for f in dataclasses.fields(we.WindEstimate)]
+    kind = wf.WindFilterEstimate if cfg.estimator == "filter" else we.WindEstimate
+    fields = [f.name for f in dataclasses.fields(kind)]
     out = {}
     for name in fields:
-        first = getattr(parts[0][1], name) if parts else np.zeros(0)
+        first = getattr(parts[0][1], name) if parts else np.zeros((0, 3) if "ned" in name else 0)
         arr = np.empty((n,) + first.shape[1:], dtype=first.dtype)
         for order, est in parts:
             arr[order] = getattr(est, name)
         out[name] = arr
-    return we.WindEstimate(**out)
+    return kind(**out)
 
 
-def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
+def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator | wf.OnlineWindFilter:
     """The live path's causal estimator with the same settings as :func:`estimate_wind`."""
+    if cfg.estimator == "filter":
+        return wf.OnlineWindFilter(filter_config(cfg))
     return we.OnlineWindEstimator(
         window_s=cfg.estimate_window_s,
         min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
@@ -196,7 +237,36 @@ def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
     )
 
 
-def _with_estimate(aligned: Aligned, est: we.WindEstimate, cfg: DeriveConfig) -> Aligned:
+def estimate_columns(est: AnyEstimate, v_ground_ned: np.ndarray, tas: np.ndarray) -> dict:
+    """The ``extra`` columns of either estimator (see the module docstring)."""
+    n = len(est)
+    nan = np.full(n, np.nan)
+    if isinstance(est, wf.WindFilterEstimate):
+        return {
+            "wind_estimate_ned": est.wind_ned,
+            "wind_estimate_mode": est.mode,
+            "wind_estimate_heading_spread_deg": nan,
+            "wind_estimate_residual_mps": est.residual_mps,
+            "wind_estimate_airspeed_scale": est.airspeed_scale,
+            "wind_estimate_sigma_ned": est.wind_sigma_ned,
+            "wind_estimate_airspeed_scale_sigma": est.airspeed_scale_sigma,
+            "wind_estimate_coordinated": est.coordinated,
+        }
+    with np.errstate(invalid="ignore"):
+        residual = np.linalg.norm(v_ground_ned - est.wind_ned, axis=1) - est.airspeed_scale * tas
+    return {
+        "wind_estimate_ned": est.wind_ned,
+        "wind_estimate_mode": est.mode,
+        "wind_estimate_heading_spread_deg": est.heading_spread_deg,
+        "wind_estimate_residual_mps": residual,
+        "wind_estimate_airspeed_scale": est.airspeed_scale,
+        "wind_estimate_sigma_ned": np.full((n, 3), np.nan),
+        "wind_estimate_airspeed_scale_sigma": nan,
+        "wind_estimate_coordinated": np.zeros(n, bool),
+    }
+
+
+def _with_estimate(aligned: Aligned, est: AnyEstimate, cfg: DeriveConfig) -> Aligned:
     """The aligned table with the estimate filling the rows the chosen wind source leaves empty."""
     if cfg.wind_source == "estimate":
         fill = np.ones(len(aligned), bool)
@@ -211,17 +281,19 @@ def _with_estimate(aligned: Aligned, est: we.WindEstimate, cfg: DeriveConfig) ->
     undefined = aligned.undefined.copy()
     wind[fill] = est.wind_ned[fill]
     approx = est.mode == we.MODE_HEADING_APPROX
+    coasting = est.mode == wf.MODE_COASTING
     source[fill & ~approx] = WIND_SOURCES.index("estimate")
     source[fill & approx] = WIND_SOURCES.index("heading_approx")
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
     undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
+    undefined[fill & coasting] |= np.uint32(Undefined.WIND_COASTING)
     return dataclasses.replace(aligned, wind_ned=wind, wind_source=source, undefined=undefined)
 
 
 def derive(
     aligned: Aligned,
     config: DeriveConfig | None = None,
-    wind_estimate: Callable[[Aligned, np.ndarray], we.WindEstimate] | None = None,
+    wind_estimate: Callable[[Aligned, np.ndarray], AnyEstimate] | None = None,
 ) -> Derived:
     """Derive every chapter-2 quantity of one vehicle (see the module docstring).
 
@@ -236,13 +308,7 @@ def derive(
         estimate = wind_estimate or (lambda a, t: estimate_wind(a, t, cfg))
         est = estimate(aligned, tas)
         aligned = _with_estimate(aligned, est, cfg)
-        extra.update(
-            wind_estimate_ned=est.wind_ned,
-            wind_estimate_mode=est.mode,
-            wind_estimate_heading_spread_deg=est.heading_spread_deg,
-            wind_estimate_residual_mps=est.residual_mps,
-            wind_estimate_airspeed_scale=est.airspeed_scale,
-        )
+        extra.update(estimate_columns(est, aligned.v_ground_ned, tas))
     n = len(aligned)
     cols = map_chunks(lambda s: _rows(aligned, cfg, s), n, cfg.chunk_rows, cfg.workers)
     undefined = aligned.undefined.copy()

@@ -6,9 +6,11 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from mavframes.calibration import airspeed_calibration, params_of
 from mavframes.checks import Flag
 from mavframes.derive import AIRSPEED_KIND_BY_AUTOPILOT, DEFAULT_AIRSPEED_KIND
 from mavframes.frames import wind_estimate as we
+from mavframes.frames import wind_filter as wf
 from mavframes.ingest.align import MAV_TYPE_GCS
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
@@ -135,7 +137,7 @@ def _cross_checks(d: Derived) -> list[str]:
     if est is not None and ap is not None:
         ok = np.isfinite(est[:, :2]).all(axis=1) & np.isfinite(ap[:, :2]).all(axis=1)
         mode = d.extra["wind_estimate_mode"]
-        ok &= (mode == we.MODE_FIT) | (mode == we.MODE_HELD_SCALE)
+        ok &= np.isin(mode, (we.MODE_FIT, we.MODE_HELD_SCALE, wf.MODE_FILTER, wf.MODE_SMOOTHED))
         if ok.any():
             diff = np.linalg.norm(est[ok, :2] - ap[ok, :2], axis=1)
             lines.append(
@@ -160,6 +162,9 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
         console.print(f"  undefined rows, by reason: {_undefined(d)}")
         for line in _cross_checks(d):
             console.print(f"  {line}")
+        cal = airspeed_calibration(d, params_of(flight.messages, d.vehicle.sysid, d.vehicle.compid))
+        if cal is not None:
+            console.print(f"  {cal.text}")
         for f in flags.get(d.vehicle.key, []):
             console.print(
                 f"  [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s"
@@ -172,8 +177,10 @@ def summary(
     vehicles: list[Derived],
     flags: dict[str, list[Flag]] | None = None,
     title: str | None = None,
+    params: dict[tuple[int, int], dict[str, float]] | None = None,
 ) -> None:
-    """A short table per vehicle: rows, time span, what could be derived, the flags."""
+    """A short table per vehicle: rows, time span, what could be derived, the airspeed
+    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known."""
     if title:
         console.print(title)
     if not vehicles:
@@ -203,6 +210,9 @@ def summary(
             if c
         )
         console.print(f"    wind source: {used}")
+        cal = airspeed_calibration(d, (params or {}).get((v.sysid, v.compid)))
+        if cal is not None:
+            console.print(f"    {cal.text}")
         for f in (flags or {}).get(v.key, []):
             console.print(
                 f"    [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s: {f.detail}"

@@ -34,6 +34,7 @@ class Undefined(enum.IntFlag):
     NO_POSITION = 1 << 9  # no position message (or stale)
     NO_AOA_SSA = 1 << 10  # the autopilot sent no AOA_SSA (or it is stale)
     WIND_APPROXIMATE = 1 << 11  # wind from the heading approximation (not NaN: a caveat)
+    WIND_COASTING = 1 << 12  # wind estimate coasting: a measurement not fused (not NaN: a caveat)
 
     @classmethod
     def describe(cls, mask: int) -> str:

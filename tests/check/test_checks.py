@@ -8,6 +8,7 @@ import pytest
 from mavframes.checks import CheckConfig, check, spans
 from mavframes.pipeline import read_tlog
 from mavframes.sim import SimConfig, write_tlog
+from mavframes.sim.flight import Flight
 
 from support.tamper import rewrite_tlog
 
@@ -36,9 +37,22 @@ def test_spans_by_hand():
     assert spans(np.zeros(5, bool), t[:5], 0.0) == []
 
 
-def test_a_clean_flight_raises_no_flag(clean):
+def test_a_clean_flight_raises_no_flag_but_its_slips(clean):
+    """The tour's steady-heading slips (+-6 deg, 20 s each; one in these 240 s) are where the
+    wind filter cannot fuse its synthetic sideslip: WIND_COASTING there, nothing else anywhere."""
     d, flags = _flags(clean)
-    assert flags == []
+    assert {f.kind for f in flags} == {"WIND_COASTING"}
+    flight = Flight(SIM)
+    slips = [
+        (float(a), float(a + s.duration_s))
+        for s, a in zip(flight.segments, flight.profile.starts, strict=True)
+        if s.name.startswith("sideslip") and a + s.duration_s < SIM.duration_s
+    ]
+    assert len(flags) == len(slips) == 1
+    for f, (a, b) in zip(flags, slips, strict=True):
+        start, stop = f.t_start_s - SIM.boot_offset_s, f.t_stop_s - SIM.boot_offset_s
+        assert a < start < a + 8.0 and b - 2.0 < stop < b + 6.0, (start, stop, a, b)
+        assert "cross-check only" in f.detail  # the sim sends WIND: that is the wind in use
     r = d.extra["airspeed_residual"]
     assert np.nanmax(np.abs(r)) < 0.05  # the triangle closes: |V_g - V_w| = TAS
 

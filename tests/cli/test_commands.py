@@ -114,13 +114,18 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     assert np.nanmax(np.abs(t["alpha_minus_aoa_deg"])) < 0.01
     assert np.nanmax(np.abs(t["beta_minus_ssa_deg"])) < 0.01
     assert np.nanmax(np.abs(t["airspeed_residual_mps"])) < 0.02
-    # The independent wind estimate, where it has fitted (after the turn), and its quality.
-    fitted = np.isin(t["wind_estimate_mode"], ["fit", "held_scale"])
-    assert fitted.mean() > 0.3
-    est = np.stack([t["wind_estimate_n_mps"], t["wind_estimate_e_mps"]], axis=1)[fitted]
-    assert np.median(np.linalg.norm(est - truth.wind_ned[fitted, :2], axis=1)) < 0.5
-    spread = np.asarray(t["wind_estimate_heading_spread_deg"])
-    assert np.all(spread[np.asarray(t["wind_estimate_mode"]) == "fit"] >= 180.0)
+    # The independent wind estimate (replay: smoothed), and its quality figures: the error is
+    # within 3 of its own sigmas on nearly every row; the heading spread is the window
+    # estimator's and NaN here.
+    mode = np.asarray(t["wind_estimate_mode"])
+    assert set(mode) <= {"none", "smoothed", "coasting"} and (mode == "smoothed").mean() > 0.5
+    est = np.stack([t["wind_estimate_n_mps"], t["wind_estimate_e_mps"]], axis=1)
+    sig = np.stack([t["wind_estimate_sigma_n_mps"], t["wind_estimate_sigma_e_mps"]], axis=1)
+    used = mode != "none"
+    err = np.abs(est - truth.wind_ned[:, :2])[used]
+    assert np.median(np.linalg.norm(err, axis=1)) < 0.5
+    assert np.mean(err <= 3.0 * sig[used]) > 0.95
+    assert np.isnan(np.asarray(t["wind_estimate_heading_spread_deg"])).all()
     # The same table as CSV.
     csv = tmp_path / "flight.csv"
     assert mavframes("export", path, "--out", csv).returncode == 0

@@ -220,7 +220,7 @@ def test_online_equals_batch_in_any_batches(flights):
     for f in ("wind_ned", "wind_sigma_ned", "airspeed_scale", "airspeed_scale_sigma", "mode"):
         got = np.concatenate([getattr(p, f) for p in parts])
         np.testing.assert_allclose(got, getattr(ref, f), rtol=0, atol=1e-12, err_msg=f)
-    assert np.isfinite(ref.wind_ned[100:]).all()
+    assert np.isfinite(ref.wind_ned[300:]).all()  # from 10 s on (airborne_confirm_s)
 
 
 def test_online_restarts_after_a_reboot(flights):

@@ -454,6 +454,8 @@ def write_tlog(
     boot_s: float = 120.0,
     sysid: int = 1,
     compid: int = 1,
+    eas_scale: float = 1.0,
+    params: dict[str, float] | None = None,
 ) -> dict[str, int]:
     """Encode ``flight`` as an ArduPlane-like MAVLink 2 ``.tlog``; the count of each message.
 
@@ -465,6 +467,11 @@ def write_tlog(
     degrees); at 5 Hz SCALED_PRESSURE (hPa, cdegC) and, with ``with_wind``, WIND (direction the
     wind comes from in -180..180 as ArduPilot sends it, horizontal speed, ``speed_z`` the down
     component); a fixed-wing ArduPilot HEARTBEAT at 1 Hz (armed, AUTO).
+
+    ``eas_scale`` makes the pitot read wrong: VFR_HUD.airspeed and SCALED_PRESSURE's
+    differential pressure report ``eas_scale`` times the true EAS (so the true airspeed scale
+    of the log is ``1 / eas_scale``). ``params`` are sent once as PARAM_VALUE messages at the
+    start, as a ground station's parameter download would have logged them.
     """
     from pymavlink.dialects.v20 import ardupilotmega as apm  # test dependency, loaded lazily
 
@@ -485,6 +492,13 @@ def write_tlog(
             mav.send(msg)
             counts[msg.get_type()] = counts.get(msg.get_type(), 0) + 1
 
+        for j, (name, value) in enumerate((params or {}).items()):
+            sink.t_unix_us = int(round(t0_unix_s * 1e6))
+            send(
+                mav.param_value_encode(
+                    name.encode(), float(value), apm.MAV_PARAM_TYPE_REAL32, len(params), j
+                )
+            )
         for i in range(len(f)):
             t = float(f.t_s[i])
             sink.t_unix_us = int(round((t0_unix_s + t) * 1e6))
@@ -519,7 +533,7 @@ def write_tlog(
             send(mav.local_position_ned_encode(boot_ms, x, y, z, vn, ve, vd))
             send(
                 mav.vfr_hud_encode(
-                    float(f.eas_mps[i]),
+                    float(f.eas_mps[i] * eas_scale),
                     float(ground_speed[i]),
                     int(round(yaw_deg[i])) % 360,
                     int(round(100 * f.throttle[i])),
@@ -533,7 +547,7 @@ def write_tlog(
                     mav.scaled_pressure_encode(
                         boot_ms,
                         float(f.press_abs_pa[i]) / 100.0,
-                        float(f.qbar_pa[i]) / 100.0,
+                        float(f.qbar_pa[i]) * eas_scale**2 / 100.0,
                         int(round((f.temperature_k[i] - 273.15) * 100)),
                     )
                 )

@@ -36,9 +36,16 @@ def export(
         check_table_path(out_path, "--out")
         cfg = settings(config, wind_source)
         flight = read_flight(tlog, cfg)
+        from mavframes.calibration import vehicle_params
         from mavframes.checks import check_vehicles
         from mavframes.report import summary
 
         flags = check_vehicles(flight.vehicles, cfg.checks)
         write_export(flight.vehicles, out_path)
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
+        summary(
+            out,
+            flight.vehicles,
+            flags,
+            f"{tlog.name}: {flight.source.summary()}",
+            params=vehicle_params(flight.messages),
+        )

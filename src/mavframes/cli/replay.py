@@ -72,6 +72,7 @@ def replay(
 def _whole(tlog: Path, cfg, sinks: Sinks) -> None:
     import time
 
+    from mavframes.calibration import vehicle_params
     from mavframes.checks import check_vehicles
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight
@@ -82,7 +83,13 @@ def _whole(tlog: Path, cfg, sinks: Sinks) -> None:
     t0 = time.perf_counter()
 
     def logged(rows: int) -> None:
-        summary(out, flight.vehicles, flags, f"{tlog.name}: {flight.source.summary()}")
+        summary(
+            out,
+            flight.vehicles,
+            flags,
+            f"{tlog.name}: {flight.source.summary()}",
+            params=vehicle_params(flight.messages),
+        )
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
     record_flight(

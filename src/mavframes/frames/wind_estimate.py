@@ -85,7 +85,16 @@ MODE_NONE = 0  # too few valid samples in the window: everything NaN
 MODE_FIT = 1  # least-squares fit of wind and airspeed scale
 MODE_HEADING_APPROX = 2  # heading spread too small (or k out of bounds): heading approximation
 MODE_HELD_SCALE = 3  # not well posed, k held from a fit within hold_s: scaled heading approx.
-WIND_ESTIMATE_MODES: tuple[str, ...] = ("none", "fit", "heading_approx", "held_scale")
+#: Codes 4-6 are the recursive filter's (:mod:`mavframes.frames.wind_filter`).
+WIND_ESTIMATE_MODES: tuple[str, ...] = (
+    "none",
+    "fit",
+    "heading_approx",
+    "held_scale",
+    "filter",
+    "smoothed",
+    "coasting",
+)
 
 # Columns of the per-sample statistics whose window sums make the normal equations.
 _N, _AN, _AE, _AD, _AAH, _AAD, _VN, _VE, _VD, _AVH, _AVD, _VVH, _VVD = range(13)

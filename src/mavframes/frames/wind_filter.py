@@ -70,6 +70,9 @@ from mavframes.frames.atmosphere import G0
 
 F64 = NDArray[np.float64]
 
+#: Time constant [s] of the airspeed average that gives the cruise airspeed.
+TAS_TAU_S = 10.0
+
 #: ``mode`` codes (int8) of a :class:`WindFilterEstimate`; the names continue
 #: :data:`mavframes.frames.wind_estimate.WIND_ESTIMATE_MODES` (codes 0-3 are the sliding fit's).
 MODE_NONE = 0  # before the first valid bin: everything NaN
@@ -100,10 +103,22 @@ class WindFilterConfig:
     max_lateral_imbalance_mps2: float = 0.3  # of the moving average
     max_lateral_imbalance_bin_mps2: float = 0.6  # of one bin's mean
     max_roll_rate_rad_s: float = math.radians(3.0)  # of one bin's mean |p|
+    # the imbalance limits may grow by this fraction of the bank's own lateral acceleration
+    # g |tan(phi)|: a steady-heading slip has an imbalance of about all of it (bank without
+    # turn), while some aircraft (ArduPilot SITL's plane model) turn with a quarter of it to
+    # spare at zero sideslip (0: off; such turns then count as uncoordinated and coast)
+    max_imbalance_bank_fraction: float = 0.0
     coordination_tau_s: float = 3.0
     settle_s: float = 1.0
     coast_s: float = 3.0
     min_airspeed_mps: float = MIN_AIRSPEED_MPS
+    # the aircraft counts as flying once samples have been valid (airspeed above
+    # min_airspeed_mps) for airborne_confirm_s; then only bins whose airspeed is at least
+    # min_airspeed_fraction of the cruise airspeed (the highest 10-s moving average, from 0, so
+    # far) are fused:
+    # the take-off and landing rolls, where the wheels hold a sideslip and the pitot lags, are not
+    airborne_confirm_s: float = 10.0
+    min_airspeed_fraction: float = 0.65
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:
@@ -172,6 +187,7 @@ class _Bins:
     imbalance: list  # (B,) mean lateral imbalance [m/s^2] (0 where unknown)
     lateral_accel: list  # (B,) mean lateral specific force [m/s^2] (0 where unknown)
     roll_rate: list  # (B,) mean |p| [rad/s] (0 where unknown)
+    bank_accel: list  # (B,) mean g |tan(phi)| [m/s^2], the lateral acceleration of the bank
 
 
 def lateral_imbalance_mps2(
@@ -206,7 +222,7 @@ def _bin_means(
     n = len(t_s)
     if n == 0:
         e: list = []
-        return _Bins(np.zeros(0, np.int64), *([e] * 12)), np.zeros(0, np.int64)
+        return _Bins(np.zeros(0, np.int64), *([e] * 13)), np.zeros(0, np.int64)
     starts = np.concatenate([[0], np.flatnonzero(np.diff(b_abs)) + 1])
     sample_bin = np.cumsum(np.concatenate([[0], (np.diff(b_abs) != 0).astype(np.int64)]))
     y_ned = R_body_from_ned[:, 1, :]
@@ -225,6 +241,9 @@ def _bin_means(
         fy_mean = np.nan_to_num(np.add.reduceat(fy, starts) / cnt)
         p = np.where(valid & np.isfinite(roll_rate_rad_s), np.abs(roll_rate_rad_s), 0.0)
         p_mean = np.nan_to_num(np.add.reduceat(p, starts) / cnt)
+        bank = G0 * np.abs(R_body_from_ned[:, 1, 2] / R_body_from_ned[:, 2, 2])
+        bank = np.where(valid & np.isfinite(bank), bank, 0.0)
+        bank_mean = np.nan_to_num(np.add.reduceat(bank, starts) / cnt)
     m = means.T.tolist()
     bins = _Bins(
         b_abs[starts],
@@ -241,6 +260,7 @@ def _bin_means(
         imb_mean.tolist(),
         fy_mean.tolist(),
         p_mean.tolist(),
+        bank_mean.tolist(),
     )
     return bins, sample_bin
 
@@ -258,6 +278,10 @@ class _FilterState:
         "t_uncoord",
         "imb_ema",
         "fy_ema",
+        "bank_ema",
+        "tas_ema",
+        "cruise",
+        "t_airborne",
         "t_tas_try",
         "t_beta_try",
     )
@@ -272,6 +296,10 @@ class _FilterState:
         self.t_uncoord = -math.inf
         self.imb_ema = 0.0
         self.fy_ema = 0.0
+        self.bank_ema = 0.0
+        self.tas_ema = 0.0
+        self.cruise = 0.0
+        self.t_airborne = math.inf  # start of the current run of valid bins
         self.t_tas_try = math.inf  # start of the current run of rejections
         self.t_beta_try = math.inf
 
@@ -310,9 +338,13 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
     wn, we, k = st.x
     p00, p01, p02, p11, p12, p22 = st.P
     t_tas_ok, t_beta_ok, t_uncoord = st.t_tas_ok, st.t_beta_ok, st.t_uncoord
-    imb_ema, fy_ema = st.imb_ema, st.fy_ema
+    imb_ema, fy_ema, bank_ema = st.imb_ema, st.fy_ema, st.bank_ema
+    tas_ema, cruise, t_airborne = st.tas_ema, st.cruise, st.t_airborne
+    a_tas = min(1.0, dt_bin / TAS_TAU_S)
+    frac, confirm = cfg.min_airspeed_fraction, cfg.airborne_confirm_s
     lim, lim_bin = cfg.max_lateral_imbalance_mps2, cfg.max_lateral_imbalance_bin_mps2
     lim_p = cfg.max_roll_rate_rad_s
+    frac_bank = cfg.max_imbalance_bank_fraction
     tau = cfg.coordination_tau_s
     t_tas_try, t_beta_try = st.t_tas_try, st.t_beta_try
     sqrt = math.sqrt
@@ -320,6 +352,17 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
     for i, b in enumerate(bins.index.tolist()):
         t = (b + 0.5) * dt_bin
         valid = bins.valid[i]
+        # flying: valid for airborne_confirm_s, and not far below the cruise airspeed seen
+        if valid:
+            tas = bins.tas[i]
+            tas_ema += a_tas * (tas - tas_ema)  # from 0: a spike moves it little
+            if tas_ema > cruise:
+                cruise = tas_ema
+            if t_airborne == math.inf:
+                t_airborne = t
+            valid = t - t_airborne >= confirm and tas >= frac * cruise
+        else:
+            t_airborne = math.inf
         if started:
             dt = t - t_prev
             p00 += qw2 * dt
@@ -346,10 +389,11 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
             imb_ema += a * (bins.imbalance[i] - imb_ema)
             fy_ema += a * (bins.lateral_accel[i] - fy_ema)
             imb, fy = bins.imbalance[i], bins.lateral_accel[i]
+            bank_ema += a * (bins.bank_accel[i] - bank_ema)
             if (
-                abs(imb_ema) > lim
+                abs(imb_ema) > lim + frac_bank * bank_ema
                 or abs(fy_ema) > lim
-                or abs(imb) > lim_bin
+                or abs(imb) > lim_bin + frac_bank * bins.bank_accel[i]
                 or abs(fy) > lim_bin
                 or bins.roll_rate[i] > lim_p
             ):
@@ -374,9 +418,8 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
                     p02 -= q0 * q2 / S
                     p11 -= q1 * q1 / S
                     p12 -= q1 * q2 / S
-                    if coordinated:  # else a Schmidt update: k is considered, not estimated
-                        k += q2 * g
-                        p22 -= q2 * q2 / S
+                    k += q2 * g
+                    p22 -= q2 * q2 / S
                     t_tas_ok, t_tas_try = t, math.inf
                 elif t_tas_try == math.inf:
                     t_tas_try = t
@@ -416,7 +459,8 @@ def _run(bins: _Bins, st: _FilterState, cfg: WindFilterConfig, hist: _History) -
     st.x = [wn, we, k]
     st.P = [p00, p01, p02, p11, p12, p22]
     st.t_tas_ok, st.t_beta_ok, st.t_uncoord = t_tas_ok, t_beta_ok, t_uncoord
-    st.imb_ema, st.fy_ema = imb_ema, fy_ema
+    st.imb_ema, st.fy_ema, st.bank_ema = imb_ema, fy_ema, bank_ema
+    st.tas_ema, st.cruise, st.t_airborne = tas_ema, cruise, t_airborne
     st.t_tas_try, st.t_beta_try = t_tas_try, t_beta_try
 
 

@@ -72,6 +72,15 @@ def _statustext(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
+def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
+    """PARAM_VALUE: ``param_id`` as str (cut at the first NUL) and ``param_value`` (float; the
+    autopilot's parameters as a ground station reads them, e.g. ARSPD_RATIO)."""
+    pid = np.asarray(raw["param_id"])
+    if pid.dtype.kind == "S":
+        pid = np.char.decode(pid, "ascii", errors="replace")
+    return {"param_id": pid.astype(str), "param_value": _f(raw["param_value"])}
+
+
 def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
@@ -206,6 +215,7 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "AIRSPEED": _airspeed,
     "SIMSTATE": _simstate,
     "STATUSTEXT": _statustext,
+    "PARAM_VALUE": _param_value,
 }
 
 

@@ -42,6 +42,7 @@ WANTED: tuple[str, ...] = (
     "AIRSPEED",
     "SIMSTATE",
     "STATUSTEXT",
+    "PARAM_VALUE",
 )
 
 DEFAULT_DIALECT = "ardupilotmega"

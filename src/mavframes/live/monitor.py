@@ -16,7 +16,7 @@ Rows ready together are aligned and derived together: with ``batch_s > 0`` the m
 ready rows gather until the oldest has waited that long (by the messages' arrival times, at
 most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
 row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
-Rows are derived with the causal, online wind estimate (replay centres its window instead).
+Rows are derived with the causal, online wind estimate (replay smooths it instead).
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.config import Config
-from mavframes.derive import DeriveConfig, derive, online_estimator
+from mavframes.derive import AnyEstimate, DeriveConfig, derive, filter_inputs, online_estimator
 from mavframes.frames import wind_estimate as we
+from mavframes.frames import wind_filter as wf
 from mavframes.ingest.align import MAV_TYPE_GCS, NON_FLYING_TYPES, align_vehicle
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
@@ -79,7 +80,7 @@ class _VehicleState:
     pending: list[Columns] = field(default_factory=list)  # attitude samples not yet emitted
     segment: int = 0
     origin: tuple[float, float, float] | None = None
-    estimator: we.OnlineWindEstimator | None = None
+    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter | None = None
 
 
 class LiveMonitor:
@@ -194,13 +195,15 @@ class LiveMonitor:
         )
         aligned.segment[:] = state.segment
 
-        def estimate(a, tas: np.ndarray) -> we.WindEstimate:
+        def estimate(a, tas: np.ndarray) -> AnyEstimate:
             return self._estimate(state, a, tas)
 
         return [derive(aligned, self.dcfg, wind_estimate=estimate)]
 
-    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> we.WindEstimate:
+    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> AnyEstimate:
         """The online (causal) wind estimate of the rows, in order."""
+        if isinstance(state.estimator, wf.OnlineWindFilter):
+            return state.estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
         R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
         alpha = np.deg2rad(self.dcfg.estimate_trim_alpha_deg)
         return state.estimator.update_many(

@@ -6,7 +6,18 @@ Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column 
 ``wind_source`` names the message the wind came from, or ``none``. After these: theta - alpha,
 the TAS of the reported airspeed, the cross-check residuals (alpha - AOA, beta - SSA,
 |V_g - V_w| - TAS, |estimate - autopilot wind|), the independent wind estimate with its mode and
-quality figures (heading spread in its window, fit residual, airspeed scale), and ``undefined``.
+quality figures, and ``undefined``.
+
+The estimate's columns: ``wind_estimate_n_mps`` / ``_e_mps``; ``wind_estimate_mode`` (the
+filter's ``filter`` live, ``smoothed`` in replay, ``coasting`` where a measurement has not been
+fused for a while, ``none`` before it starts; the window estimator's ``fit``,
+``heading_approx``, ``held_scale``); ``wind_estimate_heading_spread_deg`` (the window
+estimator's quality figure; NaN with the filter, which has no window: its sigmas below replace
+it); ``wind_estimate_residual_mps`` (``|V_g - V_w,estimate| - k TAS`` of the row, both
+estimators; it was the window's RMS residual before the filter); ``wind_estimate_airspeed_scale``
+``k``; then, after ``wind_estimate_minus_autopilot_mps``: ``wind_estimate_sigma_n_mps`` /
+``_sigma_e_mps`` (1 sigma per axis from the filter's covariance), ``wind_estimate_airspeed_scale
+_sigma``, and ``wind_estimate_coordinated`` (the sideslip could be fused: no slip or skid seen).
 """
 
 from __future__ import annotations
@@ -93,6 +104,11 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
     cols["wind_estimate_residual_mps"] = x.get("wind_estimate_residual_mps", nan)
     cols["wind_estimate_airspeed_scale"] = x.get("wind_estimate_airspeed_scale", nan)
     cols["wind_estimate_minus_autopilot_mps"] = x.get("wind_estimate_minus_autopilot", nan)
+    sig = x.get("wind_estimate_sigma_ned", np.full((n, 3), np.nan))
+    cols["wind_estimate_sigma_n_mps"] = sig[:, 0]
+    cols["wind_estimate_sigma_e_mps"] = sig[:, 1]
+    cols["wind_estimate_airspeed_scale_sigma"] = x.get("wind_estimate_airspeed_scale_sigma", nan)
+    cols["wind_estimate_coordinated"] = x.get("wind_estimate_coordinated", np.zeros(n, bool))
     cols["undefined"] = _describe_masks(d.undefined)
     return cols
 

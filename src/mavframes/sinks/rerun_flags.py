@@ -25,6 +25,12 @@ FLAG_PLOTS = {
     "WIND_REVERSED": ("wind_from", lambda d: d.wind_from_deg),
     "VELOCITY_MISMATCH": ("heading", lambda d: np.rad2deg(d.course)),
     "STALE": ("groundspeed", lambda d: d.groundspeed),
+    "WIND_COASTING": (
+        "estimate",
+        lambda d: np.fmax.reduce(
+            d.extra.get("wind_estimate_sigma_ned", np.full((len(d), 3), np.nan))[:, :2], axis=1
+        ),
+    ),
 }
 FLAG_RGB = (255, 80, 80)
 

@@ -225,7 +225,7 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
             ],
             axis=1,
         ),
-        "estimate": x.get("wind_estimate_heading_spread_deg", nan)[:, None],
+        "estimate": x.get("wind_estimate_sigma_ned", np.full((len(d), 3), np.nan))[:, :2],
     }
     source_scalars = {
         "wind_speed": np.where(is_src, d.wind_speed[:, None], np.nan),

@@ -193,8 +193,11 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "estimate",
-        "Wind estimate: heading spread in its window [deg]",
-        (SeriesSpec("heading spread", _CHECK_RGB, 1.5),),
+        "Wind estimate: 1-sigma uncertainty per axis [m/s]",
+        (
+            SeriesSpec("sigma north", _CHECK_RGB, 1.5),
+            SeriesSpec("sigma east", (200, 200, 200), 1.5),
+        ),
     ),
     PlotSpec(
         "checks",
@@ -202,7 +205,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
         (
             SeriesSpec("|V_g - V_w| - TAS", (255, 200, 60), 1.5),
             SeriesSpec("|V_w estimate - V_w autopilot|", _CHECK_RGB, 1.5),
-            SeriesSpec("estimate fit residual", (200, 200, 200), _REPORTED_W),
+            SeriesSpec("estimate |V_g - V_w| - k TAS", (200, 200, 200), _REPORTED_W),
         ),
     ),
 )

@@ -37,24 +37,24 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
     high = -a.position_ned[:, 2] > 60.0  # the simulator's wind is weaker below 60 m
     assert high.sum() > 3000
     wind_from = d.wind_from_deg[high]
-    assert (a.wind_source[high] == WIND_SOURCES.index("WIND")).all()
+    assert (d.wind_source[high] == WIND_SOURCES.index("WIND")).all()
     assert abs(np.nanmedian(wind_from) - 270.0) < 3.0
-    assert 7.0 < np.nanmedian(d.wind_speed[high]) < 8.5
+    assert 7.0 < np.nanmedian(d.wind_speed_horizontal[high]) < 8.5
     # The independent estimate (ground velocity, attitude, airspeed; no WIND message used)
     # recovers the simulator's 8 m/s from 270 deg (east +8 m/s, toward): RMS <= 0.3 m/s per
     # axis above 60 m (the issue's goal; the simulator's wind is only known there), and closer
-    # than ArduPilot's own WIND over the same rows. Measured: 0.17 / 0.23 m/s (north / east)
+    # than ArduPilot's own WIND over the same rows. Measured: 0.15 / 0.13 m/s (north / east)
     # against ArduPilot's 0.41 / 0.72.
     truth = np.array([0.0, 8.0])
-    est = d.extra["wind_estimate_ned"][:, :2]
-    ap = a.extra["wind_autopilot_ned"][:, :2]
+    est = d.wind_estimate.wind_ned[:, :2]
+    ap = a.wind_autopilot_ned[:, :2]
     rows = high & np.isfinite(est).all(axis=1) & np.isfinite(ap).all(axis=1)
     assert rows.sum() > 0.99 * high.sum()  # the estimate starts 10 s after take-off
     rms_est = np.sqrt(np.mean((est[rows] - truth) ** 2, axis=0))
     rms_ap = np.sqrt(np.mean((ap[rows] - truth) ** 2, axis=0))
     assert np.all(rms_est <= 0.3), rms_est
     assert np.all(rms_est < rms_ap), (rms_est, rms_ap)
-    assert (d.extra["wind_estimate_mode"][rows] == MODE_SMOOTHED).mean() > 0.8
+    assert (d.wind_estimate.mode[rows] == MODE_SMOOTHED).mean() > 0.8
 
 
 @pytest.mark.parametrize(
@@ -63,7 +63,7 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
 def test_alpha_beta_agree_with_the_autopilots_aoa_ssa(flight, name):
     (d,) = flight(name).vehicles
     a = d.aligned
-    flying = d.airspeed > 15.0
+    flying = d.airspeed_tas > 15.0
     da = np.rad2deg(np.abs(frames.wrap_pi(d.alpha - a.aoa_autopilot)))[flying]
     db = np.rad2deg(np.abs(frames.wrap_pi(d.beta - a.ssa_autopilot)))[flying]
     assert np.isfinite(da).mean() > 0.95
@@ -75,12 +75,11 @@ def test_alpha_beta_agree_with_the_autopilots_aoa_ssa(flight, name):
 
 def test_quadplane_zero_wind_identities(flight):
     (d,) = flight("ap_quadplane310_sitl_uavlogviewer.tlog").vehicles
-    a = d.aligned
-    rows = a.wind_source == WIND_SOURCES.index("WIND")
+    rows = d.wind_source == WIND_SOURCES.index("WIND")
     assert rows.mean() > 0.95
-    assert np.all(a.wind_ned[rows] == 0.0)
+    assert np.all(d.wind_ned[rows] == 0.0)
     # V_w = 0: V_a = V_g exactly, the body velocities coincide, gamma = gamma_a.
-    np.testing.assert_allclose(d.airspeed[rows], d.groundspeed[rows], rtol=1e-12)
+    np.testing.assert_allclose(d.airspeed_tas[rows], d.groundspeed_3d[rows], rtol=1e-12)
     np.testing.assert_array_equal(d.v_air_body[rows], d.v_ground_body[rows])
     both = rows & np.isfinite(d.flight_path) & np.isfinite(d.air_flight_path)
     assert both.sum() > 100
@@ -115,7 +114,7 @@ def test_submarine_gets_no_air_data_and_says_why(flight, name):
     (d,) = fl.vehicles
     assert d.vehicle.type_name == "SUBMARINE" and not d.vehicle.flies
     assert np.all(d.undefined & Undefined.NOT_AIRCRAFT)
-    for col in (d.airspeed, d.alpha, d.beta, d.air_flight_path):
+    for col in (d.airspeed_tas, d.alpha, d.beta, d.air_flight_path):
         assert np.isnan(col).all()
     assert len(d) > 5000  # every attitude sample still has a row (attitude, course...)
     assert np.isfinite(d.R_body_from_ned).all()
@@ -124,7 +123,7 @@ def test_submarine_gets_no_air_data_and_says_why(flight, name):
 def test_rover_in_wind_keeps_the_wind_but_no_air_data(flight):
     (d,) = flight("rover_sitl_wind3_speedup.tlog").vehicles
     assert not d.vehicle.flies
-    assert 2.5 < np.nanmedian(d.wind_speed) < 3.5
+    assert 2.5 < np.nanmedian(d.wind_speed_horizontal) < 3.5
     assert np.isnan(d.alpha).all()
     # The tlog clock is sped up (12 s) while the boot clock spans ~300 s: the velocity aligns on
     # the boot clock, so it is fresh at nearly every row.
@@ -137,8 +136,8 @@ def test_copter_without_wind_message_gets_no_made_up_wind(flight):
     flight) never keeps the wind filter's airspeed valid for its 10 s airborne confirmation: no
     estimate, and the wind is undefined with its reason rather than guessed."""
     (d,) = flight("real_copter_dronekit_flight.tlog").vehicles
-    names = {WIND_SOURCES[i] for i in np.unique(d.aligned.wind_source)}
+    names = {WIND_SOURCES[i] for i in np.unique(d.wind_source)}
     assert names == {"none"}
-    assert (d.extra["wind_estimate_mode"] == 0).all()
+    assert (d.wind_estimate.mode == 0).all()
     assert np.all(d.undefined & Undefined.NO_WIND)
-    assert np.isnan(d.wind_speed).all()
+    assert np.isnan(d.wind_speed_horizontal).all()

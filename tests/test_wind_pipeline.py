@@ -85,15 +85,15 @@ ARSPD_RATIO = 2.0
 def _causal(d):
     """The live path's numbers on the same rows: the causal filter over the aligned table."""
     cfg = dv.filter_config(dv.DeriveConfig())
-    args = dv.filter_inputs(d.aligned, d.extra["airspeed_tas"], slice(None))
+    args = dv.filter_inputs(d.aligned, d.airspeed_reported_tas, slice(None))
     return wf.filter_wind(*args, smooth=False, config=cfg)
 
 
 def _errors(d, truth_wind_ned, t_s, truth_scale):
     keep = t_s >= SKIP_S
-    smooth = d.extra["wind_estimate_ned"][keep, :2] - truth_wind_ned[keep, :2]
+    smooth = d.wind_estimate.wind_ned[keep, :2] - truth_wind_ned[keep, :2]
     causal = _causal(d).wind_ned[keep, :2] - truth_wind_ned[keep, :2]
-    k = d.extra["wind_estimate_airspeed_scale"][-1]
+    k = d.wind_estimate.airspeed_scale[-1]
     return {
         "smoothed_rms": np.sqrt(np.mean(smooth**2, axis=0)),
         "causal_rms": np.sqrt(np.mean(causal**2, axis=0)),
@@ -133,7 +133,7 @@ def jsbsim_results(tmp_path_factory):
 @pytest.mark.parametrize("name", SIM_FLIGHTS)
 def test_sim_flights_meet_the_goals(name, sim_results):
     d, e = sim_results[name]
-    assert (d.aligned.wind_source == WIND_SOURCES.index("estimate")).mean() > 0.95
+    assert (d.wind_source == WIND_SOURCES.index("estimate")).mean() > 0.95
     assert np.all(e["smoothed_rms"] <= 0.3), e
     assert np.all(e["causal_rms"] <= 0.5), e
     assert abs(e["scale_error"]) <= 0.005, e
@@ -200,10 +200,10 @@ def test_live_numbers_equal_the_filters_batch_run(tmp_path):
     (d,) = [concat_rows([r for r in rows if r.vehicle.sysid == 1])]
     assert len(d) > 2000
     batch = _causal(d)
-    live = d.extra["wind_estimate_ned"]
+    live = d.wind_estimate.wind_ned
     assert np.isfinite(live[300:]).all()
     np.testing.assert_allclose(live, batch.wind_ned, rtol=0, atol=1e-9)
     np.testing.assert_allclose(
-        d.extra["wind_estimate_sigma_ned"], batch.wind_sigma_ned, rtol=0, atol=1e-9
+        d.wind_estimate.wind_sigma_ned, batch.wind_sigma_ned, rtol=0, atol=1e-9
     )
-    np.testing.assert_array_equal(d.extra["wind_estimate_mode"], batch.mode)
+    np.testing.assert_array_equal(d.wind_estimate.mode, batch.mode)

@@ -87,10 +87,7 @@ def airspeed_calibration(
     The scale and its sigma are those of the last row with both finite (the smoothed or the
     causal estimate at the end: every sample of the flight has informed it).
     """
-    k = d.extra.get("wind_estimate_airspeed_scale")
-    sk = d.extra.get("wind_estimate_airspeed_scale_sigma")
-    if k is None or sk is None:
-        return None
+    k, sk = d.wind_estimate.airspeed_scale, d.wind_estimate.airspeed_scale_sigma
     ok = np.flatnonzero(np.isfinite(k) & np.isfinite(sk))
     if not len(ok):
         return None

@@ -9,23 +9,22 @@ Choices stated once:
 * The attitude matrix comes from ATTITUDE_QUATERNION where that message is present (valid at
   pitch +-90 deg), else from ATTITUDE's Euler angles. At gimbal lock the roll and yaw columns
   are NaN (flag ``GIMBAL_LOCK``) and so is the crab angle, which needs a heading.
-* The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed); the autopilot's own
-  reported airspeed is shown beside it, and converted to TAS in ``extra["airspeed_tas"]``.
+* The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed, ``airspeed_tas``); the
+  autopilot's own reported airspeed is shown beside it, and converted to TAS
+  (``airspeed_reported_tas``) from the kind ``align`` recorded (``sources.airspeed_kind``).
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
 * The wind estimate runs whenever a flying vehicle reports an airspeed: it fills the rows
   without an autopilot wind (``wind_source`` auto) or every row (``estimate``), and always goes
-  to ``extra`` for the cross-check. It is fed the reported airspeed converted to TAS, the
-  attitude and the body rates, never the autopilot's own wind or AOA_SSA, so that it stays an
-  independent witness. The default estimator is the recursive filter of
-  :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters causally; rows where it
-  coasts are flagged ``WIND_COASTING``); ``estimator = "window"`` selects the sliding fit of
-  :mod:`mavframes.frames.wind_estimate` (replay centres its window; live is causal).
-* Estimate columns in ``extra`` (both estimators): ``wind_estimate_ned``, ``_mode``,
-  ``_airspeed_scale``, ``_residual_mps`` (``|V_g - V_w| - k TAS``), ``_sigma_ned`` (1 sigma per
-  axis, [m/s]; NaN for the window estimator, which has no covariance),
-  ``_airspeed_scale_sigma``, ``_coordinated``, and ``_heading_spread_deg`` (the window
-  estimator's quality figure; NaN for the filter, which has no window: its sigmas replace it).
+  to ``wind_estimate`` for the cross-check. The wind used and its source per row are
+  ``Derived.wind_ned`` / ``wind_source``; ``Aligned`` keeps the autopilot's own. It is fed the
+  reported airspeed converted to TAS, the attitude and the body rates, never the autopilot's own
+  wind or AOA_SSA, so that it stays an independent witness. The default estimator is the
+  recursive filter of :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters
+  causally; rows where it coasts get ``WIND_COASTING``); ``estimator = "window"`` selects the
+  sliding fit of :mod:`mavframes.frames.wind_estimate` (replay centres its window, live is
+  causal). Either is kept as a :class:`~mavframes.frames.wind_filter.WindFilterEstimate`: the
+  window estimator has no sigmas (NaN), the filter no heading spread (NaN).
 """
 
 from __future__ import annotations
@@ -39,16 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.checks import residuals
 from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
-from mavframes.tables import WIND_SOURCES, Aligned, Derived, Undefined
-
-#: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
-#: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
-#: calibrated / indicated airspeed. Others: CAS, as the MAVLink definition suggests.
-AIRSPEED_KIND_BY_AUTOPILOT = {3: "EAS", 12: "CAS"}  # 3 ARDUPILOTMEGA, 12 PX4
-DEFAULT_AIRSPEED_KIND = "CAS"
+from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
 
 
 @dataclass(frozen=True)
@@ -57,8 +49,6 @@ class DeriveConfig:
 
     min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
-    airspeed_kind: str = "auto"  # auto (from the autopilot type), EAS, CAS or TAS
-    wind_source: str = "auto"  # auto | WIND | WIND_COV | estimate | none
     estimator: str = "filter"  # filter | window
     estimate_rate_hz: float = 2.0
     estimate_wind_walk_mps_per_sqrt_s: float = 0.2
@@ -96,15 +86,10 @@ def map_chunks(
     return out
 
 
-def airspeed_kind(aligned: Aligned, config: DeriveConfig) -> str:
-    """EAS, CAS or TAS: what this vehicle's VFR_HUD.airspeed is."""
-    if config.airspeed_kind != "auto":
-        return config.airspeed_kind
-    return AIRSPEED_KIND_BY_AUTOPILOT.get(aligned.vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
-
-
-def true_airspeed(aligned: Aligned, kind: str) -> np.ndarray:
-    """The reported airspeed as TAS [m/s]: density from SCALED_PRESSURE, else ISA at altitude."""
+def true_airspeed(aligned: Aligned) -> np.ndarray:
+    """The reported airspeed as TAS [m/s], of the kind ``align`` recorded; density from
+    SCALED_PRESSURE where it is fresh, else ISA at the altitude."""
+    kind = aligned.sources.airspeed_kind
     p, t = aligned.press_abs_pa, aligned.temperature_k
     p_isa, t_isa, _ = frames.isa(aligned.alt_amsl_m)
     measured = np.isfinite(p) & np.isfinite(t)
@@ -117,14 +102,15 @@ def true_airspeed(aligned: Aligned, kind: str) -> np.ndarray:
     return frames.tas_from_cas(rep, p, t)
 
 
-def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
-    """Every derived column of rows ``s`` (pure: reads ``a``, returns new arrays)."""
+def _rows(a: Aligned, wind_ned: np.ndarray, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
+    """Every derived column of rows ``s`` (pure: reads ``a`` and the wind used, returns new
+    arrays)."""
     q = a.q_wxyz[s]
     R = frames.rot_body_from_ned(a.roll[s], a.pitch[s], a.yaw[s])
     has_q = np.isfinite(q).all(axis=-1)
     if has_q.any():
         R[has_q] = frames.rot_body_from_ned_from_quat(q[has_q])
-    v_g, wind = a.v_ground_ned[s], a.wind_ned[s]
+    v_g, wind = a.v_ground_ned[s], wind_ned[s]
     ad = frames.air_data(R, v_g, wind, cfg.min_airspeed_mps)
     chi = frames.course(v_g, cfg.min_groundspeed_mps)
     locked = np.abs(np.cos(a.pitch[s])) < frames.GIMBAL_LOCK_COS
@@ -136,8 +122,8 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
         "wind_body": ad.wind_body,
         "v_air_body": ad.v_air_body,
         "v_air_ned": ad.v_air_ned,
-        "groundspeed": frames.speed(v_g),
-        "airspeed": ad.airspeed,
+        "groundspeed_3d": frames.speed(v_g),
+        "airspeed_tas": ad.airspeed,
         "alpha": ad.alpha,
         "beta": ad.beta,
         "course": chi,
@@ -145,7 +131,7 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
         "flight_path": frames.flight_path_angle(v_g, cfg.min_groundspeed_mps),
         "air_flight_path": ad.air_flight_path,
         "air_flight_path_wings_level": a.pitch[s] - ad.alpha,
-        "wind_speed": wind_speed,
+        "wind_speed_horizontal": wind_speed,
         "wind_from_deg": wind_from,
         "locked": locked,
     }
@@ -154,15 +140,12 @@ def _rows(a: Aligned, cfg: DeriveConfig, s: slice) -> dict[str, np.ndarray]:
 AIR_COLUMNS = (
     "v_air_body",
     "v_air_ned",
-    "airspeed",
+    "airspeed_tas",
     "alpha",
     "beta",
     "air_flight_path",
     "air_flight_path_wings_level",
 )
-
-
-AnyEstimate = we.WindEstimate | wf.WindFilterEstimate
 
 
 def filter_config(cfg: DeriveConfig) -> wf.WindFilterConfig:
@@ -175,7 +158,8 @@ def filter_config(cfg: DeriveConfig) -> wf.WindFilterConfig:
 
 
 def filter_inputs(aligned: Aligned, tas: np.ndarray, rows: np.ndarray | slice) -> tuple:
-    """The wind filter's arguments for some rows: t, v_ground_ned, TAS, R, imbalance, -, p."""
+    """The wind filter's arguments for some rows: t, v_ground_ned, TAS, R, the lateral
+    imbalance, no IMU lateral acceleration (not aligned), the roll rate."""
     t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
     roll, pitch, omega = aligned.roll[rows], aligned.pitch[rows], aligned.omega_body[rows]
     R = frames.rot_body_from_ned(roll, pitch, aligned.yaw[rows])
@@ -183,12 +167,13 @@ def filter_inputs(aligned: Aligned, tas: np.ndarray, rows: np.ndarray | slice) -
     return t[rows], aligned.v_ground_ned[rows], tas[rows], R, imb, None, omega[:, 0]
 
 
-def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> AnyEstimate:
+def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> wf.WindFilterEstimate:
     """Batch wind estimate of one vehicle, segment by segment (the clock restarts at a reboot)."""
     n = len(aligned)
     t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
     fcfg = filter_config(cfg)
-    parts = []
+    out = wf.no_estimate(n)
+    cols = {f.name: getattr(out, f.name) for f in dataclasses.fields(out)}
     for seg in np.unique(aligned.segment):
         rows = np.flatnonzero(aligned.segment == seg)
         tt = t[rows]
@@ -198,7 +183,7 @@ def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> AnyEs
                 *filter_inputs(aligned, tas, order), smooth=cfg.estimate_centred, config=fcfg
             )
         else:
-            est = we.estimate_wind(
+            window = we.estimate_wind(
                 t[order],
                 aligned.v_ground_ned[order],
                 tas[order],
@@ -212,17 +197,10 @@ def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> AnyEs
                 min_airspeed=cfg.min_airspeed_mps,
                 hold_s=cfg.estimate_hold_s,
             )
-        parts.append((order, est))
-    kind = wf.WindFilterEstimate if cfg.estimator == "filter" else we.WindEstimate
-    fields = [f.name for f in dataclasses.fields(kind)]
-    out = {}
-    for name in fields:
-        first = getattr(parts[0][1], name) if parts else np.zeros((0, 3) if "ned" in name else 0)
-        arr = np.empty((n,) + first.shape[1:], dtype=first.dtype)
-        for order, est in parts:
+            est = wf.from_window_estimate(window, aligned.v_ground_ned[order], tas[order])
+        for name, arr in cols.items():
             arr[order] = getattr(est, name)
-        out[name] = arr
-    return kind(**out)
+    return wf.WindFilterEstimate(**cols)
 
 
 def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator | wf.OnlineWindFilter:
@@ -237,48 +215,51 @@ def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator | wf.OnlineWin
     )
 
 
-def estimate_columns(est: AnyEstimate, v_ground_ned: np.ndarray, tas: np.ndarray) -> dict:
-    """The ``extra`` columns of either estimator (see the module docstring)."""
-    n = len(est)
-    nan = np.full(n, np.nan)
-    if isinstance(est, wf.WindFilterEstimate):
-        return {
-            "wind_estimate_ned": est.wind_ned,
-            "wind_estimate_mode": est.mode,
-            "wind_estimate_heading_spread_deg": nan,
-            "wind_estimate_residual_mps": est.residual_mps,
-            "wind_estimate_airspeed_scale": est.airspeed_scale,
-            "wind_estimate_sigma_ned": est.wind_sigma_ned,
-            "wind_estimate_airspeed_scale_sigma": est.airspeed_scale_sigma,
-            "wind_estimate_coordinated": est.coordinated,
-        }
-    with np.errstate(invalid="ignore"):
-        residual = np.linalg.norm(v_ground_ned - est.wind_ned, axis=1) - est.airspeed_scale * tas
-    return {
-        "wind_estimate_ned": est.wind_ned,
-        "wind_estimate_mode": est.mode,
-        "wind_estimate_heading_spread_deg": est.heading_spread_deg,
-        "wind_estimate_residual_mps": residual,
-        "wind_estimate_airspeed_scale": est.airspeed_scale,
-        "wind_estimate_sigma_ned": np.full((n, 3), np.nan),
-        "wind_estimate_airspeed_scale_sigma": nan,
-        "wind_estimate_coordinated": np.zeros(n, bool),
-    }
+def online_estimate(
+    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter,
+    aligned: Aligned,
+    tas: np.ndarray,
+    cfg: DeriveConfig,
+) -> wf.WindFilterEstimate:
+    """The next rows of a live, causal estimate (in order), in the typed form."""
+    if isinstance(estimator, wf.OnlineWindFilter):
+        return estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
+    R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
+    alpha = np.deg2rad(cfg.estimate_trim_alpha_deg)
+    window = estimator.update_many(aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha)
+    return wf.from_window_estimate(window, aligned.v_ground_ned, tas)
 
 
-def _with_estimate(aligned: Aligned, est: AnyEstimate, cfg: DeriveConfig) -> Aligned:
-    """The aligned table with the estimate filling the rows the chosen wind source leaves empty."""
-    if cfg.wind_source == "estimate":
-        fill = np.ones(len(aligned), bool)
-    elif cfg.wind_source == "auto":
-        fill = aligned.wind_source == 0
+def no_estimate(n: int) -> wf.WindFilterEstimate:
+    """The estimate of ``n`` rows where it did not run: NaN, mode none."""
+    return wf.no_estimate(n)
+
+
+def wind_used(
+    aligned: Aligned, est: wf.WindFilterEstimate
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wind the triangle uses, its source per row, and the undefined flags that follow.
+
+    ``auto``: the autopilot's where it has one, else the estimate; ``WIND`` / ``WIND_COV``: that
+    message's; ``estimate``: the estimate everywhere; ``none``: none. Rows the estimate fills
+    lose ``NO_WIND`` / ``STALE_WIND``; heading-approximation rows get ``WIND_APPROXIMATE``,
+    rows where the filter coasts ``WIND_COASTING``.
+    """
+    choice = aligned.sources.wind_choice
+    use_messages = choice == "auto" or choice in ("WIND", "WIND_COV")
+    if use_messages:
+        wind, source = aligned.wind_autopilot_ned.copy(), aligned.wind_autopilot_source.copy()
     else:
-        return aligned
-    fill &= est.mode != we.MODE_NONE
-    if not fill.any():
-        return aligned
-    wind, source = aligned.wind_ned.copy(), aligned.wind_source.copy()
+        wind = np.full((len(aligned), 3), np.nan)
+        source = np.zeros(len(aligned), np.int8)
     undefined = aligned.undefined.copy()
+    if choice == "estimate":
+        fill = np.ones(len(aligned), bool)
+    elif choice == "auto":
+        fill = source == 0
+    else:
+        return wind, source, undefined
+    fill &= est.mode != we.MODE_NONE
     wind[fill] = est.wind_ned[fill]
     approx = est.mode == we.MODE_HEADING_APPROX
     coasting = est.mode == wf.MODE_COASTING
@@ -287,35 +268,47 @@ def _with_estimate(aligned: Aligned, est: AnyEstimate, cfg: DeriveConfig) -> Ali
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
     undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
     undefined[fill & coasting] |= np.uint32(Undefined.WIND_COASTING)
-    return dataclasses.replace(aligned, wind_ned=wind, wind_source=source, undefined=undefined)
+    return wind, source, undefined
+
+
+def residuals(
+    a: Aligned, cols: dict[str, np.ndarray], tas: np.ndarray, est: wf.WindFilterEstimate
+) -> Residuals:
+    """Per-row cross-checks of derived against the autopilot's own quantities."""
+    horizontal = est.wind_ned[:, :2] - a.wind_autopilot_ned[:, :2]
+    return Residuals(
+        alpha_minus_aoa=frames.wrap_pi(cols["alpha"] - a.aoa_autopilot),
+        beta_minus_ssa=frames.wrap_pi(cols["beta"] - a.ssa_autopilot),
+        airspeed_minus_tas_mps=cols["airspeed_tas"] - tas,
+        wind_estimate_minus_autopilot_mps=np.linalg.norm(horizontal, axis=1),
+    )
 
 
 def derive(
     aligned: Aligned,
     config: DeriveConfig | None = None,
-    wind_estimate: Callable[[Aligned, np.ndarray], AnyEstimate] | None = None,
+    wind_estimate: Callable[[Aligned, np.ndarray], wf.WindFilterEstimate] | None = None,
 ) -> Derived:
     """Derive every chapter-2 quantity of one vehicle (see the module docstring).
 
     ``wind_estimate(aligned, tas)`` replaces the batch estimate when given (one row per row of
     ``aligned``; ``tas`` the reported airspeed as TAS): the live path passes its causal, online
-    estimator.
+    estimator. ``aligned`` is not changed.
     """
     cfg = config or DeriveConfig()
-    tas = true_airspeed(aligned, airspeed_kind(aligned, cfg))
-    extra: dict[str, np.ndarray] = {"airspeed_tas": tas}
+    n = len(aligned)
+    tas = true_airspeed(aligned)
     if aligned.vehicle.flies and np.isfinite(tas).any():
         estimate = wind_estimate or (lambda a, t: estimate_wind(a, t, cfg))
         est = estimate(aligned, tas)
-        aligned = _with_estimate(aligned, est, cfg)
-        extra.update(estimate_columns(est, aligned.v_ground_ned, tas))
-    n = len(aligned)
-    cols = map_chunks(lambda s: _rows(aligned, cfg, s), n, cfg.chunk_rows, cfg.workers)
-    undefined = aligned.undefined.copy()
+    else:
+        est = no_estimate(n)
+    wind, source, undefined = wind_used(aligned, est)
+    cols = map_chunks(lambda s: _rows(aligned, wind, cfg, s), n, cfg.chunk_rows, cfg.workers)
     locked = cols.pop("locked")
     undefined[locked] |= np.uint32(Undefined.GIMBAL_LOCK)
     with np.errstate(invalid="ignore"):
-        slow = cols["airspeed"] < cfg.min_airspeed_mps
+        slow = cols["airspeed_tas"] < cfg.min_airspeed_mps
         v_g = aligned.v_ground_ned
         still = v_g[:, 0] ** 2 + v_g[:, 1] ** 2 < cfg.min_groundspeed_mps**2
     undefined[slow] |= np.uint32(Undefined.LOW_AIRSPEED)
@@ -323,6 +316,15 @@ def derive(
     if not aligned.vehicle.flies:
         for k in AIR_COLUMNS:
             cols[k][:] = np.nan
-    derived = Derived(aligned=aligned, undefined=undefined, extra=extra, **cols)
-    derived.extra.update(residuals(derived))
-    return derived
+    return read_only(
+        Derived(
+            aligned=aligned,
+            wind_ned=wind,
+            wind_source=source,
+            airspeed_reported_tas=tas,
+            wind_estimate=est,
+            residuals=residuals(aligned, cols, tas, est),
+            undefined=undefined,
+            **cols,
+        )
+    )

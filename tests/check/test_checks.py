@@ -53,7 +53,7 @@ def test_a_clean_flight_raises_no_flag_but_its_slips(clean):
         start, stop = f.t_start_s - SIM.boot_offset_s, f.t_stop_s - SIM.boot_offset_s
         assert a < start < a + 8.0 and b - 2.0 < stop < b + 6.0, (start, stop, a, b)
         assert "cross-check only" in f.detail  # the sim sends WIND: that is the wind in use
-    r = d.extra["airspeed_residual"]
+    r = d.residuals.airspeed_minus_tas_mps
     assert np.nanmax(np.abs(r)) < 0.05  # the triangle closes: |V_g - V_w| = TAS
 
 

@@ -136,6 +136,9 @@ class WindFilterConfig:
 class WindFilterEstimate:
     """Per-sample output of the filter or the smoother (N rows, one per input sample).
 
+    Also the typed form of any wind estimate in :class:`mavframes.tables.Derived` (see
+    :func:`from_window_estimate` for the window estimator's, and :func:`no_estimate`).
+
     Attributes
     ----------
     wind_ned : (N, 3) float
@@ -150,7 +153,11 @@ class WindFilterEstimate:
         The filter step whose state the row carries was judged coordinated (the sideslip was
         fusable there).
     mode : (N,) int8
-        :data:`MODE_NONE`, :data:`MODE_FILTER`, :data:`MODE_SMOOTHED` or :data:`MODE_COASTING`.
+        :data:`MODE_NONE`, :data:`MODE_FILTER`, :data:`MODE_SMOOTHED` or :data:`MODE_COASTING`
+        (or, for the window estimator's rows in this form, its own codes 1-3).
+    heading_spread_deg : (N,) float
+        The window estimator's quality figure (:mod:`mavframes.frames.wind_estimate`); NaN for
+        the filter, which has no window (its sigmas replace it).
     """
 
     wind_ned: F64
@@ -160,6 +167,7 @@ class WindFilterEstimate:
     residual_mps: F64
     coordinated: NDArray[np.bool_]
     mode: NDArray[np.int8]
+    heading_spread_deg: F64
 
     def __len__(self) -> int:
         return int(self.mode.shape[0])
@@ -565,7 +573,7 @@ def _per_sample(
             coord[started] = coord_b[ti][started]
     with np.errstate(invalid="ignore"):
         residual = np.linalg.norm(v_ground_ned - wind, axis=1) - k * tas_mps
-    return WindFilterEstimate(wind, sig, k, sk, residual, coord, mode)
+    return WindFilterEstimate(wind, sig, k, sk, residual, coord, mode, np.full(n, np.nan))
 
 
 def _inputs(t_s, v_ground_ned, tas_mps, R_body_from_ned, imbalance, lateral_accel, roll_rate):
@@ -742,6 +750,32 @@ class OnlineWindFilter:
             x_rows, P_rows, (flag_rows & 1) != 0, (flag_rows & 2) != 0, np.arange(m),
             cols[1], cols[2], MODE_FILTER,
         )  # fmt: skip
+
+
+def no_estimate(n: int) -> WindFilterEstimate:
+    """The estimate of ``n`` rows where none ran: NaN, mode none."""
+    nan3 = np.full((n, 3), np.nan)
+    nan = np.full(n, np.nan)
+    return WindFilterEstimate(
+        nan3, nan3.copy(), nan, nan.copy(), nan.copy(), np.zeros(n, bool), np.zeros(n, np.int8),
+        nan.copy(),
+    )  # fmt: skip
+
+
+def from_window_estimate(est, v_ground_ned: ArrayLike, tas_mps: ArrayLike) -> WindFilterEstimate:
+    """The window estimator's output (:class:`mavframes.frames.wind_estimate.WindEstimate`) in
+    this form: no covariance (sigmas NaN), no coordination test (False), the residual
+    ``|V_g - w| - k TAS`` of each row, its mode codes (1-3) and heading spread kept."""
+    n = len(est)
+    with np.errstate(invalid="ignore"):
+        residual = np.linalg.norm(np.asarray(v_ground_ned) - est.wind_ned, axis=1) - (
+            est.airspeed_scale * np.asarray(tas_mps)
+        )
+    nan = np.full(n, np.nan)
+    return WindFilterEstimate(
+        est.wind_ned, np.full((n, 3), np.nan), est.airspeed_scale, nan, residual,
+        np.zeros(n, bool), est.mode, est.heading_spread_deg,
+    )  # fmt: skip
 
 
 def _cut(a, i, j):

@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from mavframes import frames
 from mavframes.config import Config
-from mavframes.derive import AnyEstimate, DeriveConfig, derive, filter_inputs, online_estimator
+from mavframes.derive import DeriveConfig, derive, online_estimate, online_estimator
 from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
-from mavframes.ingest.align import MAV_TYPE_GCS, NON_FLYING_TYPES, align_vehicle
+from mavframes.frames.wind_filter import WindFilterEstimate
+from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
 
@@ -167,11 +167,7 @@ class LiveMonitor:
             return []
         state = self.vehicles.get(key) or self._state(key)
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
-            type_name, ap_name = self.names(msg.type, msg.autopilot)
-            state.vehicle = Vehicle(
-                key[0], key[1], msg.type, msg.autopilot, type_name, ap_name,
-                flies=msg.type not in NON_FLYING_TYPES,
-            )  # fmt: skip
+            state.vehicle = identify(key[0], key[1], msg.type, msg.autopilot, self.names)
         return []
 
     def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
@@ -180,35 +176,26 @@ class LiveMonitor:
         att = rows[0] if n == 1 else {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
         msgs = {"ATTITUDE": att}
         msgs.update({name: h.stacked() for name, h in state.history.items() if h.rows})
-        gpi = msgs.get("GLOBAL_POSITION_INT")
-        if state.origin is None and gpi is not None:
-            fixed = (gpi["lat_deg"] != 0) | (gpi["lon_deg"] != 0)
-            if fixed.any():
-                k = int(np.argmax(fixed))
-                state.origin = (gpi["lat_deg"][k], gpi["lon_deg"][k], gpi["alt_amsl_m"][k])
+        if state.origin is None:  # the first fix fixes the local frame for the whole boot
+            state.origin = local_origin(msgs.get("GLOBAL_POSITION_INT"))
         aligned = align_vehicle(
             state.vehicle,
             msgs,
             stale_s=self.config.align.stale_s,
             wind_source=self.config.align.wind_source,
             origin=state.origin,
+            airspeed_kind=self.config.derive.airspeed_kind,
+            segment_offset=state.segment,
         )
-        aligned.segment[:] = state.segment
 
-        def estimate(a, tas: np.ndarray) -> AnyEstimate:
+        def estimate(a, tas: np.ndarray) -> WindFilterEstimate:
             return self._estimate(state, a, tas)
 
         return [derive(aligned, self.dcfg, wind_estimate=estimate)]
 
-    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> AnyEstimate:
+    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> WindFilterEstimate:
         """The online (causal) wind estimate of the rows, in order."""
-        if isinstance(state.estimator, wf.OnlineWindFilter):
-            return state.estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
-        R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
-        alpha = np.deg2rad(self.dcfg.estimate_trim_alpha_deg)
-        return state.estimator.update_many(
-            aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha
-        )
+        return online_estimate(state.estimator, aligned, tas, self.dcfg)
 
 
 def collect(rows: list[Derived]) -> list[Derived]:

@@ -27,6 +27,12 @@ from mavframes import frames
 from mavframes.frames.wind_filter import MODE_COASTING
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
+#: Every kind of flag :func:`check` raises, in the order the checks run.
+FLAG_KINDS: tuple[str, ...] = (
+    "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
+    "WIND_COASTING",
+)  # fmt: skip
+
 
 @dataclass(frozen=True)
 class CheckConfig:

@@ -304,3 +304,52 @@ def test_glob_patterns_filter_like_folders(tmp_path, fleet_logs, pattern):
             "nested/deeper/pair.tlog",
         }  # fmt: skip
         assert found.ignored == 1  # picture.png
+
+
+def _reader_of(fifo, parent: int):
+    """The process under ``parent`` that has ``fifo`` open."""
+    import psutil
+
+    for child in psutil.Process(parent).children(recursive=True):
+        fds = f"/proc/{child.pid}/fd"
+        try:
+            if any(os.path.realpath(os.path.join(fds, fd)) == str(fifo) for fd in os.listdir(fds)):
+                return child
+        except OSError:
+            continue
+    raise AssertionError("no worker has the log open")
+
+
+def test_a_worker_that_dies_sends_only_its_own_log_to_errors(tmp_path):
+    import threading
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for name, wind in (("a", 3.0), ("d", 4.0)):
+        cfg = SimConfig(duration_s=20.0, wind_speed_mps=wind)
+        write_tlog(logs / f"{name}.tlog", config=cfg, extra_streams=False)
+    fifo = logs / "c.tlog"
+    os.mkfifo(fifo)  # its reader blocks until it is opened for writing: then it is killed
+    out = tmp_path / "fleet"
+    cmd = [sys.executable, "-m", "mavframes", "batch", logs, fifo, "--out", out, "--workers", "1"]
+    proc = subprocess.Popen(
+        list(map(str, cmd)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    guard = threading.Timer(300, lambda: os.killpg(proc.pid, signal.SIGKILL))  # only if stuck
+    guard.start()
+    try:
+        for _ in range(2):  # the pool's worker, then the worker that reads it again alone
+            with open(fifo, "wb"):  # returns once a worker has opened it to read
+                reader = _reader_of(fifo, proc.pid)
+                reader.kill()
+                reader.wait()  # gone, and the log closed, before the next reader is waited for
+        stdout, stderr = proc.communicate()
+    finally:
+        guard.cancel()
+    assert proc.returncode == 0, stderr
+    assert " 2 logs read, 0 already there, 1 errors" in stdout
+    (reason,) = errors(out)["reason"]
+    assert "died" in reason and sorted(flights(out)["log_path"]) == [
+        str(logs / "a.tlog"), str(logs / "d.tlog")
+    ]  # fmt: skip

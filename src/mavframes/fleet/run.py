@@ -15,6 +15,7 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -103,11 +104,22 @@ class WorkerFailed(RuntimeError):
     """The task of a log did not finish: its worker died (out of memory?) or could not run it."""
 
 
-def _result(future, path: str) -> Outcome:
+def _result(future, path: str) -> Outcome | None:
+    """The task's outcome; None when a local worker process died (which log killed it is not
+    known: every log that was in the pool then is read again, alone)."""
     try:
         return future.result()
+    except BrokenProcessPool:
+        return None
     except Exception as e:
         return Outcome("error", path, reason=f"worker failed: {type(e).__name__}: {e}")
+
+
+def _alone(path: str, *args) -> Outcome:
+    """One log in a pool of its own: a worker that dies now died of this log."""
+    with _local_pool(1) as (submit, _, _dashboard):
+        o = _result(submit(path, *args), path)
+    return o or Outcome("error", path, reason="its worker process died reading it (out of memory?)")
 
 
 def _tally(o: Outcome, ds: Dataset, result: BatchResult, flights, errors, known) -> Outcome:
@@ -196,14 +208,24 @@ def run_batch(
             result.dashboard = dashboard
             if on_start:
                 on_start(len(todo), result)
-            futures = {submit(p, str(ds.root), config, retry_errors): p for p in todo}
+            args = (str(ds.root), config, retry_errors)
+            futures = {submit(p, *args): p for p in todo}
+            orphans = []
             for finished, fut in enumerate(as_completed(list(futures)), 1):
-                o = _tally(_result(fut, futures[fut]), ds, result, flights, errors, known)
+                o = _result(fut, futures[fut])
+                if o is None:
+                    orphans.append(futures[fut])
+                    continue
+                o = _tally(o, ds, result, flights, errors, known)
                 if finished % COMPACT_EVERY == 0:
                     flights.write()
                     errors.write()
                 if on_outcome:
                     on_outcome(o, result)
+        for path in orphans:
+            o = _tally(_alone(path, *args), ds, result, flights, errors, known)
+            if on_outcome:
+                on_outcome(o, result)
     finally:
         if known != known_before:
             ds.remember_paths(known)

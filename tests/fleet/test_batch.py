@@ -46,7 +46,7 @@ def dataset_rows(root, log_id: str) -> pd.DataFrame:
 
 def export_rows(path) -> pd.DataFrame:
     flight, _ = read_log(str(path), _config())
-    t = to_table(flight.vehicles).to_pandas()
+    t = to_table(flight.vehicles, flight.modes()).to_pandas()
     return t.sort_values(KEYS, kind="stable").reset_index(drop=True)
 
 
@@ -173,8 +173,17 @@ def test_flights_hold_identity_wind_flags_and_damage(local_batch, fleet_logs, da
     pair = f.loc[str(fleet_logs / "nested" / "deeper" / "pair.tlog")]
     assert sorted(pair["sysid"]) == [2, 3] and pair["log_id"].nunique() == 1
     assert pair["rows"].tolist() == [600, 450]
+    # the flight's story: airborne the whole simulated flight (at 100 m), the distance its
+    # ground velocity integrates to; the firmware the manifest names for a real log
+    rows = dataset_rows(root, cross["log_id"])
+    dt = np.diff(rows["time_boot_s"])
+    v_h = np.hypot(rows["vn_mps"], rows["ve_mps"]).to_numpy()
+    assert abs(cross["airborne_s"] - 89.9) < 0.5
+    assert abs(cross["distance_m"] / np.sum(0.5 * (v_h[1:] + v_h[:-1]) * dt) - 1) < 0.01
+    assert pd.isna(cross["firmware"])  # the simulator names none
+    assert real["firmware"].startswith("ArduPlane 4.5")
     # not yet known from the logs: null, never a made-up number
-    assert f["firmware"].isna().all() and f["airborne_s"].isna().all()
+    assert f["airspeed_calibration"].isna().all()
 
 
 def test_bad_logs_land_in_errors_and_other_files_are_ignored(local_batch, fleet_logs, tlog_dir):

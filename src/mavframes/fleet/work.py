@@ -52,11 +52,11 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("vehicle_type", pa.string(), "MAV_TYPE name from the HEARTBEAT, e.g. FIXED_WING"),
     ("autopilot", pa.string(), "MAV_AUTOPILOT name, e.g. ARDUPILOTMEGA"),
     ("flies", pa.bool_(), "an aircraft (air data derived)"),
-    ("firmware", pa.string(), "firmware version (null: not yet read from logs)"),
+    ("firmware", pa.string(), "firmware and version from the autopilot's messages (null: none)"),
     ("start_time", pa.timestamp("us", tz="UTC"), "wall clock of the first attitude sample"),
     ("duration_s", pa.float64(), "time the samples span on the boot clock, per segment [s]"),
-    ("airborne_s", pa.float64(), "time airborne [s] (null: not yet read from logs)"),
-    ("distance_m", pa.float64(), "distance flown [m] (null: not yet read from logs)"),
+    ("airborne_s", pa.float64(), "time above 3 m over home [s] (null: no GLOBAL_POSITION_INT)"),
+    ("distance_m", pa.float64(), "horizontal distance flown while airborne [m] (null: idem)"),
     ("rows", pa.int64(), "attitude samples (rows in rows/)"),
     ("wind_mean_n_mps", pa.float64(), "mean wind vector, north (toward) [m/s]"),
     ("wind_mean_e_mps", pa.float64(), "mean wind vector, east (toward) [m/s]"),
@@ -138,6 +138,7 @@ def one_line(e: BaseException) -> str:
 
 def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     from mavframes.flight_stats import vehicle_stats
+    from mavframes.flight_story import flight_story
 
     dmg = flight.source.damage
     common = {
@@ -149,6 +150,11 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     }  # fmt: skip
     by_sender = dmg.by_sender()
     lost = {(q.sysid, q.compid): q.lost for q in dmg.sequence}
+    story = flight_story(
+        flight.source, [(d.vehicle.sysid, d.vehicle.compid) for d in flight.vehicles]
+    )
+    air = {(v.sysid, v.compid): v for v in story.vehicles}  # none without GLOBAL_POSITION_INT
+    common["firmware"] = story.firmware
     rows = []
     for d in flight.vehicles:
         st = vehicle_stats(d, flags[d.vehicle.key])
@@ -157,6 +163,8 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
         if all(c.sysid is not None for c in dmg.counts):  # else the reader names no senders
             row["sender_damaged"] = sum(by_sender.get(key, {}).values())
         row["sender_lost"] = lost.get(key) if dmg.sequence else None
+        if key in air:
+            row.update(airborne_s=air[key].airborne_s, distance_m=air[key].distance_m)
         row.update(
             sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,
             autopilot=st.autopilot, flies=st.flies, rows=st.rows,
@@ -191,8 +199,8 @@ def _row_files(flight, log_id: str, path: str) -> list[tuple[str, pa.Table]]:
     from mavframes.sinks.export import to_table
 
     out = []
-    for d in flight.vehicles:
-        table = to_table([d])
+    for d, mode in zip(flight.vehicles, flight.modes(), strict=True):
+        table = to_table([d], [mode])
         n = table.num_rows
         table = table.drop_columns(["sysid"])
         table = table.add_column(0, "log_path", pa.array([path] * n, pa.string()))

@@ -14,14 +14,17 @@ Choices stated once:
   (``airspeed_reported_tas``) from the kind ``align`` recorded (``sources.airspeed_kind``).
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
-* The wind estimate (:mod:`mavframes.frames.wind_estimate`) runs whenever a flying vehicle
-  reports an airspeed: it fills the rows without an autopilot wind (``wind_source`` auto) or
-  every row (``estimate``), and always goes to ``wind_estimate`` for the cross-check. The wind
-  used and its source per row are ``Derived.wind_ned`` / ``wind_source``; ``Aligned`` keeps the
-  autopilot's own. It is fed the
-  reported airspeed converted to TAS and a fixed trim angle of attack, never the autopilot's own
-  wind or AOA_SSA, so that it stays an independent witness. Replay centres its window; live is
-  causal.
+* The wind estimate runs whenever a flying vehicle reports an airspeed: it fills the rows
+  without an autopilot wind (``wind_source`` auto) or every row (``estimate``), and always goes
+  to ``wind_estimate`` for the cross-check. The wind used and its source per row are
+  ``Derived.wind_ned`` / ``wind_source``; ``Aligned`` keeps the autopilot's own. It is fed the
+  reported airspeed converted to TAS, the attitude and the body rates, never the autopilot's own
+  wind or AOA_SSA, so that it stays an independent witness. The default estimator is the
+  recursive filter of :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters
+  causally; rows where it coasts get ``WIND_COASTING``); ``estimator = "window"`` selects the
+  sliding fit of :mod:`mavframes.frames.wind_estimate` (replay centres its window, live is
+  causal). Either is kept as a :class:`~mavframes.frames.wind_filter.WindFilterEstimate`: the
+  window estimator has no sigmas (NaN), the filter no heading spread (NaN).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.frames import wind_estimate as we
+from mavframes.frames import wind_filter as wf
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
 
 
@@ -45,11 +49,14 @@ class DeriveConfig:
 
     min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
     min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
+    estimator: str = "filter"  # filter | window
+    estimate_rate_hz: float = 2.0
+    estimate_wind_walk_mps_per_sqrt_s: float = 0.2
     estimate_window_s: float = 60.0
     estimate_trim_alpha_deg: float = 3.0
     estimate_min_heading_spread_deg: float = 180.0
     estimate_hold_s: float = 300.0
-    estimate_centred: bool = True  # replay; the live path estimates causally
+    estimate_centred: bool = True  # replay (smoothed / centred); the live path is causal
     chunk_rows: int = 65536
     workers: int = max(1, min(4, os.cpu_count() or 1))
 
@@ -141,43 +148,65 @@ AIR_COLUMNS = (
 )
 
 
-def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> we.WindEstimate:
+def filter_config(cfg: DeriveConfig) -> wf.WindFilterConfig:
+    """The wind filter's settings of a :class:`DeriveConfig`."""
+    return wf.WindFilterConfig(
+        rate_hz=cfg.estimate_rate_hz,
+        wind_walk_mps_per_sqrt_s=cfg.estimate_wind_walk_mps_per_sqrt_s,
+        min_airspeed_mps=cfg.min_airspeed_mps,
+    )
+
+
+def filter_inputs(aligned: Aligned, tas: np.ndarray, rows: np.ndarray | slice) -> tuple:
+    """The wind filter's arguments for some rows: t, v_ground_ned, TAS, R, the lateral
+    imbalance, no IMU lateral acceleration (not aligned), the roll rate."""
+    t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
+    roll, pitch, omega = aligned.roll[rows], aligned.pitch[rows], aligned.omega_body[rows]
+    R = frames.rot_body_from_ned(roll, pitch, aligned.yaw[rows])
+    imb = wf.lateral_imbalance_mps2(roll, pitch, omega, tas[rows])
+    return t[rows], aligned.v_ground_ned[rows], tas[rows], R, imb, None, omega[:, 0]
+
+
+def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> wf.WindFilterEstimate:
     """Batch wind estimate of one vehicle, segment by segment (the clock restarts at a reboot)."""
     n = len(aligned)
     t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
-    parts = []
+    fcfg = filter_config(cfg)
+    out = wf.no_estimate(n)
+    cols = {f.name: getattr(out, f.name) for f in dataclasses.fields(out)}
     for seg in np.unique(aligned.segment):
         rows = np.flatnonzero(aligned.segment == seg)
         tt = t[rows]
         order = rows[np.argsort(tt, kind="stable")] if np.any(np.diff(tt) < 0) else rows
-        est = we.estimate_wind(
-            t[order],
-            aligned.v_ground_ned[order],
-            tas[order],
-            roll=aligned.roll[order],
-            pitch=aligned.pitch[order],
-            yaw=aligned.yaw[order],
-            alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
-            window_s=cfg.estimate_window_s,
-            centred=cfg.estimate_centred,
-            min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
-            min_airspeed=cfg.min_airspeed_mps,
-            hold_s=cfg.estimate_hold_s,
-        )
-        parts.append((order, est))
-    fields = [f.name for f in dataclasses.fields(we.WindEstimate)]
-    out = {}
-    for name in fields:
-        first = getattr(parts[0][1], name) if parts else np.zeros(0)
-        arr = np.empty((n,) + first.shape[1:], dtype=first.dtype)
-        for order, est in parts:
+        if cfg.estimator == "filter":
+            est = wf.filter_wind(
+                *filter_inputs(aligned, tas, order), smooth=cfg.estimate_centred, config=fcfg
+            )
+        else:
+            window = we.estimate_wind(
+                t[order],
+                aligned.v_ground_ned[order],
+                tas[order],
+                roll=aligned.roll[order],
+                pitch=aligned.pitch[order],
+                yaw=aligned.yaw[order],
+                alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
+                window_s=cfg.estimate_window_s,
+                centred=cfg.estimate_centred,
+                min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
+                min_airspeed=cfg.min_airspeed_mps,
+                hold_s=cfg.estimate_hold_s,
+            )
+            est = wf.from_window_estimate(window, aligned.v_ground_ned[order], tas[order])
+        for name, arr in cols.items():
             arr[order] = getattr(est, name)
-        out[name] = arr
-    return we.WindEstimate(**out)
+    return wf.WindFilterEstimate(**cols)
 
 
-def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
+def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator | wf.OnlineWindFilter:
     """The live path's causal estimator with the same settings as :func:`estimate_wind`."""
+    if cfg.estimator == "filter":
+        return wf.OnlineWindFilter(filter_config(cfg))
     return we.OnlineWindEstimator(
         window_s=cfg.estimate_window_s,
         min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
@@ -186,21 +215,35 @@ def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator:
     )
 
 
-def no_estimate(n: int) -> we.WindEstimate:
+def online_estimate(
+    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter,
+    aligned: Aligned,
+    tas: np.ndarray,
+    cfg: DeriveConfig,
+) -> wf.WindFilterEstimate:
+    """The next rows of a live, causal estimate (in order), in the typed form."""
+    if isinstance(estimator, wf.OnlineWindFilter):
+        return estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
+    R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
+    alpha = np.deg2rad(cfg.estimate_trim_alpha_deg)
+    window = estimator.update_many(aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha)
+    return wf.from_window_estimate(window, aligned.v_ground_ned, tas)
+
+
+def no_estimate(n: int) -> wf.WindFilterEstimate:
     """The estimate of ``n`` rows where it did not run: NaN, mode none."""
-    nan = np.full(n, np.nan)
-    return we.WindEstimate(
-        wind_ned=np.full((n, 3), np.nan), airspeed_scale=nan, heading_spread_deg=nan.copy(),
-        residual_mps=nan.copy(), n_samples=np.zeros(n, np.int64), mode=np.zeros(n, np.int8),
-    )  # fmt: skip
+    return wf.no_estimate(n)
 
 
-def wind_used(aligned: Aligned, est: we.WindEstimate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def wind_used(
+    aligned: Aligned, est: wf.WindFilterEstimate
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The wind the triangle uses, its source per row, and the undefined flags that follow.
 
     ``auto``: the autopilot's where it has one, else the estimate; ``WIND`` / ``WIND_COV``: that
     message's; ``estimate``: the estimate everywhere; ``none``: none. Rows the estimate fills
-    lose ``NO_WIND`` / ``STALE_WIND``; heading-approximation rows get ``WIND_APPROXIMATE``.
+    lose ``NO_WIND`` / ``STALE_WIND``; heading-approximation rows get ``WIND_APPROXIMATE``,
+    rows where the filter coasts ``WIND_COASTING``.
     """
     choice = aligned.sources.wind_choice
     use_messages = choice == "auto" or choice in ("WIND", "WIND_COV")
@@ -219,15 +262,17 @@ def wind_used(aligned: Aligned, est: we.WindEstimate) -> tuple[np.ndarray, np.nd
     fill &= est.mode != we.MODE_NONE
     wind[fill] = est.wind_ned[fill]
     approx = est.mode == we.MODE_HEADING_APPROX
+    coasting = est.mode == wf.MODE_COASTING
     source[fill & ~approx] = WIND_SOURCES.index("estimate")
     source[fill & approx] = WIND_SOURCES.index("heading_approx")
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
     undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
+    undefined[fill & coasting] |= np.uint32(Undefined.WIND_COASTING)
     return wind, source, undefined
 
 
 def residuals(
-    a: Aligned, cols: dict[str, np.ndarray], tas: np.ndarray, est: we.WindEstimate
+    a: Aligned, cols: dict[str, np.ndarray], tas: np.ndarray, est: wf.WindFilterEstimate
 ) -> Residuals:
     """Per-row cross-checks of derived against the autopilot's own quantities."""
     horizontal = est.wind_ned[:, :2] - a.wind_autopilot_ned[:, :2]
@@ -242,7 +287,7 @@ def residuals(
 def derive(
     aligned: Aligned,
     config: DeriveConfig | None = None,
-    wind_estimate: Callable[[Aligned, np.ndarray], we.WindEstimate] | None = None,
+    wind_estimate: Callable[[Aligned, np.ndarray], wf.WindFilterEstimate] | None = None,
 ) -> Derived:
     """Derive every chapter-2 quantity of one vehicle (see the module docstring).
 

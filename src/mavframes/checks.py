@@ -11,7 +11,10 @@ a hold time:
 * ``VELOCITY_MISMATCH``: the course of the ground velocity the frames use (LOCAL_POSITION_NED
   or GLOBAL_POSITION_INT) disagrees with the GPS's own course over ground (GPS_RAW_INT.cog): a
   velocity sent in the wrong axes or with a wrong sign;
-* ``STALE``: an input the row needs (velocity, wind) is stale or missing.
+* ``STALE``: an input the row needs (velocity, wind) is stale or missing;
+* ``WIND_COASTING``: the wind filter has not been able to fuse a measurement for a while (the
+  synthetic sideslip in a slip, a skid or while rolling; the airspeed when it is gated out): the
+  estimate there is its prediction, not a measurement, and its sigma grows.
 """
 
 from __future__ import annotations
@@ -21,11 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.tables import Derived, Undefined
+from mavframes.frames.wind_filter import MODE_COASTING
+from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
 #: Every kind of flag :func:`check` raises, in the order the checks run.
 FLAG_KINDS: tuple[str, ...] = (
     "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
+    "WIND_COASTING",
 )  # fmt: skip
 
 
@@ -146,6 +151,16 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
             " GPS_RAW_INT's course over ground (median)"
         ),
     )
+    est = d.wind_estimate
+    in_use = d.wind_source == WIND_SOURCES.index("estimate")
+
+    def _coast_detail(s: slice) -> str:
+        sig = np.fmax(est.wind_sigma_ned[s, 0], est.wind_sigma_ned[s, 1])
+        worst = np.nanmax(sig) if np.isfinite(sig).any() else np.nan
+        use = "the wind in use" if in_use[s].any() else "a cross-check only"
+        return f"the wind estimate ({use}) predicts only; sigma up to {worst:.2f} m/s"
+
+    flags += _flags("WIND_COASTING", d, est.mode == MODE_COASTING, cfg.hold_s, _coast_detail)
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

@@ -18,7 +18,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from mavframes.frames.wind_estimate import WindEstimate
+from mavframes.frames.wind_filter import WindFilterEstimate
 
 F64 = NDArray[np.float64]
 T = TypeVar("T")
@@ -39,6 +39,7 @@ class Undefined(enum.IntFlag):
     NO_POSITION = 1 << 9  # no position message (or stale)
     NO_AOA_SSA = 1 << 10  # the autopilot sent no AOA_SSA (or it is stale)
     WIND_APPROXIMATE = 1 << 11  # wind from the heading approximation (not NaN: a caveat)
+    WIND_COASTING = 1 << 12  # wind estimate coasting: a measurement not fused (not NaN: a caveat)
 
     @classmethod
     def describe(cls, mask: int) -> str:
@@ -176,7 +177,7 @@ class Derived:
     wind_from_deg: F64  # (N,) meteorological, [0, 360)
     #: The independent wind estimate and its quality figures (the estimator's own typed
     #: output, one row per row; all NaN / mode none where it did not run).
-    wind_estimate: WindEstimate
+    wind_estimate: WindFilterEstimate
     residuals: Residuals
     undefined: NDArray[np.uint32]  # (N,) Undefined flags
 

@@ -25,6 +25,12 @@ FLAG_PLOTS = {
     "WIND_REVERSED": ("wind_from", lambda d: d.wind_from_deg),
     "VELOCITY_MISMATCH": ("heading", lambda d: np.rad2deg(d.course)),
     "STALE": ("groundspeed", lambda d: d.groundspeed_3d),
+    "WIND_COASTING": (
+        "estimate",
+        lambda d: np.fmax(
+            d.wind_estimate.wind_sigma_ned[:, 0], d.wind_estimate.wind_sigma_ned[:, 1]
+        ),
+    ),
 }
 FLAG_RGB = (255, 80, 80)
 

@@ -182,8 +182,16 @@ def test_flights_hold_identity_wind_flags_and_damage(local_batch, fleet_logs, da
     assert abs(cross["distance_m"] / np.sum(0.5 * (v_h[1:] + v_h[:-1]) * dt) - 1) < 0.01
     assert pd.isna(cross["firmware"])  # the simulator names none
     assert real["firmware"].startswith("ArduPlane 4.5")
-    # not yet known from the logs: null, never a made-up number
-    assert f["airspeed_calibration"].isna().all()
+    # the airspeed calibration: the simulator's airspeed is true (k = 1); where the log has
+    # ARSPD_RATIO and k is well off 1, the new ratio is the old one times k^2
+    assert abs(cross["airspeed_scale"] - 1) < 3 * cross["airspeed_scale_sigma"]
+    assert cross["airspeed_calibration"].startswith("airspeed scale k = ")
+    suggested = f.dropna(subset=["airspeed_param_new"])
+    assert len(suggested) and (suggested["airspeed_param"] == "ARSPD_RATIO").all()
+    assert np.allclose(
+        suggested["airspeed_param_new"],
+        suggested["airspeed_param_old"] * suggested["airspeed_scale"] ** 2,
+    )
 
 
 def test_bad_logs_land_in_errors_and_other_files_are_ignored(local_batch, fleet_logs, tlog_dir):

@@ -64,9 +64,13 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("wind_mean_from_deg", pa.float64(), "direction the mean wind blows from [deg]"),
     ("wind_max_mps", pa.float64(), "largest horizontal wind speed [m/s]"),
     ("wind_source", pa.string(), "wind source most rows used"),
-    ("airspeed_scale", pa.float64(), "median fitted airspeed scale k, V_a = k V_reported"),
+    ("airspeed_scale", pa.float64(), "the wind filter's airspeed scale k, V_a = k TAS_reported"),
+    ("airspeed_scale_sigma", pa.float64(), "1 sigma of k"),
     ("airspeed_scale_samples", pa.int64(), "rows where k was fitted"),
-    ("airspeed_calibration", pa.string(), "parameter change suggested (null: not yet computed)"),
+    ("airspeed_calibration", pa.string(), "what to do about k, one line as info prints it"),
+    ("airspeed_param", pa.string(), "the parameter it calibrates: ARSPD_RATIO, ASPD_SCALE_1"),
+    ("airspeed_param_old", pa.float64(), "its value in the log (PARAM_VALUE)"),
+    ("airspeed_param_new", pa.float64(), "the value suggested (null: no change suggested)"),
     *_residual_columns("alpha_minus_aoa", "deg"),
     *_residual_columns("beta_minus_ssa", "deg"),
     *_residual_columns("airspeed_residual", "mps"),
@@ -137,6 +141,7 @@ def one_line(e: BaseException) -> str:
 
 
 def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
+    from mavframes.calibration import airspeed_calibration, vehicle_params
     from mavframes.flight_stats import vehicle_stats
     from mavframes.flight_story import flight_story
 
@@ -155,6 +160,7 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     )
     air = {(v.sysid, v.compid): v for v in story.vehicles}  # none without GLOBAL_POSITION_INT
     common["firmware"] = story.firmware
+    params = vehicle_params(flight.messages)
     rows = []
     for d in flight.vehicles:
         st = vehicle_stats(d, flags[d.vehicle.key])
@@ -172,17 +178,23 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
             duration_s=st.duration_s, wind_mean_n_mps=st.wind_mean_n_mps,
             wind_mean_e_mps=st.wind_mean_e_mps, wind_mean_speed_mps=st.wind_mean_speed_mps,
             wind_mean_from_deg=st.wind_mean_from_deg, wind_max_mps=st.wind_max_mps,
-            wind_source=st.wind_source, airspeed_scale=st.airspeed_scale,
-            airspeed_scale_samples=st.airspeed_scale_samples,
+            wind_source=st.wind_source, airspeed_scale_samples=st.airspeed_scale_samples,
         )  # fmt: skip
+        cal = airspeed_calibration(d, params.get(key))
+        if cal is not None:
+            row.update(
+                airspeed_scale=cal.scale, airspeed_scale_sigma=cal.scale_sigma,
+                airspeed_calibration=cal.text, airspeed_param=cal.param,
+                airspeed_param_old=cal.old_value, airspeed_param_new=cal.new_value,
+            )  # fmt: skip
         for name, unit in (
             ("alpha_minus_aoa", "deg"), ("beta_minus_ssa", "deg"),
             ("airspeed_residual", "mps"), ("wind_estimate_minus_autopilot", "mps"),
         ):  # fmt: skip
             r = getattr(st, f"{name}_{unit}")
             for stat in _RES:
-                key = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
-                row[key] = getattr(r, stat)
+                col = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
+                row[col] = getattr(r, stat)
         for kind, total in st.flags.items():
             row[f"flag_{kind.lower()}_spans"] = total.spans
             row[f"flag_{kind.lower()}_s"] = total.total_s

@@ -50,7 +50,8 @@ def test_every_mavlink_message_has_exactly_the_keys_to_si_gives(plane45):
         n = len(messages[name]["t_boot_s"])
         assert all(len(v) == n for v in messages[name].values()), name
         assert np.isfinite(messages[name]["t_boot_s"]).all(), name
-    assert set(messages) - set(mavlink_names) == {"PARAM_VALUE", "SIM_TRUTH", "AIRSPEED_SENSOR"}
+    assert "PARAM_VALUE" in mavlink_names  # PARM as a ground station reads parameters
+    assert set(messages) - set(mavlink_names) == {"SIM_TRUTH", "AIRSPEED_SENSOR"}
     assert set(provenance) == set(messages)
 
 

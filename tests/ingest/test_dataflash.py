@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mavframes.ingest import sources
 from mavframes.ingest.dataflash import DataFlashError, looks_like_dataflash, read_dataflash
 
 from support.dataflash import dfreader_columns, same_values, shared_bin
@@ -117,3 +118,14 @@ def test_units_and_multipliers_from_fmtu():
     assert unit == "deg" and np.array_equal(roll, log.column("ATT", "Roll"))
     assert log.formats["XKF1"].instance_field == "C"
     assert set(np.unique(log.instance("XKF1")).tolist()) == {0, 1}
+
+
+def test_garbage_before_the_first_record(tmp_path):
+    path = shared_bin(PLANE45_BIN)
+    prefix = np.random.default_rng(3).bytes(300).replace(b"\xa3", b"\x00")
+    padded = tmp_path / "padded.bin"
+    padded.write_bytes(prefix + path.read_bytes())
+    log, clean = read_dataflash(padded), read_dataflash(path)
+    assert log.stats.leading_bytes == 300 and log.stats.records == clean.stats.records
+    assert np.array_equal(log.file_order["ATT"], clean.file_order["ATT"] + 300)
+    assert sources.sniff(padded).name == "dataflash"

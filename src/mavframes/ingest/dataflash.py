@@ -336,10 +336,8 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     by_id: dict[int, Format] = {}
     for rec in _gather(data, fmt_pos, _FMT_SELF).tolist():
         f = _parse_format(*rec)
-        if f is None or f.type_id == FMT_TYPE:
-            stats.bad_formats += f is None
-            continue
-        by_id[f.type_id] = f
+        if f is not None and f.type_id != FMT_TYPE:
+            by_id[f.type_id] = f
     if not by_id:
         raise DataFlashError(f"{path}: no DataFlash FMT record (not a .bin log)")
     length = np.zeros(256, np.int64)
@@ -370,8 +368,12 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     chain_fmts: dict[int, Format] = {}
     for rec in _gather(data, on_chain, _FMT_SELF).tolist():
         f = _parse_format(*rec)
-        if f is not None and f.type_id != FMT_TYPE:
+        if f is None:
+            stats.bad_formats += 1
+        elif f.type_id != FMT_TYPE:
             chain_fmts[f.type_id] = f
+    if stats.bad_formats:
+        stats.warnings.append(f"{stats.bad_formats} FMT records that describe no valid layout")
     formats = {"FMT": _FMT_SELF}
     type_ids = {FMT_TYPE: "FMT"}
     for f in chain_fmts.values():

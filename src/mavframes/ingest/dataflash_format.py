@@ -28,11 +28,17 @@ _FMT_LENGTH = 89
 
 
 def sniff(head: bytes) -> bool:
-    """Whether ``head`` starts like a DataFlash log: an FMT record, then another record."""
-    if not head.startswith(_HEAD):
+    """Whether ``head`` starts like a DataFlash log: an FMT record, then another record.
+
+    The FMT record may follow a little garbage (a log downloaded over MAVLink can start with
+    padding): the first ``A3 95 80`` within the head counts, if the next record's header is
+    where FMT's length puts it (or the file ends there).
+    """
+    at = head.find(_HEAD)
+    if at < 0:
         return False
-    nxt = head[_FMT_LENGTH : _FMT_LENGTH + 2]
-    return nxt == _HEAD[:2] or (len(head) == _FMT_LENGTH)
+    nxt = head[at + _FMT_LENGTH : at + _FMT_LENGTH + 2]
+    return nxt == _HEAD[:2] or len(head) == at + _FMT_LENGTH
 
 
 def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:

@@ -31,8 +31,9 @@ WIND_COV                XKF2/NKF2 VWN/VWE of the primary core: NED, toward which
 AOA_SSA                 AOA AOA/SSA [deg]
 SCALED_PRESSURE         BARO (instance 0) Press [Pa], Temp [degC]; ARSP DiffPress [Pa] at BARO times
 SIMSTATE                SIM Roll/Pitch/Yaw [deg], Lat/Lng (SITL only)
-HEARTBEAT               one row per MODE and ARM record: ``custom_mode`` the mode number, the
-                        armed flag in ``base_mode``; type from the firmware name in MSG
+HEARTBEAT               one row a second (at ATT records) and one per MODE and ARM record:
+                        ``custom_mode`` the mode number, the armed flag in ``base_mode``; the
+                        type from the firmware name in MSG
 STATUSTEXT              MSG Message as ``text``; DataFlash logs no severity, so ``severity`` is
                         INFO (6), the level of most of ArduPilot's messages: a stated default
 ======================= ============================================================================
@@ -389,8 +390,17 @@ class _Mapper:
         modes = np.asarray(self.log.records["MODE"]["Mode"]) if self.has("MODE") else np.zeros(0)
         t_arm = self.log.t_boot_s("ARM") if self.has("ARM") else np.zeros(0)
         armed = np.asarray(self.log.records["ARM"]["ArmState"]) if self.has("ARM") else np.zeros(0)
-        t_att0 = self.log.t_boot_s("ATT")[:1]
-        t = np.unique(np.concatenate([t_att0, t_mode, t_arm]))
+        # One row a second (the ATT record that starts each second), as an autopilot sends its
+        # heartbeat, so that any time range holds the mode; and one at every MODE and ARM record.
+        t_att = self.log.t_boot_s("ATT")
+        second = np.floor(t_att)
+        beat = np.flatnonzero(np.r_[True, second[1:] != second[:-1]])
+        t_parts = [t_att[beat], t_mode, t_arm]
+        orders = [self.log.file_order["ATT"][beat]]
+        orders += [self.log.file_order[k] for k in ("MODE", "ARM") if self.has(k)]
+        t_all, order_all = np.concatenate(t_parts), np.concatenate(orders)
+        o = np.argsort(order_all, kind="stable")
+        t, file_order = t_all[o], order_all[o].astype(np.int64)
         k_mode = np.searchsorted(t_mode, t, side="right") - 1
         k_arm = np.searchsorted(t_arm, t, side="right") - 1
         custom = np.where(k_mode >= 0, modes[np.maximum(k_mode, 0)] if len(modes) else 0, 0)
@@ -405,7 +415,7 @@ class _Mapper:
             "t_unix_s": t + self.offset_s,
             "sysid": np.full(n, self.sysid, np.uint8),
             "compid": np.full(n, COMPID_AUTOPILOT, np.uint8),
-            "file_order": np.zeros(n, np.int64),
+            "file_order": file_order,
             "t_boot_s": t,
             "type": np.full(n, self.mav_type(), np.uint8),
             "autopilot": np.full(n, MAV_AUTOPILOT_ARDUPILOTMEGA, np.uint8),

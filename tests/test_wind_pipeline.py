@@ -207,3 +207,31 @@ def test_live_numbers_equal_the_filters_batch_run(tmp_path):
         d.wind_estimate.wind_sigma_ned, batch.wind_sigma_ned, rtol=0, atol=1e-9
     )
     np.testing.assert_array_equal(d.wind_estimate.mode, batch.mode)
+
+
+def test_plane47_bin_against_the_simulators_own_wind():
+    """ArduPlane SITL's DataFlash log carries SITL's true wind per sample (SIM_TRUTH): above
+    60 m (SIM_WIND_T_ALT; the wind is weaker below) the estimate is within 0.3 m/s RMS per axis
+    and better than ArduPilot's own (EKF3) wind on the same rows. Measured: 0.15 / 0.12 m/s
+    (north / east) against the EKF's 0.41 / 0.72."""
+    from mavframes.ingest.align import sample_interp
+    from mavframes.pipeline import read_log
+
+    from support.dataflash import shared_bin
+    from support.shared import PLANE47_WIND_BIN
+
+    flight = read_log(shared_bin(PLANE47_WIND_BIN))
+    (d,) = flight.vehicles
+    a, m = d.aligned, flight.source.messages
+    truth = m["SIM_TRUTH"]
+    w_true = sample_interp(truth["t_boot_s"], truth["wind_ned"], a.t_boot_s, 0.1)
+    pos = m["GLOBAL_POSITION_INT"]
+    height = sample_interp(pos["t_boot_s"], pos["alt_rel_m"], a.t_boot_s, 1.0)
+    est, ap = d.wind_estimate.wind_ned[:, :2], a.wind_autopilot_ned[:, :2]
+    rows = (height > 60.0) & np.isfinite(w_true[:, :2]).all(axis=1)
+    rows &= np.isfinite(est).all(axis=1) & np.isfinite(ap).all(axis=1)
+    assert rows.sum() > 3000
+    rms_est = np.sqrt(np.mean((est[rows] - w_true[rows, :2]) ** 2, axis=0))
+    rms_ap = np.sqrt(np.mean((ap[rows] - w_true[rows, :2]) ** 2, axis=0))
+    assert np.all(rms_est <= 0.3), rms_est
+    assert np.all(rms_est < rms_ap), (rms_est, rms_ap)

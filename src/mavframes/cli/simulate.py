@@ -63,7 +63,9 @@ def simulate(
     speedup: Annotated[
         float, typer.Option("--speedup", help="Flight seconds per real second (live only).")
     ] = 1.0,
-    plan: Annotated[str, typer.Option("--plan", help="tour, straight or orbits.")] = "tour",
+    plan: Annotated[
+        str, typer.Option("--plan", help="tour, straight, orbits, box or box_slips.")
+    ] = "tour",
     sysid: Annotated[int, typer.Option("--sysid", help="MAVLink system id.")] = 1,
     replay_logs: Annotated[
         Path | None,

@@ -11,8 +11,14 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from support.shared import SHARED_TLOGS
+
+# Property tests count examples, never time them: on a busy 2-core machine one example can take
+# far longer than Hypothesis' default 200 ms deadline without anything being wrong.
+settings.register_profile("mavframes", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("mavframes")
 
 
 @pytest.fixture(scope="session")

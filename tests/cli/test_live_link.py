@@ -151,3 +151,30 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
     rec = Recording(tmp_path / "k.rrd")
     series = rec.column("/link/losses/kernel_drops", "Scalars:scalars")
     assert series.values().max() == drops
+
+
+def test_info_counts_signed_and_unsigned_frames(tmp_path):
+    import struct
+    import time
+
+    key = bytes(range(32))
+    signed = apm.MAVLink(None, srcSystem=1, srcComponent=1)
+    signed.signing.secret_key = key
+    signed.signing.sign_outgoing = True
+    signed.signing.timestamp = 1
+    plain = apm.MAVLink(None, srcSystem=1, srcComponent=1)
+    hb = apm.MAVLink_heartbeat_message(
+        apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
+    )
+    frames = [hb.pack(plain)]
+    for i in range(30):
+        mav = signed if i % 3 else plain  # 20 signed, 10 unsigned
+        frames.append(apm.MAVLink_attitude_message(i * 40, 0.1, 0, 0, 0, 0, 0).pack(mav))
+    t0_us = int(time.time() * 1e6)
+    log = tmp_path / "signed.tlog"
+    log.write_bytes(
+        b"".join(struct.pack(">Q", t0_us + 40_000 * i) + f for i, f in enumerate(frames))
+    )
+    r = mavframes("info", log, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "31 intact records (20 signed, 11 unsigned)" in r.stdout, r.stdout

@@ -119,7 +119,9 @@ class Damage:
     ``records_kept`` intact records of known types; ``records_damaged`` records found but not
     kept (their kinds and senders in ``counts``); ``bytes_skipped`` bytes between records that
     belong to no record found; ``truncated_bytes`` a last record cut short by the end of the file;
-    ``sequence`` the sequence loss per sender (formats with sequence numbers: tlog).
+    ``sequence`` the sequence loss per sender (formats with sequence numbers: tlog);
+    ``signed_records`` the intact records that carry a MAVLink 2 signature (None for formats
+    without signing).
     """
 
     bytes_total: int = 0
@@ -130,6 +132,7 @@ class Damage:
     counts: list[DamageCount] = field(default_factory=list)
     sequence: list[SequenceLoss] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    signed_records: int | None = None
 
     def total(self, kind: str) -> int:
         """Damaged records of one kind, over every record type and sender."""
@@ -149,6 +152,9 @@ class Damage:
         for c in self.counts:
             kinds[c.kind] = kinds.get(c.kind, 0) + c.count
         text = f"{self.bytes_total} bytes, {self.records_kept} intact records"
+        if self.signed_records is not None:
+            unsigned = self.records_kept - self.signed_records
+            text += f" ({self.signed_records} signed, {unsigned} unsigned)"
         if kinds:
             text += ", damaged: " + ", ".join(
                 f"{n} {DAMAGE_LABELS.get(k, k)}" for k, n in sorted(kinds.items())
@@ -168,6 +174,7 @@ class Damage:
             "records_damaged": self.records_damaged,
             "bytes_skipped": self.bytes_skipped,
             "truncated_bytes": self.truncated_bytes,
+            "signed_records": self.signed_records,
             "damaged": [c.__dict__ for c in self.counts],
             "sequence": [{**s.__dict__, "lost_fraction": s.lost_fraction} for s in self.sequence],
             "warnings": list(self.warnings),

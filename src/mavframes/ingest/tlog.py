@@ -130,7 +130,8 @@ class DecodeStats:
         text = (
             f"{self.bytes_total} bytes, {self.frames_seen} frames: {self.frames_kept} kept "
             f"({self.mavlink1_frames} MAVLink 1, {self.mavlink2_frames} MAVLink 2, "
-            f"{self.signed_frames} signed), {self.frames_wanted} wanted, {self.bad_crc} bad CRC, "
+            f"{self.signed_frames} signed, {self.frames_kept - self.signed_frames} unsigned), "
+            f"{self.frames_wanted} wanted, {self.bad_crc} bad CRC, "
             f"{self.unknown_id} unknown id, {self.skipped_bytes} bytes skipped"
         )
         if self.bad_flags:
@@ -480,6 +481,7 @@ def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:
         counts=counts,
         sequence=list(stats.sequence),
         warnings=list(stats.warnings),
+        signed_records=stats.signed_frames,
     )
 
 

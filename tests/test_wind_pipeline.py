@@ -77,6 +77,8 @@ JSBSIM_FLIGHTS = {
         legs=box_legs(slips_deg=(6.0, -8.0, 5.0), skid_beta_deg=-5.0, laps=2),
     ),
 }
+#: The JSBSim slip flight's log has RAW_IMU (the lateral specific force shows the slips too).
+IMU = {"jsbsim_slips"}
 #: The JSBSim box's pitot reads 2 % high, and the log carries ARSPD_RATIO = 2.0.
 PITOT_SCALE = {"jsbsim_box": 1.02}
 ARSPD_RATIO = 2.0
@@ -122,7 +124,9 @@ def jsbsim_results(tmp_path_factory):
         f = fly(alt_m=1100.0, **kw)
         path = tmp_path_factory.mktemp("wind") / f"{name}.tlog"
         scale = PITOT_SCALE.get(name, 1.0)
-        write_jsbsim_tlog(path, f, eas_scale=scale, params={"ARSPD_RATIO": ARSPD_RATIO})
+        write_jsbsim_tlog(
+            path, f, eas_scale=scale, params={"ARSPD_RATIO": ARSPD_RATIO}, with_imu=name in IMU
+        )
         fl = read_tlog(path)
         (d,) = fl.vehicles
         assert len(d) == len(f)  # one row per recorded sample: the truth lines up by index
@@ -142,6 +146,7 @@ def test_sim_flights_meet_the_goals(name, sim_results):
 @pytest.mark.parametrize("name", JSBSIM_FLIGHTS)
 def test_jsbsim_flights_meet_the_goals(name, jsbsim_results):
     _, d, e = jsbsim_results[name]
+    assert d.aligned.sources.imu == ("RAW_IMU" if name in IMU else "none")
     assert np.all(e["smoothed_rms"] <= 0.3), e
     assert np.all(e["causal_rms"] <= 0.5), e
     assert abs(e["scale_error"]) <= 0.005, e
@@ -167,6 +172,18 @@ def test_slips_coast_and_are_flagged(sim_results):
     assert all("the wind in use" in f.detail for f in flags)  # no WIND message: it is in use
     coasting = d.undefined & Undefined.WIND_COASTING
     assert 0.05 < np.mean(coasting != 0) < 0.4
+
+
+def test_the_imu_lateral_force_is_aligned_and_sees_the_slips(jsbsim_results):
+    """RAW_IMU's y acceleration reaches the aligned table in m/s^2 (JSBSim's own specific
+    force, to the mG rounding), and it is large where JSBSim slips."""
+    _, d, _ = jsbsim_results["jsbsim_slips"]
+    a = d.aligned
+    f = fly(alt_m=1100.0, **JSBSIM_FLIGHTS["jsbsim_slips"])
+    np.testing.assert_allclose(a.lateral_accel_mps2, f.accel_body_mps2[:, 1], atol=0.006)
+    slipping = np.abs(np.rad2deg(f.beta)) > 4.0
+    assert np.median(np.abs(a.lateral_accel_mps2[slipping])) > 0.3
+    assert np.median(np.abs(a.lateral_accel_mps2[~slipping])) < 0.1
 
 
 def test_calibration_turns_the_scale_into_arspd_ratio(jsbsim_results):

@@ -159,12 +159,13 @@ def filter_config(cfg: DeriveConfig) -> wf.WindFilterConfig:
 
 def filter_inputs(aligned: Aligned, tas: np.ndarray, rows: np.ndarray | slice) -> tuple:
     """The wind filter's arguments for some rows: t, v_ground_ned, TAS, R, the lateral
-    imbalance, no IMU lateral acceleration (not aligned), the roll rate."""
+    imbalance, the IMU's lateral specific force (NaN where the log has none), the roll rate."""
     t = aligned.t_boot_s if np.isfinite(aligned.t_boot_s).all() else aligned.t_unix_s
     roll, pitch, omega = aligned.roll[rows], aligned.pitch[rows], aligned.omega_body[rows]
     R = frames.rot_body_from_ned(roll, pitch, aligned.yaw[rows])
     imb = wf.lateral_imbalance_mps2(roll, pitch, omega, tas[rows])
-    return t[rows], aligned.v_ground_ned[rows], tas[rows], R, imb, None, omega[:, 0]
+    fy = aligned.lateral_accel_mps2[rows]
+    return t[rows], aligned.v_ground_ned[rows], tas[rows], R, imb, fy, omega[:, 0]
 
 
 def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> wf.WindFilterEstimate:

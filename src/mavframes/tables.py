@@ -90,6 +90,7 @@ class Sources:
     aoa_ssa: str = "none"  # AOA_SSA or none
     gps: str = "none"  # GPS_RAW_INT or none (its own course and speed, for the cross-check)
     truth: str = "none"  # SIMSTATE (a simulator's true attitude) or none
+    imu: str = "none"  # SCALED_IMU or RAW_IMU (the lateral specific force), or none
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,9 @@ class Aligned:
     sim_roll: F64
     sim_pitch: F64
     sim_yaw: F64
+    #: (N,) body-y specific force from the IMU (SCALED_IMU, else RAW_IMU) [m/s^2]: what a
+    #: slip or skid shows; NaN where absent
+    lateral_accel_mps2: F64
     undefined: NDArray[np.uint32]  # (N,) Undefined flags known at alignment time
 
     def __len__(self) -> int:

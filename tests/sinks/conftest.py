@@ -153,6 +153,7 @@ def synthetic_flight(
         sim_roll=nan,
         sim_pitch=nan,
         sim_yaw=nan,
+        lateral_accel_mps2=nan,
         undefined=undefined.copy(),
     )
     derived = Derived(

@@ -139,6 +139,9 @@ class JSBSimFlight:
     throttle: F64  # (N,) 0..1
     bank_cmd: F64  # (N,) the autopilot's bank command [rad]
     psiw_rad: F64  # (N,) JSBSim's own wind heading atmosphere/psiw-rad, as it reports it
+    #: (N, 3) specific force in body axes [m/s^2], what an IMU at the centre of gravity reads
+    #: (JSBSim's load factors Nx, Ny, Nz times g; Nz is positive up, so z is -Nz g)
+    accel_body_mps2: F64 = field(default_factory=lambda: np.zeros((0, 3)))
     legs: tuple[Leg, ...] = field(default=DEFAULT_LEGS)
 
     def __len__(self) -> int:
@@ -180,6 +183,9 @@ _PROPS = {
     "rho": "atmosphere/rho-slugs_ft3",
     "throttle": "fcs/throttle-cmd-norm",
     "psiw": "atmosphere/psiw-rad",
+    "nx": "accelerations/Nx",
+    "ny": "accelerations/Ny",
+    "nz": "accelerations/Nz",
 }
 
 
@@ -417,6 +423,7 @@ def fly(
         throttle=a["throttle"],
         bank_cmd=a["bank_cmd"],
         psiw_rad=a["psiw"],
+        accel_body_mps2=np.stack([a["nx"], a["ny"], -a["nz"]], axis=-1) * 9.80665,
         legs=legs,
     )
 
@@ -456,6 +463,7 @@ def write_tlog(
     compid: int = 1,
     eas_scale: float = 1.0,
     params: dict[str, float] | None = None,
+    with_imu: bool = False,
 ) -> dict[str, int]:
     """Encode ``flight`` as an ArduPlane-like MAVLink 2 ``.tlog``; the count of each message.
 
@@ -471,7 +479,9 @@ def write_tlog(
     ``eas_scale`` makes the pitot read wrong: VFR_HUD.airspeed and SCALED_PRESSURE's
     differential pressure report ``eas_scale`` times the true EAS (so the true airspeed scale
     of the log is ``1 / eas_scale``). ``params`` are sent once as PARAM_VALUE messages at the
-    start, as a ground station's parameter download would have logged them.
+    start, as a ground station's parameter download would have logged them. ``with_imu`` adds
+    RAW_IMU per sample: JSBSim's specific force at the centre of gravity [mG] and body rates
+    [mrad/s], as ArduPilot sends them.
     """
     from pymavlink.dialects.v20 import ardupilotmega as apm  # test dependency, loaded lazily
 
@@ -542,6 +552,10 @@ def write_tlog(
                 )
             )
             send(mav.aoa_ssa_encode(boot_ms * 1000, float(alpha_deg[i]), float(beta_deg[i])))
+            if with_imu and len(f.accel_body_mps2):
+                acc = [int(round(x / 9.80665 * 1000.0)) for x in f.accel_body_mps2[i]]
+                gyr = [int(round(x * 1000.0)) for x in f.omega_body[i]]
+                send(mav.raw_imu_encode(boot_ms * 1000, *acc, *gyr, 0, 0, 0))
             if i % SCALED_PRESSURE_EVERY == 0:
                 send(
                     mav.scaled_pressure_encode(

@@ -388,6 +388,8 @@ def align_vehicle(
     q = rs(sent("ATTITUDE_QUATERNION"), "q_wxyz")
     gps = sent("GPS_RAW_INT")
     sim = sent("SIMSTATE")
+    imu_name = next((m for m in ("SCALED_IMU", "RAW_IMU") if sent(m) is not None), "none")
+    imu = rs(sent(imu_name), "accel_body_mps2") if imu_name != "none" else None
 
     def or_nan(a: np.ndarray | None, *shape: int) -> np.ndarray:
         return a if a is not None else _nan(n, *shape)
@@ -407,6 +409,7 @@ def align_vehicle(
         aoa_ssa="AOA_SSA" if aoa is not None else "none",
         gps="GPS_RAW_INT" if gps is not None else "none",
         truth="SIMSTATE" if sim is not None else "none",
+        imu=imu_name,
     )
     return read_only(
         Aligned(
@@ -438,6 +441,7 @@ def align_vehicle(
             sim_roll=or_nan(rs(sim, "roll", angle=True)),
             sim_pitch=or_nan(rs(sim, "pitch", angle=True)),
             sim_yaw=or_nan(rs(sim, "yaw", angle=True)),
+            lateral_accel_mps2=or_nan(imu, 3)[:, 1].copy(),
             undefined=undefined,
         )
     )

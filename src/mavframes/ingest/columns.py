@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from mavframes import frames
+from mavframes.frames.atmosphere import G0
 
 Columns = dict[str, np.ndarray]
 
@@ -79,6 +80,15 @@ def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
     if pid.dtype.kind == "S":
         pid = np.char.decode(pid, "ascii", errors="replace")
     return {"param_id": pid.astype(str), "param_value": _f(raw["param_value"])}
+
+
+def _imu(raw: Mapping[str, np.ndarray]) -> Columns:
+    """SCALED_IMU / RAW_IMU: ``accel_body_mps2`` (N, 3), the specific force in body axes from
+    ``xacc, yacc, zacc`` [mG] (ArduPilot sends RAW_IMU in mG too). All three 0 (an IMU that is
+    not fitted) is NaN."""
+    acc = np.stack([_f(raw[k]) for k in ("xacc", "yacc", "zacc")], axis=-1) * (G0 / 1000.0)
+    acc[(acc == 0.0).all(axis=-1)] = np.nan
+    return {"accel_body_mps2": acc}
 
 
 def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
@@ -216,6 +226,8 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "SIMSTATE": _simstate,
     "STATUSTEXT": _statustext,
     "PARAM_VALUE": _param_value,
+    "SCALED_IMU": _imu,
+    "RAW_IMU": _imu,
 }
 
 

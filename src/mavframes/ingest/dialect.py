@@ -43,6 +43,8 @@ WANTED: tuple[str, ...] = (
     "SIMSTATE",
     "STATUSTEXT",
     "PARAM_VALUE",
+    "SCALED_IMU",
+    "RAW_IMU",
 )
 
 DEFAULT_DIALECT = "ardupilotmega"

@@ -41,6 +41,7 @@ class CheckConfig:
     mismatch_angle_deg: float = 45.0
     mismatch_min_groundspeed_mps: float = 5.0
     hold_s: float = 5.0
+    merge_gap_s: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -67,8 +68,19 @@ def timeline_s(d: Derived) -> np.ndarray:
     return t if np.isfinite(t).all() else d.aligned.t_unix_s
 
 
-def spans(condition: np.ndarray, t_s: np.ndarray, hold_s: float) -> list[tuple[int, int]]:
-    """Runs of True in ``condition`` lasting at least ``hold_s`` (rows ``[start, stop)``)."""
+def spans(
+    condition: np.ndarray,
+    t_s: np.ndarray,
+    hold_s: float,
+    merge_gap_s: float = 0.0,
+    segment: np.ndarray | None = None,
+) -> list[tuple[int, int]]:
+    """Runs of True in ``condition`` lasting at least ``hold_s`` (rows ``[start, stop)``).
+
+    Runs that last long enough and follow each other within ``merge_gap_s`` (from the last row
+    of one to the first of the next, forward in time and in the same ``segment``, i.e. boot)
+    are one span: a fault that keeps coming back is one flag.
+    """
     c = np.concatenate([[False], np.asarray(condition, bool), [False]])
     edges = np.flatnonzero(np.diff(c.astype(np.int8)))
     starts, stops = edges[::2], edges[1::2]
@@ -76,15 +88,30 @@ def spans(condition: np.ndarray, t_s: np.ndarray, hold_s: float) -> list[tuple[i
         return []
     dur = t_s[stops - 1] - t_s[starts]
     keep = dur >= hold_s
-    return list(zip(starts[keep].tolist(), stops[keep].tolist(), strict=True))
+    starts, stops = starts[keep], stops[keep]
+    if len(starts) > 1 and merge_gap_s > 0:
+        gap = t_s[starts[1:]] - t_s[stops[:-1] - 1]
+        joined = (gap >= 0) & (gap < merge_gap_s)
+        if segment is not None:
+            joined &= segment[starts[1:]] == segment[stops[:-1] - 1]
+        first = np.concatenate([[True], ~joined])
+        last = np.concatenate([~joined, [True]])
+        starts, stops = starts[first], stops[last]
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
-def _flags(kind: str, d: Derived, cond: np.ndarray, hold_s: float, detail) -> list[Flag]:
+def _flags(kind: str, d: Derived, cond: np.ndarray, cfg: CheckConfig, detail) -> list[Flag]:
     t = timeline_s(d)
     v = d.vehicle
+    cond = np.asarray(cond, bool)
+
+    def held(a: int, b: int) -> np.ndarray:
+        # The rows of a (merged) span where the condition held: what its detail describes.
+        return a + np.flatnonzero(cond[a:b])
+
     return [
-        Flag(kind, v.sysid, v.compid, a, b, float(t[a]), float(t[b - 1]), detail(slice(a, b)))
-        for a, b in spans(cond, t, hold_s)
+        Flag(kind, v.sysid, v.compid, a, b, float(t[a]), float(t[b - 1]), detail(held(a, b)))
+        for a, b in spans(cond, t, cfg.hold_s, cfg.merge_gap_s, d.aligned.segment)
     ]
 
 
@@ -102,7 +129,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 "DEAD_PITOT",
                 d,
                 dead,
-                cfg.hold_s,
+                cfg,
                 lambda s: (
                     f"airspeed reads {np.nanmax(a.airspeed_reported[s]):.1f} m/s at most "
                     f"while ground speed is {np.nanmedian(d.groundspeed_3d[s]):.1f} m/s"
@@ -114,7 +141,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
                 "TRIANGLE_OPEN",
                 d,
                 open_,
-                cfg.hold_s,
+                cfg,
                 lambda s: f"|V_g - V_w| - TAS is {np.nanmedian(res[s]):+.1f} m/s (median)",
             )
         w_est = d.wind_estimate.wind_ned[:, :2]
@@ -130,7 +157,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
             "WIND_REVERSED",
             d,
             reversed_,
-            cfg.hold_s,
+            cfg,
             lambda s: f"autopilot wind {np.nanmedian(angle[s]):.0f} deg from the estimate",
         )
         diff = np.rad2deg(np.abs(frames.wrap_pi(d.course - a.gps_course_rad)))
@@ -140,7 +167,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         "VELOCITY_MISMATCH",
         d,
         mismatch,
-        cfg.hold_s,
+        cfg,
         lambda s: (
             f"course of the ground velocity is {np.nanmedian(diff[s]):.0f} deg from"
             " GPS_RAW_INT's course over ground (median)"
@@ -152,7 +179,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         "STALE",
         d,
         stale,
-        cfg.hold_s,
+        cfg,
         lambda s: Undefined.describe(int(np.bitwise_or.reduce(d.undefined[s]) & needed)),
     )
     return sorted(flags, key=lambda f: f.t_start_s)

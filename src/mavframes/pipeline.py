@@ -18,6 +18,7 @@ from mavframes.ingest.align import align
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.dialect import load_dialect
 from mavframes.ingest.sources import SourceLog, read_source
+from mavframes.ingest.story import Events, flight_events
 from mavframes.tables import Derived
 
 
@@ -33,6 +34,11 @@ class Flight:
     def messages(self) -> dict[str, Columns]:
         """SI columns of every message type read, all senders."""
         return self.source.messages
+
+    @functools.cached_property
+    def events(self) -> Events:
+        """The flight's story: modes, arming and STATUSTEXT (:mod:`mavframes.ingest.story`)."""
+        return flight_events(self.messages)
 
 
 @functools.lru_cache(maxsize=8)

@@ -119,9 +119,11 @@ def _load(path: Path, args: argparse.Namespace) -> int:
     rec.stdout()
     rec.send_recording_name(path.name)
     if args.entity_path_prefix and args.entity_path_prefix.strip("/"):
-        log_flight_prefixed(rec, flight.vehicles, flags, args.entity_path_prefix, cfg.view)
+        log_flight_prefixed(
+            rec, flight.vehicles, flags, args.entity_path_prefix, cfg.view, flight.events
+        )
     else:
-        log_flight(rec, flight.vehicles, flags, cfg.view)
+        log_flight(rec, flight.vehicles, flags, cfg.view, flight.events)
     rec.flush()
     rec.disconnect()
     return 0

@@ -95,8 +95,9 @@ def test_a_dropped_velocity_stream_is_flagged_stale(clean, tmp_path):
 def test_matrixpilot_velocity_disagrees_with_its_own_gps(shared_tlog):
     # MatrixPilot sends GLOBAL_POSITION_INT.vx with the wrong sign (north is negative): its
     # course is ~180 deg from GPS_RAW_INT's course over ground, while its heading agrees with
-    # the GPS. The frames cannot be right with that velocity, and mavframes says so.
-    d, flags = _flags(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"))
+    # the GPS. The frames cannot be right with that velocity, and mavframes says so. (Spans
+    # unmerged: the medians are those of each stretch, not of a whole boot.)
+    d, flags = _flags(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"), merge_gap_s=0.0)
     mismatch = [f for f in flags if f.kind == "VELOCITY_MISMATCH"]
     assert sum(f.duration_s for f in mismatch) > 200
     worst = max(float(f.detail.split(" deg")[0].rsplit(" ", 1)[1]) for f in mismatch)
@@ -138,3 +139,36 @@ def test_flags_reach_the_recording_and_info(clean, tmp_path):
     assert sum("WIND_REVERSED" in t for t in warned) == n_rev
     info = mavframes("info", log, env={"COLUMNS": "200"})
     assert info.stdout.count("WIND_REVERSED") == n_rev
+
+
+def test_spans_of_one_flag_close_together_are_one():
+    t = np.arange(40.0)
+    c = np.zeros(40, bool)
+    c[2:6] = c[12:16] = c[30:35] = True  # held 3 s, 3 s and 4 s; gaps 7 s and 15 s
+    assert spans(c, t, hold_s=2.0, merge_gap_s=8.0) == [(2, 16), (30, 35)]
+    assert spans(c, t, hold_s=2.0, merge_gap_s=20.0) == [(2, 35)]
+    assert spans(c, t, hold_s=2.0, merge_gap_s=0.0) == [(2, 6), (12, 16), (30, 35)]
+    # A short blip between held runs is not a run of its own and does not bridge them.
+    c2 = c.copy()
+    c2[20] = True
+    assert spans(c2, t, hold_s=2.0, merge_gap_s=8.0) == [(2, 16), (30, 35)]
+    # Never across a reboot (a new segment), nor backwards in time.
+    segment = (np.arange(40) >= 10).astype(np.int32)
+    assert spans(c, t, hold_s=2.0, merge_gap_s=20.0, segment=segment) == [(2, 6), (12, 35)]
+    t_back = np.concatenate([np.arange(10.0) + 100.0, np.arange(30.0)])
+    assert spans(c, t_back, hold_s=2.0, merge_gap_s=20.0) == [(2, 6), (12, 35)]
+
+
+def test_matrixpilot_flags_are_one_per_fault_and_boot(shared_tlog):
+    """MatrixPilot's wrong-signed velocity gave 24 VELOCITY_MISMATCH spans over two boots."""
+    flight = read_tlog(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"))
+    (d,) = flight.vehicles
+    flags = check(d)
+    mismatch = [f for f in flags if f.kind == "VELOCITY_MISMATCH"]
+    assert len(mismatch) == len(np.unique(d.aligned.segment[[f.start_row for f in mismatch]]))
+    assert len(mismatch) <= 2
+    for f in flags:  # each span lies within one boot and runs forward
+        assert d.aligned.segment[f.start_row] == d.aligned.segment[f.stop_row - 1]
+        assert f.duration_s > 0
+    single = check(d, CheckConfig(merge_gap_s=0.0))
+    assert len([f for f in single if f.kind == "VELOCITY_MISMATCH"]) > 10

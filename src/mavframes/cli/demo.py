@@ -89,7 +89,7 @@ def _recorded(sim_cfg, cfg: Config, sinks: Sinks) -> None:
         flight = read_tlog(path, cfg)
     flags = check_vehicles(flight.vehicles, cfg.checks)
     opened = open_sinks(sinks)
-    record_flight(opened, flight.vehicles, flags, cfg.view)
+    record_flight(opened, flight.vehicles, flags, cfg.view, flight.events)
     summary(
         out,
         flight.vehicles,

@@ -86,8 +86,8 @@ def _whole(tlog: Path, cfg, sinks: Sinks) -> None:
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
     record_flight(
-        opened, flight.vehicles, flags, cfg.view, keep_serving=sinks.serve, on_logged=logged,
-        say=say,
+        opened, flight.vehicles, flags, cfg.view, flight.events, keep_serving=sinks.serve,
+        on_logged=logged, say=say,
     )  # fmt: skip
     print_written(opened)
 

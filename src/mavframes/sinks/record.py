@@ -6,6 +6,7 @@ import threading
 from collections.abc import Callable
 
 from mavframes.checks import Flag
+from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_flight import log_flight
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
@@ -24,18 +25,19 @@ def record_flight(
     vehicles: list[Derived],
     flags: dict[str, list[Flag]],
     style: SceneStyle,
+    events: Events | None = None,
     *,
     keep_serving: bool = False,
     on_logged: Callable[[int], None] = lambda rows: None,
     say: Callable[[str], None] = lambda line: None,
 ) -> int:
-    """Log every vehicle's table and flags into ``opened``, then flush and close it.
+    """Log every vehicle's table, flags and ``events`` into ``opened``, then flush and close it.
 
     ``on_logged(rows)`` runs once everything is logged (before serving); with ``keep_serving``
     the recording stays open until SIGINT/SIGTERM. Returns the number of rows logged.
     """
     with StopOnSignals(opened) as guard:
-        rows = log_flight(opened.rec, vehicles, flags, style)
+        rows = log_flight(opened.rec, vehicles, flags, style, events)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)

@@ -1,9 +1,10 @@
 """The cross-check flags in the recording: warnings in the event log and markers on the plots.
 
-Each :class:`~mavframes.checks.Flag` becomes a ``WARN`` text entry at its start (with its span
-and detail) in the vehicle's event log, and two markers (start, end) on the plot it concerns,
-``/plots/<plot>/<vehicle>/flags/<KIND>``, drawn on the value of that plot's series at those
-times.
+Each :class:`~mavframes.checks.Flag` (spans of one kind close together are already one, see
+:attr:`~mavframes.checks.CheckConfig.merge_gap_s`) becomes a ``WARN`` text entry at its start,
+with its span on both clocks (:func:`span_clocks`) and its detail, in the vehicle's event log,
+and two markers (start, end) on the plot it concerns, ``/plots/<plot>/<vehicle>/flags/<KIND>``,
+drawn on the value of that plot's series at those times.
 """
 
 from __future__ import annotations
@@ -33,6 +34,21 @@ def flag_path(kind: str, vehicle_key: str) -> str:
     """Entity of one kind of flag's markers for one vehicle."""
     plot, _ = FLAG_PLOTS[kind]
     return f"{PLOTS}/{plot}/{vehicle_key}/flags/{kind}"
+
+
+def span_clocks(d: Derived, f: Flag) -> str:
+    """A flag's span on both clocks: ``boot 28.8-35.6 s, log 10:02:31.2-10:02:38.0 UTC``."""
+    a = d.aligned
+    first, last = f.start_row, f.stop_row - 1
+    parts = []
+    if np.isfinite(a.t_boot_s[first]) and np.isfinite(a.t_boot_s[last]):
+        parts.append(f"boot {a.t_boot_s[first]:.1f}-{a.t_boot_s[last]:.1f} s")
+
+    def utc(t: float) -> str:
+        return str(np.datetime64(int(round(t * 1e3)), "ms")).split("T")[1][:10]
+
+    parts.append(f"log {utc(a.t_unix_s[first])}-{utc(a.t_unix_s[last])} UTC")
+    return ", ".join(parts)
 
 
 def _set_times(rec: rr.RecordingStream, d: Derived, row: int) -> None:
@@ -74,7 +90,7 @@ def log_flags(
             rec.log(
                 paths(d.vehicle).events,
                 rr.TextLog(
-                    f"{key}: {f.kind} for {f.duration_s:.1f} s: {f.detail}",
+                    f"{key}: {f.kind} for {f.duration_s:.1f} s ({span_clocks(d, f)}): {f.detail}",
                     level=rr.TextLogLevel.WARN,
                 ),
             )

@@ -2,8 +2,9 @@
 
 What ``mavframes replay`` and ``demo`` (through :func:`mavframes.sinks.record.record_flight`)
 and the Rerun data loader (:mod:`mavframes.rerun_loader`) send for one log:
-:func:`~mavframes.sinks.rerun_columns.log_columns` (scene and plots, with the default layout)
-and :func:`~mavframes.sinks.rerun_flags.log_flags` (the flags of :mod:`mavframes.checks`).
+:func:`~mavframes.sinks.rerun_columns.log_columns` (scene, map and plots, with the default
+layout), :func:`~mavframes.sinks.rerun_flags.log_flags` (the flags of :mod:`mavframes.checks`)
+and :func:`~mavframes.sinks.rerun_events.log_events` (the flight's story).
 
 :func:`log_flight_prefixed` puts every entity under a prefix (the loader's
 ``--entity-path-prefix``): the flight is recorded to a scratch file, its chunks are re-sent with
@@ -20,8 +21,10 @@ from pathlib import Path
 import rerun as rr
 
 from mavframes.checks import Flag
+from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_blueprint import default_blueprint
 from mavframes.sinks.rerun_columns import log_columns
+from mavframes.sinks.rerun_events import log_events
 from mavframes.sinks.rerun_flags import log_flags
 from mavframes.sinks.rerun_scene import chase_camera, vehicle_keys
 from mavframes.sinks.style import SceneStyle
@@ -33,12 +36,16 @@ def log_flight(
     derived: Sequence[Derived],
     flags: Mapping[str, Sequence[Flag]],
     style: SceneStyle | None = None,
+    events: Events | None = None,
     *,
     send_blueprint: bool = True,
 ) -> int:
-    """Log one flight's tables, flags and (``send_blueprint``) layout; returns the rows logged."""
+    """Log one flight's tables, flags, events (modes, arming, STATUSTEXT; see
+    :mod:`~mavframes.sinks.rerun_events`) and (``send_blueprint``) layout; returns the rows."""
     rows = log_columns(rec, derived, style=style, send_blueprint=send_blueprint)
     log_flags(rec, derived, flags)
+    if events is not None:
+        log_events(rec, derived, events, style)
     return rows
 
 
@@ -48,6 +55,7 @@ def log_flight_prefixed(
     flags: Mapping[str, Sequence[Flag]],
     prefix: str,
     style: SceneStyle | None = None,
+    events: Events | None = None,
 ) -> int:
     """:func:`log_flight` with every entity path under ``prefix`` (e.g. ``"/flights/a"``)."""
     from rerun.chunk import RrdReader
@@ -60,7 +68,7 @@ def log_flight_prefixed(
         inner.set_log_time_enabled(False)
         inner.set_log_tick_enabled(False)
         inner.save(str(scratch))
-        rows = log_flight(inner, derived, flags, style, send_blueprint=False)
+        rows = log_flight(inner, derived, flags, style, events, send_blueprint=False)
         inner.flush()
         inner.disconnect()
         reader = RrdReader(scratch)

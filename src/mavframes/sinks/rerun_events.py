@@ -1,0 +1,156 @@
+"""The flight's story on the timelines: text-log entries and a marker on every plot.
+
+Each row of the :class:`~mavframes.ingest.story.Events` table of a vehicle (flight-mode changes,
+arming and disarming, STATUSTEXT) becomes
+
+* an entry in the vehicle's event log (``/events/<vehicle>``), at the level of its
+  ``MAV_SEVERITY`` (EMERGENCY .. ERROR -> ``ERROR``, WARNING -> ``WARN``, NOTICE and INFO ->
+  ``INFO``, DEBUG -> ``DEBUG``), e.g. ``sys1_comp1: mode AUTO``;
+* a marker on every plot panel, ``/plots/<plot>/<vehicle>/events/<group>``: ``modes`` (mode
+  changes, arming, disarming: white diamonds) and ``messages`` (STATUSTEXT: small circles),
+  drawn on the value the panel's first defined series has at the sample nearest the event.
+
+Events are on both timelines: ``log_time`` always, ``boot_time`` where the events table has a
+boot time for them (see :mod:`mavframes.ingest.story`), else ``log_time`` only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import rerun as rr
+
+from mavframes.ingest.story import Events
+from mavframes.sinks.rerun_rows import ns_from_s, scene_rows
+from mavframes.sinks.rerun_scene import (
+    PLOT_SPECS,
+    PLOTS,
+    TIMELINE_BOOT,
+    TIMELINE_LOG,
+    paths,
+    vehicle_rgb,
+)
+from mavframes.sinks.style import SceneStyle
+from mavframes.tables import Derived, concat_rows, take_rows
+
+#: Marker groups: event kinds, marker shape, size and colour.
+GROUPS: dict[str, tuple[tuple[str, ...], str, float, tuple[int, int, int]]] = {
+    "modes": (("mode", "arm", "disarm"), "diamond", 5.0, (255, 255, 255)),
+    "messages": (("text",), "circle", 2.5, (200, 200, 120)),
+}
+#: Rerun text-log level of each MAV_SEVERITY (0 EMERGENCY .. 7 DEBUG).
+LEVELS = ("ERROR", "ERROR", "ERROR", "ERROR", "WARN", "INFO", "INFO", "DEBUG")
+#: The panels that get markers (plots drawn in another panel share its markers).
+PANELS: tuple[str, ...] = tuple(p.key for p in PLOT_SPECS if p.view is None)
+
+
+def marker_path(plot: str, vehicle_key: str, group: str) -> str:
+    """Entity of one group of event markers on one plot, for one vehicle."""
+    return f"{PLOTS}/{plot}/{vehicle_key}/events/{group}"
+
+
+def event_line(vehicle_key: str, kind: str, text: str) -> str:
+    """The event-log entry of one event."""
+    if kind == "mode":
+        return f"{vehicle_key}: mode {text}"
+    if kind in ("arm", "disarm"):
+        return f"{vehicle_key}: {text}"
+    return f"{vehicle_key}: {text}"
+
+
+def _times(t_boot_s: np.ndarray, t_unix_s: np.ndarray, boot: bool) -> list[rr.TimeColumn]:
+    cols = [rr.TimeColumn(TIMELINE_LOG, timestamp=ns_from_s(t_unix_s).astype("datetime64[ns]"))]
+    if boot:
+        cols.insert(
+            0, rr.TimeColumn(TIMELINE_BOOT, duration=ns_from_s(t_boot_s).astype("timedelta64[ns]"))
+        )
+    return cols
+
+
+def _panel_values(d: Derived, rows: np.ndarray, style: SceneStyle) -> dict[str, np.ndarray]:
+    """Per panel, the value (plot units) of its first defined series at ``rows``; NaN if none."""
+    sub = scene_rows(take_rows(d, rows), style)
+    out: dict[str, np.ndarray] = {}
+    for key in PANELS:
+        # The panel's own series (by wind source or not), then those drawn in it.
+        own = sub.scalars[key] if key in sub.scalars else sub.source_scalars[key]
+        drawn_in = [v for k, v in sub.scalars.items() if k.split("/")[0] == key and k != key]
+        v = np.concatenate([own, *drawn_in], axis=1)
+        finite = np.isfinite(v)
+        first = np.argmax(finite, axis=1)
+        y = v[np.arange(len(rows)), first]
+        out[key] = np.where(finite.any(axis=1), y, np.nan)
+    return out
+
+
+def log_events(
+    rec: rr.RecordingStream,
+    derived: Sequence[Derived],
+    events: Events,
+    style: SceneStyle | None = None,
+) -> int:
+    """Log the events of every vehicle in ``derived``; returns how many were logged."""
+    style = style or SceneStyle()
+    logged = 0
+    for index, d in enumerate({d.vehicle.key: d for d in derived}.values()):
+        v = d.vehicle
+        ev = events.of(v.sysid, v.compid)
+        if len(ev) == 0:
+            continue
+        key = v.key
+        for group, (_, marker, size, rgb) in GROUPS.items():
+            for plot in PANELS:
+                rec.log(
+                    marker_path(plot, key, group),
+                    rr.SeriesPoints(
+                        colors=[vehicle_rgb(rgb, index)],
+                        names=[f"{key} {group}"],
+                        markers=[marker],
+                        marker_sizes=[size],
+                    ),
+                    static=True,
+                )
+        # The attitude sample nearest each event (on the wall clock, which every row has).
+        tables = [t for t in derived if t.vehicle.key == key]
+        table = tables[0] if len(tables) == 1 else concat_rows(tables)
+        t = table.aligned.t_unix_s
+        by_time = np.argsort(t, kind="stable")
+        t_sorted = t[by_time]
+        boot = np.isfinite(ev.t_boot_s)
+        for has_boot in (True, False):
+            sel = np.flatnonzero(boot == has_boot)
+            if sel.size == 0:
+                continue
+            part = ev.take(sel)
+            times = _times(part.t_boot_s, part.t_unix_s, has_boot)
+            lines = [event_line(key, k, t) for k, t in zip(part.kind, part.text, strict=True)]
+            levels = [LEVELS[min(int(s), 7)] for s in part.severity]
+            rec.send_columns(
+                paths(v).events,
+                indexes=times,
+                columns=rr.TextLog.columns(text=lines, level=levels),
+            )
+            logged += len(part)
+            if len(table) == 0:
+                continue
+            after = np.clip(np.searchsorted(t_sorted, part.t_unix_s), 0, len(t) - 1)
+            before = np.clip(after - 1, 0, len(t) - 1)
+            closer = np.abs(t_sorted[before] - part.t_unix_s) < np.abs(
+                t_sorted[after] - part.t_unix_s
+            )
+            near = by_time[np.where(closer, before, after)]
+            values = _panel_values(table, near, style)
+            for group, (kinds, *_rest) in GROUPS.items():
+                m = np.isin(part.kind, kinds)
+                for plot in PANELS:
+                    y = values[plot]
+                    ok = m & np.isfinite(y)
+                    if not ok.any():
+                        continue
+                    rec.send_columns(
+                        marker_path(plot, key, group),
+                        indexes=_times(part.t_boot_s[ok], part.t_unix_s[ok], has_boot),
+                        columns=rr.Scalars.columns(scalars=y[ok]),
+                    )
+    return logged

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from mavframes.checks import Flag
 from mavframes.ingest.story import Events
-from mavframes.sinks.rerun_flight import log_flight
+from mavframes.sinks.rerun_flight import log_flight, log_flights
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
 from mavframes.tables import Derived
@@ -38,6 +38,27 @@ def record_flight(
     """
     with StopOnSignals(opened) as guard:
         rows = log_flight(opened.rec, vehicles, flags, style, events)
+        on_logged(rows)
+        if keep_serving:
+            serve_until_stopped(guard.stop, say)
+    return rows
+
+
+def record_flights(
+    opened: OpenRecording,
+    flights: list[tuple[str, list[Derived], dict[str, list[Flag]]]],
+    style: SceneStyle,
+    events: list[Events | None] | None = None,
+    *,
+    keep_serving: bool = False,
+    on_logged: Callable[[int], None] = lambda rows: None,
+    say: Callable[[str], None] = lambda line: None,
+) -> int:
+    """:func:`record_flight` of several logs, ``(name, vehicles, flags)`` (and each one's
+    ``events``): one subtree each
+    (``/logs/<name>``, :func:`~mavframes.sinks.rerun_flight.log_flights`)."""
+    with StopOnSignals(opened) as guard:
+        rows = log_flights(opened.rec, flights, style, events)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)

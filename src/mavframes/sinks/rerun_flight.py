@@ -100,8 +100,9 @@ def log_flights(
 ) -> int:
     """Several logs into one recording, one subtree each: ``/logs/<name>/...``.
 
-    ``flights`` are ``(name, derived, flags)``, ``events`` each one's story (or None); the layout has one tab per log, each the
-    default layout of that log's subtree. Returns the rows logged.
+    ``flights`` are ``(name, derived, flags)``, ``events`` each one's story (or None); the
+    layout has one tab per log, each the default layout of that log's subtree. Returns the rows
+    logged.
     """
     import rerun.blueprint as rrb
 

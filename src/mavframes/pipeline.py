@@ -71,6 +71,9 @@ def derive_config(config: Config) -> DeriveConfig:
     return DeriveConfig(
         min_airspeed_mps=d.min_airspeed_mps,
         min_groundspeed_mps=d.min_groundspeed_mps,
+        estimator=d.estimator,
+        estimate_rate_hz=d.estimate_rate_hz,
+        estimate_wind_walk_mps_per_sqrt_s=d.estimate_wind_walk_mps_per_sqrt_s,
         estimate_window_s=d.estimate_window_s,
         estimate_trim_alpha_deg=d.estimate_trim_alpha_deg,
         estimate_min_heading_spread_deg=d.estimate_min_heading_spread_deg,

@@ -9,6 +9,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from mavframes.calibration import airspeed_calibration, params_of
 from mavframes.checks import Flag
 from mavframes.flight_stats import vehicle_stats
 from mavframes.flight_story import FlightStory, flight_story
@@ -203,6 +204,9 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
         console.print(f"  undefined rows, by reason: {_undefined(d)}")
         for line in _cross_checks(d):
             console.print(f"  {line}")
+        cal = airspeed_calibration(d, params_of(flight.messages, d.vehicle.sysid, d.vehicle.compid))
+        if cal is not None:
+            console.print(f"  {cal.text}")
         for f in flags.get(d.vehicle.key, []):
             console.print(
                 f"  [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s"
@@ -215,8 +219,10 @@ def summary(
     vehicles: list[Derived],
     flags: dict[str, list[Flag]] | None = None,
     title: str | None = None,
+    params: dict[tuple[int, int], dict[str, float]] | None = None,
 ) -> None:
-    """A short table per vehicle: rows, time span, what could be derived, the flags."""
+    """A short table per vehicle: rows, time span, what could be derived, the airspeed
+    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known."""
     if title:
         console.print(title)
     if not vehicles:
@@ -244,6 +250,9 @@ def summary(
             if c
         )
         console.print(f"    wind source: {used}")
+        cal = airspeed_calibration(d, (params or {}).get((v.sysid, v.compid)))
+        if cal is not None:
+            console.print(f"    {cal.text}")
         for f in (flags or {}).get(v.key, []):
             console.print(
                 f"    [yellow]{f.kind}[/] {f.t_start_s:.1f}-{f.t_stop_s:.1f} s: {f.detail}"

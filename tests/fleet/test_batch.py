@@ -46,7 +46,7 @@ def dataset_rows(root, log_id: str) -> pd.DataFrame:
 
 def export_rows(path) -> pd.DataFrame:
     flight, _ = read_log(str(path), _config())
-    t = to_table(flight.vehicles).to_pandas()
+    t = to_table(flight.vehicles, flight.modes()).to_pandas()
     return t.sort_values(KEYS, kind="stable").reset_index(drop=True)
 
 
@@ -173,8 +173,17 @@ def test_flights_hold_identity_wind_flags_and_damage(local_batch, fleet_logs, da
     pair = f.loc[str(fleet_logs / "nested" / "deeper" / "pair.tlog")]
     assert sorted(pair["sysid"]) == [2, 3] and pair["log_id"].nunique() == 1
     assert pair["rows"].tolist() == [600, 450]
+    # the flight's story: airborne the whole simulated flight (at 100 m), the distance its
+    # ground velocity integrates to; the firmware the manifest names for a real log
+    rows = dataset_rows(root, cross["log_id"])
+    dt = np.diff(rows["time_boot_s"])
+    v_h = np.hypot(rows["vn_mps"], rows["ve_mps"]).to_numpy()
+    assert abs(cross["airborne_s"] - 89.9) < 0.5
+    assert abs(cross["distance_m"] / np.sum(0.5 * (v_h[1:] + v_h[:-1]) * dt) - 1) < 0.01
+    assert pd.isna(cross["firmware"])  # the simulator names none
+    assert real["firmware"].startswith("ArduPlane 4.5")
     # not yet known from the logs: null, never a made-up number
-    assert f["firmware"].isna().all() and f["airborne_s"].isna().all()
+    assert f["airspeed_calibration"].isna().all()
 
 
 def test_bad_logs_land_in_errors_and_other_files_are_ignored(local_batch, fleet_logs, tlog_dir):
@@ -304,3 +313,52 @@ def test_glob_patterns_filter_like_folders(tmp_path, fleet_logs, pattern):
             "nested/deeper/pair.tlog",
         }  # fmt: skip
         assert found.ignored == 1  # picture.png
+
+
+def _reader_of(fifo, parent: int):
+    """The process under ``parent`` that has ``fifo`` open."""
+    import psutil
+
+    for child in psutil.Process(parent).children(recursive=True):
+        fds = f"/proc/{child.pid}/fd"
+        try:
+            if any(os.path.realpath(os.path.join(fds, fd)) == str(fifo) for fd in os.listdir(fds)):
+                return child
+        except OSError:
+            continue
+    raise AssertionError("no worker has the log open")
+
+
+def test_a_worker_that_dies_sends_only_its_own_log_to_errors(tmp_path):
+    import threading
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for name, wind in (("a", 3.0), ("d", 4.0)):
+        cfg = SimConfig(duration_s=20.0, wind_speed_mps=wind)
+        write_tlog(logs / f"{name}.tlog", config=cfg, extra_streams=False)
+    fifo = logs / "c.tlog"
+    os.mkfifo(fifo)  # its reader blocks until it is opened for writing: then it is killed
+    out = tmp_path / "fleet"
+    cmd = [sys.executable, "-m", "mavframes", "batch", logs, fifo, "--out", out, "--workers", "1"]
+    proc = subprocess.Popen(
+        list(map(str, cmd)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    guard = threading.Timer(300, lambda: os.killpg(proc.pid, signal.SIGKILL))  # only if stuck
+    guard.start()
+    try:
+        for _ in range(2):  # the pool's worker, then the worker that reads it again alone
+            with open(fifo, "wb"):  # returns once a worker has opened it to read
+                reader = _reader_of(fifo, proc.pid)
+                reader.kill()
+                reader.wait()  # gone, and the log closed, before the next reader is waited for
+        stdout, stderr = proc.communicate()
+    finally:
+        guard.cancel()
+    assert proc.returncode == 0, stderr
+    assert " 2 logs read, 0 already there, 1 errors" in stdout
+    (reason,) = errors(out)["reason"]
+    assert "died" in reason and sorted(flights(out)["log_path"]) == [
+        str(logs / "a.tlog"), str(logs / "d.tlog")
+    ]  # fmt: skip

@@ -84,6 +84,7 @@ def replay(
 def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
     import time
 
+    from mavframes.calibration import vehicle_params
     from mavframes.checks import check_vehicles
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight, record_flights
@@ -95,7 +96,13 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
 
     def logged(rows: int) -> None:
         for log, flight, fl in zip(logs, flights, flags, strict=True):
-            summary(out, flight.vehicles, fl, f"{log.name}: {flight.source.summary()}")
+            summary(
+                out,
+                flight.vehicles,
+                fl,
+                f"{log.name}: {flight.source.summary()}",
+                params=vehicle_params(flight.messages),
+            )
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
     if len(flights) == 1:

@@ -16,7 +16,7 @@ Rows ready together are aligned and derived together: with ``batch_s > 0`` the m
 ready rows gather until the oldest has waited that long (by the messages' arrival times, at
 most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
 row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
-Rows are derived with the causal, online wind estimate (replay centres its window instead).
+Rows are derived with the causal, online wind estimate (replay smooths it instead).
 """
 
 from __future__ import annotations
@@ -29,10 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from mavframes import frames
 from mavframes.config import Config
-from mavframes.derive import DeriveConfig, derive, online_estimator
+from mavframes.derive import DeriveConfig, derive, online_estimate, online_estimator
 from mavframes.frames import wind_estimate as we
+from mavframes.frames import wind_filter as wf
+from mavframes.frames.wind_filter import WindFilterEstimate
 from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.tables import Derived, Vehicle, concat_rows
@@ -79,7 +80,7 @@ class _VehicleState:
     pending: list[Columns] = field(default_factory=list)  # attitude samples not yet emitted
     segment: int = 0
     origin: tuple[float, float, float] | None = None
-    estimator: we.OnlineWindEstimator | None = None
+    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter | None = None
 
 
 class LiveMonitor:
@@ -187,18 +188,14 @@ class LiveMonitor:
             segment_offset=state.segment,
         )
 
-        def estimate(a, tas: np.ndarray) -> we.WindEstimate:
+        def estimate(a, tas: np.ndarray) -> WindFilterEstimate:
             return self._estimate(state, a, tas)
 
         return [derive(aligned, self.dcfg, wind_estimate=estimate)]
 
-    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> we.WindEstimate:
+    def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> WindFilterEstimate:
         """The online (causal) wind estimate of the rows, in order."""
-        R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
-        alpha = np.deg2rad(self.dcfg.estimate_trim_alpha_deg)
-        return state.estimator.update_many(
-            aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha
-        )
+        return online_estimate(state.estimator, aligned, tas, self.dcfg)
 
 
 def collect(rows: list[Derived]) -> list[Derived]:

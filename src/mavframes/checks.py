@@ -187,7 +187,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         use = "the wind in use" if in_use[s].any() else "a cross-check only"
         return f"the wind estimate ({use}) predicts only; sigma up to {worst:.2f} m/s"
 
-    flags += _flags("WIND_COASTING", d, est.mode == MODE_COASTING, cfg.hold_s, _coast_detail)
+    flags += _flags("WIND_COASTING", d, est.mode == MODE_COASTING, cfg, _coast_detail)
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

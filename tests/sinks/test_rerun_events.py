@@ -92,7 +92,7 @@ def test_flag_entries_give_both_clocks(recorded):
     (d,) = flight.vehicles
     texts = [c[0] for c in rec.column(paths(d.vehicle).events, "TextLog:text").cells]
     [flag] = [t for t in texts if "TRIANGLE_OPEN" in t]
-    (f,) = check_vehicles(flight.vehicles)["sys1_comp1"]
+    (f,) = [f for f in check_vehicles(flight.vehicles)["sys1_comp1"] if f.kind == "TRIANGLE_OPEN"]
     a = d.aligned
     assert f"boot {a.t_boot_s[f.start_row]:.1f}-{a.t_boot_s[f.stop_row - 1]:.1f} s" in flag
     utc = str(np.datetime64(int(round(a.t_unix_s[f.start_row] * 1e3)), "ms")).split("T")[1]

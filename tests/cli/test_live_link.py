@@ -178,3 +178,163 @@ def test_info_counts_signed_and_unsigned_frames(tmp_path):
     r = mavframes("info", log, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "31 intact records (20 signed, 11 unsigned)" in r.stdout, r.stdout
+
+
+def test_a_flood_of_fake_vehicles_and_junk_stays_bounded(tmp_path):
+    """Thousands of (sysid, compid) heartbeats and random datagrams over real loopback UDP from
+    many source ports: at most --max-vehicles vehicles, every refusal and junk datagram counted,
+    replies bounded, memory bounded."""
+    import random
+
+    import psutil
+
+    port = free_udp_port()
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--rrd", tmp_path / "f.rrd",
+                "--max-vehicles", "4")  # fmt: skip
+    mon.wait_for("listening on")
+    proc = psutil.Process(mon.proc.pid)
+    rss0 = proc.memory_info().rss
+    rng = random.Random(7)
+    senders = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(40)]
+    hb = apm.MAVLink_heartbeat_message(
+        apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
+    )
+    keys = [(s, c) for s in range(1, 251) for c in (1, 2, 3, 4, 5, 6, 7, 8)][:2000]
+    junk_n = 2000
+    sent = 0
+    try:
+        for i, (sysid, compid) in enumerate(keys):
+            mav = apm.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+            out = senders[i % len(senders)]
+            out.sendto(hb.pack(mav), ("127.0.0.1", port))
+            att = apm.MAVLink_attitude_message(i, 0.1, 0, 0, 0, 0, 0).pack(mav)
+            out.sendto(att, ("127.0.0.1", port))
+            sent += 2
+        for i in range(junk_n):  # random bytes without a frame start: one bad run each
+            junk = bytes(b for b in rng.randbytes(rng.randint(1, 300)) if b not in (0xFD, 0xFE))
+            senders[i % len(senders)].sendto(junk or b"\x00", ("127.0.0.1", port))
+        marker = apm.MAVLink(None, srcSystem=1, srcComponent=1)
+        marker.seq = 1
+        senders[0].sendto(  # the first vehicle again: its row says everything before was read
+            apm.MAVLink_attitude_message(99999, 0.1, 0, 0, 0, 0, 0).pack(marker),
+            ("127.0.0.1", port),
+        )
+        mon.wait_for("receiving sys1_comp1")
+        rss1 = proc.memory_info().rss
+        mon.signal(signal.SIGINT)
+        out, err = mon.finish()
+        replies = 0
+        for s in senders:
+            s.setblocking(False)
+            try:
+                while s.recv(65536):
+                    replies += 1
+            except BlockingIOError:
+                pass
+    finally:
+        for s in senders:
+            s.close()
+    assert mon.returncode == 0, err
+    head = next(ln for ln in out.splitlines() if "kernel drops" in ln)
+    assert " 0 kernel drops, 0 queue overflow" in head, head
+    assert f"{junk_n} bad frames" in head, head
+    assert f"{len(keys) - 4} vehicles refused (--max-vehicles 4)" in head, head
+    # the refused vehicles' heartbeats and attitudes are all counted as ignored
+    assert f"{2 * (len(keys) - 4)} messages of no vehicle ignored" in head, head
+    assert sum(ln.startswith("  sys") for ln in out.splitlines()) <= 4
+    rec = Recording(tmp_path / "f.rrd")
+    vehicles = {p.split("/")[2] for p in rec.static if p.startswith("/world/sys")}
+    assert len(vehicles) <= 4, vehicles
+    # replies go to the 8 most recent senders at most: a heartbeat a second and the stream
+    # requests (under 20 messages) of 4 autopilots, however many pretend to be one
+    assert 0 < replies <= 8 * (5 + 4 * 20), replies
+    assert rss1 - rss0 < 150e6, (rss0, rss1)
+
+
+def _feed_one_vehicle(port: int, n: int) -> None:
+    frames = _attitude_frames(n)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for buf in frames:
+            s.sendto(buf, ("127.0.0.1", port))
+
+
+def _unbatched(tmp_path):
+    cfg = tmp_path / "unbatched.toml"
+    cfg.write_text("[align]\nlive_batch_s = 0.0\n")
+    return cfg
+
+
+def test_an_export_that_cannot_be_written_fails_in_one_line_and_the_recording_stays(tmp_path):
+    full = tmp_path / "full.parquet"
+    full.symlink_to("/dev/full")  # every write: ENOSPC
+    port = free_udp_port()
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "r.rrd",
+                "--export", full, "--config", _unbatched(tmp_path))  # fmt: skip
+    mon.wait_for("listening on")
+    _feed_one_vehicle(port, 50)
+    mon.wait_for("receiving sys1_comp1")
+    mon.signal(signal.SIGINT)
+    out, err = mon.finish()
+    assert mon.returncode == 2, err
+    lines = [ln for ln in err.splitlines() if "mavframes:" in ln]
+    assert len(lines) == 1 and "No space left on device" in lines[0], err
+    assert "Traceback" not in err
+    n = int(out.split(" attitude samples")[0].rsplit(",", 1)[1])
+    rec = Recording(tmp_path / "r.rrd")  # complete, with its footer
+    assert len(rec.column("/world/sys1_comp1/vehicle/v1/v2/body", "Transform3D:quaternion")) == n
+    assert os.path.realpath(full) == "/dev/full"  # the device is written to, never replaced
+    assert not list(tmp_path.glob(".full.parquet.*"))
+
+
+def test_an_existing_export_is_replaced_only_when_the_new_one_is_complete(tmp_path):
+    target = tmp_path / "x.parquet"
+    target.write_bytes(b"the last flight's table")
+    port = free_udp_port()
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "r.rrd",
+                "--export", target, "--config", _unbatched(tmp_path))  # fmt: skip
+    mon.wait_for("listening on")
+    assert target.read_bytes() == b"the last flight's table"  # untouched while the run lasts
+    _feed_one_vehicle(port, 30)
+    mon.wait_for("receiving sys1_comp1")
+    assert target.read_bytes() == b"the last flight's table"
+    mon.signal(signal.SIGINT)
+    out, err = mon.finish()
+    assert mon.returncode == 0, err
+    assert "(replaced the existing file)" in out
+    n = int(out.split(" attitude samples")[0].rsplit(",", 1)[1])
+    assert pq.read_table(target).num_rows == n >= 1
+
+
+def test_sigkill_leaves_a_recording_rerun_can_open(tmp_path):
+    import threading
+
+    from support.proc import wait_until
+    from support.rrd import rows_saved
+
+    port = free_udp_port()
+    rrd = tmp_path / "k.rrd"
+    mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", rrd,
+                "--config", _unbatched(tmp_path))  # fmt: skip
+    mon.wait_for("listening on")
+    stop = threading.Event()
+    frames = _attitude_frames(100000)
+
+    def feed():  # a steady stream, as from an autopilot (the logger paces rows behind it)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for buf in frames:
+                if stop.wait(0.01):
+                    return
+                s.sendto(buf, ("127.0.0.1", port))
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    body = "/world/sys1_comp1/vehicle/v1/v2/body"
+    try:
+        wait_until(lambda: rows_saved(rrd, body) >= 10, "rows in the file")
+        mon.proc.kill()
+        mon.finish()
+    finally:
+        stop.set()
+        feeder.join()
+    rec = Recording(rrd, footer=False)  # read back with rerun-sdk: no footer, every chunk
+    assert len(rec.column(body, "Transform3D:quaternion")) >= 10

@@ -107,7 +107,10 @@ def live(
         key = read_key(signing_key) if signing_key is not None else None
         if require_signing and key is None:
             raise BadInput("--require-signing needs --signing-key")
-        link_cfg = link_config(cfg, connection, passive, baud, key, require_signing)
+        link_cfg = dataclasses.replace(
+            link_config(cfg, connection, passive, baud, key, require_signing),
+            max_targets=max_vehicles,  # stream requests only for vehicles that can be shown
+        )
         link = Link(link_cfg)
         try:
             link.open(strict=True)  # a link that cannot work fails before any output is opened

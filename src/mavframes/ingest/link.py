@@ -610,7 +610,7 @@ class Link:
         key = (header.srcSystem, header.srcComponent)
         last = self._last_seq.get(key)
         self._last_seq[key] = header.seq
-        if last is not None:
+        if last is not None and header.seq != last:  # the same number again: a repeat, not a loss
             lost = (header.seq - last - 1) & 0xFF
             if lost:
                 s.seq_lost += lost

@@ -181,11 +181,16 @@ def write_table(
         meta = dict(table.schema.metadata or {})
         meta.update({k.encode(): v.encode() for k, v in metadata.items()})
         table = table.replace_schema_metadata(meta)
-    with atomic_output(path) as tmp:
+    with atomic_output(path) as tmp, open(tmp, "wb") as f:
+        # Written through Python's file: every error of the write, flush and sync raises here
+        # (pyarrow's own file writer does not always report ENOSPC).
         if suffix == ".parquet":
-            pq.write_table(table, tmp)
+            pq.write_table(table, f)
         else:
-            pacsv.write_csv(table, tmp)
+            pacsv.write_csv(table, f)
+        f.flush()
+        if os.path.isfile(tmp):
+            os.fsync(f.fileno())
     return table
 
 

@@ -251,7 +251,7 @@ def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
         assert {t.name for t in recording.timelines} == {"boot_time", "log_time"}
         views = {(v.view_class, v.name, v.origin) for v in state.views}
         assert ("3D", "Frames (NED)", "/world") in views
-        assert ("TimeSeries", "Airspeed V_a [m/s]", "/plots/airspeed") in views
+        assert ("TimeSeries", "Airspeed V_a, VFR_HUD, TAS [m/s]", "/plots/airspeed") in views
         assert ("TextLog", "Events", "/events") in views
         assert ("Map", "Map", "/map") in views
     finally:

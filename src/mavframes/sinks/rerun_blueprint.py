@@ -121,7 +121,9 @@ def plot_views(prefix: str = "") -> list[rrb.TimeSeriesView]:
             name=spec.title,
             origin=f"{prefix}{PLOTS}/{spec.key}",
             contents=[f"{prefix}{PLOTS}/{spec.key}/**"],
-            plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),
+            # Off by default: with up to six series a legend covers a third of a small panel;
+            # the title names the series, hovering a line names it, the view's panel shows it.
+            plot_legend=rrb.PlotLegend(visible=False),
             time_ranges=_whole_recording(),
             axis_x=rrb.TimeAxis(
                 view_range=rrb.TimeRange(

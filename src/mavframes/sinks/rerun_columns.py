@@ -68,19 +68,23 @@ class _Times:
         self.t_boot_s, self.t_unix_s, self.boot = t_boot_s, t_unix_s, boot
         self._all = self._make(t_boot_s, t_unix_s)
 
-    def _make(self, tb: np.ndarray, tu: np.ndarray) -> list[rr.TimeColumn]:
-        cols = [rr.TimeColumn(TIMELINE_LOG, timestamp=ns_from_s(tu).astype("datetime64[ns]"))]
+    def _make(self, tb: np.ndarray, tu: np.ndarray, shift_ns: int = 0) -> list[rr.TimeColumn]:
+        log_ns = ns_from_s(tu) + shift_ns
+        cols = [rr.TimeColumn(TIMELINE_LOG, timestamp=log_ns.astype("datetime64[ns]"))]
         if self.boot:
-            cols.insert(
-                0, rr.TimeColumn(TIMELINE_BOOT, duration=ns_from_s(tb).astype("timedelta64[ns]"))
-            )
+            boot_ns = ns_from_s(tb) + shift_ns
+            cols.insert(0, rr.TimeColumn(TIMELINE_BOOT, duration=boot_ns.astype("timedelta64[ns]")))
         return cols
 
-    def columns(self, mask: NDArray[np.bool_] | None = None) -> list[rr.TimeColumn]:
-        """All rows' time columns, or those of the rows in ``mask``."""
-        if mask is None or mask.all():
+    def columns(
+        self, mask: NDArray[np.bool_] | None = None, shift_ns: int = 0
+    ) -> list[rr.TimeColumn]:
+        """All rows' time columns, or those of the rows in ``mask`` (``shift_ns`` later)."""
+        if shift_ns == 0 and (mask is None or mask.all()):
             return self._all
-        return self._make(self.t_boot_s[mask], self.t_unix_s[mask])
+        if mask is None:
+            return self._make(self.t_boot_s, self.t_unix_s, shift_ns)
+        return self._make(self.t_boot_s[mask], self.t_unix_s[mask], shift_ns)
 
 
 def _send_rows(
@@ -188,6 +192,9 @@ def _send_rows(
                     columns=rr.Scalars.columns(scalars=values[idx][m, j]),
                 )
 
+    for key, breaks in rows.breaks.items():
+        _send_breaks(rec, p, key, rows.plot_values(key)[idx], breaks[idx], times)
+
     ev = rows.event[idx]
     if ev.any():
         texts = [
@@ -199,6 +206,37 @@ def _send_rows(
             indexes=times.columns(ev),
             columns=rr.TextLog.columns(text=texts, level=["INFO"] * len(texts)),
         )
+
+
+def _send_breaks(
+    rec: rr.RecordingStream,
+    p: VehiclePaths,
+    key: str,
+    values: NDArray[np.float64],
+    breaks: NDArray[np.bool_],
+    times: _Times,
+) -> None:
+    """A NaN 1 ns before each sample where an angle series wraps (the others keep their value
+    there), so the line is broken instead of drawn across the panel."""
+    wraps = breaks.any(axis=1)
+    if not wraps.any():
+        return
+    gap = np.where(breaks, np.nan, values)
+    if key in p.source_plots:
+        for j, path in enumerate(p.source_plots[key]):
+            m = breaks[:, j]
+            if m.any():
+                rec.send_columns(
+                    path,
+                    indexes=times.columns(m, shift_ns=-1),
+                    columns=rr.Scalars.columns(scalars=gap[m, j]),
+                )
+        return
+    rec.send_columns(
+        p.plots[key],
+        indexes=times.columns(wraps, shift_ns=-1),
+        columns=rr.Scalars.columns(scalars=gap[wraps]),
+    )
 
 
 def send_scene_rows(

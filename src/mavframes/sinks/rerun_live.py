@@ -49,6 +49,7 @@ from mavframes.sinks.rerun_arrow import (
 from mavframes.sinks.rerun_blueprint import Camera, default_blueprint
 from mavframes.sinks.rerun_columns import send_scene_rows
 from mavframes.sinks.rerun_rows import (
+    ANGLE_PLOTS,
     ROTATING,
     RowCarry,
     SceneRows,
@@ -239,6 +240,30 @@ class LiveLogger:
                 self.rows_logged += send_scene_rows(self.rec, v.paths, rows, self.style, v.colors)
         self._oldest_buffered = None
 
+    def _log_breaks(
+        self, rows: SceneRows, i: int, t_unix: float, t_boot: float, checks: bool, p: VehiclePaths
+    ) -> None:
+        """Where an angle series wraps at row ``i``: its NaN 1 ns before (as the replay logger)."""
+        wraps = [k for k in ANGLE_PLOTS if rows.breaks[k][i].any()]
+        wraps = [k for k in wraps if checks or k not in CHECK_PLOTS]
+        if not wraps:
+            return
+        rec = self.rec
+        rec.set_time(TIMELINE_LOG, timestamp=np.datetime64(int(ns_from_s(t_unix)) - 1, "ns"))
+        if np.isfinite(t_boot):
+            rec.set_time(TIMELINE_BOOT, duration=np.timedelta64(int(ns_from_s(t_boot)) - 1, "ns"))
+        for key in wraps:
+            broken = rows.breaks[key][i]
+            gap = np.where(broken, np.nan, rows.plot_values(key)[i])
+            if key in p.source_plots:
+                for j in np.flatnonzero(broken):
+                    rec.log(p.source_plots[key][j], scalars_batch(gap[j]))
+            else:
+                rec.log(p.plots[key], scalars_batch(gap))
+        rec.set_time(TIMELINE_LOG, timestamp=np.datetime64(int(ns_from_s(t_unix)), "ns"))
+        if np.isfinite(t_boot):
+            rec.set_time(TIMELINE_BOOT, duration=np.timedelta64(int(ns_from_s(t_boot)), "ns"))
+
     def _log_row(self, v: _Vehicle, rows: SceneRows, arrays: _RowArrays, i: int) -> None:
         rec, p = self.rec, v.paths
         t_unix, t_boot = float(rows.t_unix_s[i]), float(rows.t_boot_s[i])
@@ -296,6 +321,7 @@ class LiveLogger:
         checks = t_unix - v.checks_logged_s >= 1.0 / CHECK_PLOT_HZ
         if checks:
             v.checks_logged_s = t_unix
+        self._log_breaks(rows, i, t_unix, t_boot, checks, p)
         for plot, (flat, k) in arrays.scalars.items():
             if checks or plot not in CHECK_PLOTS:
                 rec.log(p.plots[plot], [batch(SCALARS, flat.slice(i * k, k))])

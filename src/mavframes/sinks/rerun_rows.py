@@ -105,6 +105,25 @@ class RowCarry:
     air_ok: bool | None = None  # stability/wind triads: shown or hidden before
     event: tuple[int, int] | None = None  # (undefined, wind_source) of the previous row
     lat_lon_deg: F64 | None = None  # (2,) map track: the previous fix, if finite
+    angles: dict[str, F64] | None = None  # ANGLE_PLOTS: the previous row's values [deg]
+
+
+#: Plots of angles that wrap (ψ, χ, χ_c in (-180, 180], wind-from in [0, 360)): a line between
+#: two samples more than 180 deg apart is broken (see :func:`wrap_breaks`), not drawn across.
+ANGLE_PLOTS = ("heading", "wind_from", "wind_from/check")
+
+
+def wrap_breaks(values_deg: F64, previous_deg: F64 | None) -> BOOL:
+    """Where an angle series wraps: ``(N, k)`` True where a value is more than 180 deg from the
+    one before it (``previous_deg``, ``(k,)``, before row 0; None: no break there).
+
+    The loggers put a NaN just before such a sample (1 ns earlier), which the viewer draws as a
+    gap, so the line stops at one edge of the panel and starts again at the other.
+    """
+    v = np.asarray(values_deg, dtype=np.float64)
+    prev = _previous(v, previous_deg, np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.abs(v - prev) > 180.0
 
 
 @dataclass
@@ -142,6 +161,7 @@ class SceneRows:
     map_segment_ok: BOOL  # (N,)
     map_wind: F64  # (N, 5, 2) wind arrow at the aircraft: tail, tip, barb, tip, barb [deg]
     map_wind_ok: BOOL  # (N,)
+    breaks: dict[str, BOOL]  # ANGLE_PLOTS key -> (N, series or sources): wraps before the row
 
     def __len__(self) -> int:
         return int(self.t_unix_s.shape[0])
@@ -157,7 +177,12 @@ class SceneRows:
             air_ok=bool(self.air_ok[-1]),
             event=(int(self.undefined[-1]), int(self.wind_source[-1])),
             lat_lon_deg=self.lat_lon_deg[-1].copy() if bool(self.lat_lon_ok[-1]) else None,
+            angles={k: self.plot_values(k)[-1].copy() for k in ANGLE_PLOTS},
         )
+
+    def plot_values(self, key: str) -> F64:
+        """``(N, k)`` values of one plot (its series, or its sources for a by-source plot)."""
+        return self.scalars[key] if key in self.scalars else self.source_scalars[key]
 
 
 def _previous(values: np.ndarray, first: object, fill: object) -> np.ndarray:
@@ -275,6 +300,13 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
         map_segment_ok=map_segment_ok,
         map_wind=map_wind,
         map_wind_ok=map_wind_ok,
+        breaks={
+            k: wrap_breaks(
+                scalars[k] if k in scalars else source_scalars[k],
+                None if c.angles is None else c.angles.get(k),
+            )
+            for k in ANGLE_PLOTS
+        },
     )
 
 

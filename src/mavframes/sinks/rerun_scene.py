@@ -133,7 +133,7 @@ _CHECK_RGB: RGB = (255, 255, 255)
 PLOT_SPECS: tuple[PlotSpec, ...] = (
     PlotSpec(
         "airspeed",
-        "Airspeed V_a [m/s]",
+        "Airspeed V_a, VFR_HUD, TAS [m/s]",
         (
             SeriesSpec("V_a", (255, 200, 60), 2.0),
             SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W),
@@ -142,7 +142,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "groundspeed",
-        "Ground speed V_g [m/s]",
+        "Ground speed V_g, VFR_HUD [m/s]",
         (
             SeriesSpec("V_g", (80, 200, 120), 2.0),
             SeriesSpec("V_g VFR_HUD", (200, 200, 200), _REPORTED_W),
@@ -150,7 +150,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "alpha_beta",
-        "alpha, beta [deg]",
+        "α, β (and AOA_SSA) [deg]",
         (
             SeriesSpec("alpha", (255, 120, 60), 2.0),
             SeriesSpec("beta", (90, 160, 255), 2.0),
@@ -160,7 +160,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "heading",
-        "Heading psi, course chi, crab chi_c [deg]",
+        "ψ, χ, χ_c [deg]",
         (
             SeriesSpec("psi", (235, 235, 235), 1.5),
             SeriesSpec("chi", (80, 200, 120), 2.0),
@@ -169,7 +169,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "flight_path",
-        "Flight path gamma, gamma_a, theta - alpha [deg]",
+        "γ, γ_a, θ − α [deg]",
         (
             SeriesSpec("gamma", (80, 200, 120), 2.0),
             SeriesSpec("gamma_a", (255, 200, 60), 2.0),
@@ -178,13 +178,13 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "wind_speed",
-        "Wind speed [m/s] (source)",
+        "Wind speed by source [m/s]",
         tuple(SeriesSpec(f"wind speed ({s})", _WIND_RGB[s], 2.0) for s in WIND_SOURCES[1:]),
         by_wind_source=True,
     ),
     PlotSpec(
         "wind_from",
-        "Wind from [deg] (source)",
+        "Wind from by source [deg]",
         tuple(SeriesSpec(f"wind from ({s})", _WIND_RGB[s], 2.0) for s in WIND_SOURCES[1:]),
         by_wind_source=True,
     ),
@@ -201,7 +201,7 @@ PLOT_SPECS: tuple[PlotSpec, ...] = (
     ),
     PlotSpec(
         "estimate",
-        "Wind estimate: 1-sigma uncertainty per axis [m/s]",
+        "Wind estimate σ north, east [m/s]",
         (
             SeriesSpec("sigma north", _CHECK_RGB, 1.5),
             SeriesSpec("sigma east", (200, 200, 200), 1.5),

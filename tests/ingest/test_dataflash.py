@@ -52,6 +52,13 @@ def test_monitor_types_match_dfreader_on_the_wind_log():
         15_863, 31_726, 31_725, 3_172,
     )  # fmt: skip
     assert "IMU" not in log.records and log.stats.per_type["IMU"] == 63_450
+    # every type's count against DFReader's index (this log ends on a whole record)
+    from pymavlink import DFReader
+
+    index = DFReader.DFReader_binary(str(path))
+    theirs = {index.id_to_name.get(i, "FMT"): c for i, c in enumerate(index.counts) if c}
+    ours = {k: v for k, v in log.stats.per_type.items() if v}
+    assert ours == theirs and len(ours) > 60
 
 
 def _damage(data: bytes, rng: np.random.Generator, n: int) -> tuple[bytearray, list[int]]:

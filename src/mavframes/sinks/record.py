@@ -6,6 +6,7 @@ import threading
 from collections.abc import Callable
 
 from mavframes.checks import Flag
+from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_flight import log_flight, log_flights
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
@@ -24,18 +25,19 @@ def record_flight(
     vehicles: list[Derived],
     flags: dict[str, list[Flag]],
     style: SceneStyle,
+    events: Events | None = None,
     *,
     keep_serving: bool = False,
     on_logged: Callable[[int], None] = lambda rows: None,
     say: Callable[[str], None] = lambda line: None,
 ) -> int:
-    """Log every vehicle's table and flags into ``opened``, then flush and close it.
+    """Log every vehicle's table, flags and ``events`` into ``opened``, then flush and close it.
 
     ``on_logged(rows)`` runs once everything is logged (before serving); with ``keep_serving``
     the recording stays open until SIGINT/SIGTERM. Returns the number of rows logged.
     """
     with StopOnSignals(opened) as guard:
-        rows = log_flight(opened.rec, vehicles, flags, style)
+        rows = log_flight(opened.rec, vehicles, flags, style, events)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)
@@ -46,15 +48,17 @@ def record_flights(
     opened: OpenRecording,
     flights: list[tuple[str, list[Derived], dict[str, list[Flag]]]],
     style: SceneStyle,
+    events: list[Events | None] | None = None,
     *,
     keep_serving: bool = False,
     on_logged: Callable[[int], None] = lambda rows: None,
     say: Callable[[str], None] = lambda line: None,
 ) -> int:
-    """:func:`record_flight` of several logs, ``(name, vehicles, flags)``: one subtree each
+    """:func:`record_flight` of several logs, ``(name, vehicles, flags)`` (and each one's
+    ``events``): one subtree each
     (``/logs/<name>``, :func:`~mavframes.sinks.rerun_flight.log_flights`)."""
     with StopOnSignals(opened) as guard:
-        rows = log_flights(opened.rec, flights, style)
+        rows = log_flights(opened.rec, flights, style, events)
         on_logged(rows)
         if keep_serving:
             serve_until_stopped(guard.stop, say)

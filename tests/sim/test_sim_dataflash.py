@@ -6,7 +6,8 @@ ATTITUDE has radians, XKF1 where LOCAL_POSITION_NED has the same metres per seco
 derived tables agree to float32 precision: about 1e-7 relative in the inputs, a few 1e-6 m/s and
 1e-5 degrees in the derived quantities (a float32 unit vector error of 1e-7 rad on 23 m/s gives
 2.3e-6 m/s; alpha and beta divide a small component by the airspeed). The tolerances below are
-ten float32 ulps of those magnitudes. The columns that cannot agree that closely say why.
+ten float32 ulps of those magnitudes; every numeric column of the export is held to them, the
+wind estimate and its quality figures included.
 """
 
 from __future__ import annotations
@@ -26,21 +27,9 @@ from support.dataflash import dfreader_columns, same_values
 
 ANGLE_TOL_DEG = 5e-5
 SPEED_TOL_MPS = 2e-5
-#: Columns that are not float32 copies of each other, and the tolerance that holds instead.
-LOOSER = {
-    # the batch wind estimate is a thresholded fit (heading spread, held airspeed scale): a
-    # float32-level difference in its inputs can move a window's decision, and with it the
-    # estimate by a few centimetres per second (its truth test is tests/test_sim_truth.py)
-    "wind_estimate_n_mps": 0.15,
-    "wind_estimate_e_mps": 0.15,
-    "wind_estimate_minus_autopilot_mps": 0.15,
-    "wind_estimate_heading_spread_deg": 2.0,
-    "wind_estimate_residual_mps": 0.5,
-    "wind_estimate_airspeed_scale": 1e-3,
-}
-#: Strings that differ by design: the tlog's wind comes from WIND, the .bin's from XKF2 (a
-#: WIND_COV-like NED vector); the estimator's mode follows its thresholds (above).
-DIFFERENT_BY_DESIGN = {"wind_source", "wind_estimate_mode"}
+#: The one column that differs by design: the tlog's wind comes from WIND, the .bin's from XKF2
+#: (a WIND_COV-like NED vector).
+DIFFERENT_BY_DESIGN = {"wind_source"}
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +42,6 @@ def twin_logs(tmp_path_factory):
 
 
 def _tol(name: str) -> float:
-    if name in LOOSER:
-        return LOOSER[name]
     return ANGLE_TOL_DEG if name.endswith("_deg") else SPEED_TOL_MPS
 
 

@@ -88,6 +88,10 @@ def test_damaged_copy_resynchronises_and_keeps_what_dfreader_keeps(tmp_path):
         assert intact <= set(log.file_order[name].tolist()), name
     reference = dfreader_columns(bad, ["ATT", "XKF1", "GPS", "PARM", "MSG"])
     assert _mismatches(log, reference) == []
+    assert sum(log.stats.resyncs_after.values()) == log.stats.resyncs
+    damage = sources.read_source(bad).damage
+    assert damage.total("resync") == log.stats.resyncs
+    assert damage.bytes_skipped == log.stats.skipped_bytes
 
 
 def test_truncated_tail_is_counted_and_every_whole_record_kept(tmp_path):

@@ -116,7 +116,9 @@ class DataFlashStats:
     bytes stepped over to resynchronise (garbage, corrupt records, records of an unknown type)
     in ``resyncs`` places; ``leading_bytes`` before the first header; ``tail_bytes`` after the
     last complete record (a record cut short by the end of the file, or padding);
-    ``bad_formats`` FMT records that do not describe a valid layout.
+    ``bad_formats`` FMT records that do not describe a valid layout; ``resyncs_after`` the
+    type name of the last good record before each resynchronisation -> how many (the record
+    that was being written when the damage came is often of that type or the next).
     """
 
     bytes_total: int = 0
@@ -127,6 +129,7 @@ class DataFlashStats:
     tail_bytes: int = 0
     bad_formats: int = 0
     per_type: dict[str, int] = field(default_factory=dict)
+    resyncs_after: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
 
@@ -387,6 +390,12 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
         p = pos[order[bounds[t_id] : bounds[t_id + 1]]]
         positions[name] = p
         stats.per_type[name] = len(p)
+    if stats.resyncs:
+        before, n_before = np.unique(ptype[:-1][gaps > 0], return_counts=True)
+        stats.resyncs_after = {
+            type_ids.get(int(t), f"type {int(t)}"): int(c)
+            for t, c in zip(before.tolist(), n_before.tolist(), strict=True)
+        }
     unknown = int(sum(bounds[t + 1] - bounds[t] for t in range(256) if t not in type_ids))
     if unknown:
         stats.warnings.append(f"{unknown} records of a type with no valid FMT on the chain")

@@ -7,9 +7,10 @@ too (ArduPilot writes the FMT records first). :func:`read` decodes the file with
 :func:`mavframes.ingest.dataflash_si.messages_from_dataflash`. Only the standard library is
 imported at module level; the reader (numpy) loads in :func:`read`.
 
-Damage: the format has no checksum, so nothing is counted per record; ``bytes_skipped`` are the
+Damage: the format has no checksum, so no record is known to be bad; ``bytes_skipped`` are the
 bytes stepped over to resynchronise (and before the first record), ``truncated_bytes`` those
-after the last whole record.
+after the last whole record, and ``counts`` has one :class:`DamageCount` of kind ``"resync"`` per
+record type that preceded a resynchronisation (no sender: DataFlash has none).
 """
 
 from __future__ import annotations
@@ -17,7 +18,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mavframes.ingest.sources import Damage, Progress, SourceError, SourceLog, time_span
+from mavframes.ingest.sources import (
+    Damage,
+    DamageCount,
+    Progress,
+    SourceError,
+    SourceLog,
+    time_span,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
@@ -64,6 +72,7 @@ def read(path: Path, config: Config, progress: Progress | None = None) -> Source
         records_kept=s.records,
         bytes_skipped=s.skipped_bytes + s.leading_bytes,
         truncated_bytes=s.tail_bytes,
+        counts=[DamageCount("resync", name, n) for name, n in sorted(s.resyncs_after.items())],
         warnings=list(s.warnings),
     )
     offset = log.unix_offset_s()

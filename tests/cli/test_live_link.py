@@ -190,7 +190,7 @@ def test_a_flood_of_fake_vehicles_and_junk_stays_bounded(tmp_path):
 
     port = free_udp_port()
     mon = start("live", f"udpin:127.0.0.1:{port}", "--rrd", tmp_path / "f.rrd",
-                "--max-vehicles", "4")  # fmt: skip
+                "--max-vehicles", "4", "--config", _unbatched(tmp_path))  # fmt: skip
     mon.wait_for("listening on")
     proc = psutil.Process(mon.proc.pid)
     rss0 = proc.memory_info().rss
@@ -201,22 +201,20 @@ def test_a_flood_of_fake_vehicles_and_junk_stays_bounded(tmp_path):
     )
     keys = [(s, c) for s in range(1, 251) for c in (1, 2, 3, 4, 5, 6, 7, 8)][:2000]
     junk_n = 2000
-    sent = 0
     try:
-        for i, (sysid, compid) in enumerate(keys):
-            mav = apm.MAVLink(None, srcSystem=sysid, srcComponent=compid)
-            out = senders[i % len(senders)]
-            out.sendto(hb.pack(mav), ("127.0.0.1", port))
+        mavs = [apm.MAVLink(None, srcSystem=s, srcComponent=c) for s, c in keys]
+        for i, mav in enumerate(mavs):  # the first 4 heard become the vehicles
+            senders[i % len(senders)].sendto(hb.pack(mav), ("127.0.0.1", port))
+            mav.seq = 1
             att = apm.MAVLink_attitude_message(i, 0.1, 0, 0, 0, 0, 0).pack(mav)
-            out.sendto(att, ("127.0.0.1", port))
-            sent += 2
+            if i >= 4:
+                senders[i % len(senders)].sendto(att, ("127.0.0.1", port))
         for i in range(junk_n):  # random bytes without a frame start: one bad run each
             junk = bytes(b for b in rng.randbytes(rng.randint(1, 300)) if b not in (0xFD, 0xFE))
             senders[i % len(senders)].sendto(junk or b"\x00", ("127.0.0.1", port))
-        marker = apm.MAVLink(None, srcSystem=1, srcComponent=1)
-        marker.seq = 1
-        senders[0].sendto(  # the first vehicle again: its row says everything before was read
-            apm.MAVLink_attitude_message(99999, 0.1, 0, 0, 0, 0, 0).pack(marker),
+        # a vehicle's first attitude, last: its row says everything before it was read
+        senders[0].sendto(
+            apm.MAVLink_attitude_message(99999, 0.1, 0, 0, 0, 0, 0).pack(mavs[0]),
             ("127.0.0.1", port),
         )
         mon.wait_for("receiving sys1_comp1")

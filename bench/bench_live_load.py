@@ -180,6 +180,8 @@ def main() -> int:
     print(f"sent {sent['sent']} messages in {a.duration:g} s ({sent['sent'] / a.duration:.0f}"
           f" msg/s), {a.vehicles} vehicles, {att_sent} ATTITUDE")  # fmt: skip
     print(summary)
+    latency = next((ln.strip() for ln in out.splitlines() if "logged after arrival" in ln), "")
+    print(latency)
     print(
         f"export rows {rows}; losses {meta['losses']}; unread at close"
         f" {meta['unread_at_close']}; receive buffer {meta['rcvbuf_bytes'] / 1e6:.1f} MB"

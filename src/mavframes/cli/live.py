@@ -139,6 +139,13 @@ def live(
         )
         for g in link.gaps:
             out.print(f"  gap ({g.kind}): {g.reason}")
+        lat = session.logger.latency
+        if lat.n:
+            out.print(
+                f"  rows logged after arrival: p50 {lat.quantile(0.5) * 1e3:.0f} ms,"
+                f" p99 {lat.quantile(0.99) * 1e3:.0f} ms ({lat.n} rows,"
+                f" live_delay_s {cfg.view.live_delay_s:g})"
+            )
         if export is not None:
             write_export(session.tables(), export, metadata=status.metadata())
         print_written(opened)

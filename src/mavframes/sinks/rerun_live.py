@@ -87,6 +87,29 @@ _LABELS = rr.Points3D.descriptor_labels()
 _POINT_COLORS = rr.Points3D.descriptor_colors()
 
 
+class LatencyHistogram:
+    """Delays [s] in 1 ms bins up to 60 s (the last bin holds the rest): bounded memory."""
+
+    BIN_S = 1e-3
+    BINS = 60_000
+
+    def __init__(self) -> None:
+        self.counts = np.zeros(self.BINS, dtype=np.int64)
+        self.n = 0
+
+    def add(self, delay_s: float) -> None:
+        k = min(max(int(delay_s / self.BIN_S), 0), self.BINS - 1)
+        self.counts[k] += 1
+        self.n += 1
+
+    def quantile(self, q: float) -> float:
+        """The delay below which a fraction ``q`` fall [s] (upper bin edge); NaN when empty."""
+        if not self.n:
+            return float("nan")
+        k = int(np.searchsorted(np.cumsum(self.counts), q * self.n))
+        return (k + 1) * self.BIN_S
+
+
 @dataclass
 class _Vehicle:
     index: int
@@ -160,6 +183,8 @@ class LiveLogger:
         self.send_blueprint = send_blueprint
         self.max_delay_s = float(max_delay_s)
         self.rows_logged = 0
+        #: Paced rows: how long after its arrival each was logged [s] (wall clock).
+        self.latency = LatencyHistogram()
         self._vehicles: dict[str, _Vehicle] = {}
         self._camera: Camera | None = None
         self._oldest_buffered: float | None = None  # time.monotonic() of the first buffered row
@@ -225,8 +250,10 @@ class LiveLogger:
         """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock)."""
         due = self._due
         while due and due[0][0] <= now_unix_s:
-            _, v, rows, arrays, i = due.popleft()
+            t_due, v, rows, arrays, i = due.popleft()
             self._log_row(v, rows, arrays, i)
+            if np.isfinite(now_unix_s):
+                self.latency.add(time.time() - (t_due - self.pace_s))
 
     def flush(self) -> None:
         """Log every queued row and send the buffered ones."""

@@ -131,7 +131,10 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     assert mavframes("export", path, "--out", csv).returncode == 0
     c = pacsv.read_csv(csv)
     assert c.column_names == table.column_names and c.num_rows == table.num_rows
-    np.testing.assert_allclose(c["alpha_deg"].to_numpy(), table["alpha_deg"].to_numpy())
+    # (CSV: microdegrees, see sinks.export.CSV_DECIMALS)
+    np.testing.assert_allclose(
+        c["alpha_deg"].to_numpy(), table["alpha_deg"].to_numpy(), rtol=0, atol=5e-7
+    )
     # A file name that is neither.
     assert "parquet" in _one_line_error(mavframes("export", path, "--out", tmp_path / "x.xlsx"))
 

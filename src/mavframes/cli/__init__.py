@@ -8,6 +8,8 @@ errors (exit status 2).
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 
 from mavframes.cli import batch, demo, export, info, live, replay, simulate
@@ -18,9 +20,33 @@ app = typer.Typer(
     " in the Rerun viewer.",
     no_args_is_help=True,
     add_completion=False,
-    rich_markup_mode="rich",
+    # Help is plain text: "[s]", "[m/s]" and "[link]" in option help are units and config
+    # sections, not markup (rich's markup mode would eat them).
+    rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from mavframes import __version__
+
+        typer.echo(f"mavframes {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", help="Print the version and exit.", callback=_version, is_eager=True
+        ),
+    ] = False,
+) -> None:
+    """Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),
+    in the Rerun viewer."""
+
 
 for _module in (replay, live, export, info, batch, simulate, demo):
     _name = _module.__name__.rsplit(".", 1)[1]

@@ -7,6 +7,7 @@ work shows a progress bar with ETA on stderr and ends with a short summary on st
 from __future__ import annotations
 
 import dataclasses
+import enum
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -118,14 +119,23 @@ Connect = Annotated[
 ]
 ConfigOpt = Annotated[
     Path | None,
-    typer.Option("--config", help="Settings file (TOML); default configs/default.toml."),
+    typer.Option(
+        "--config",
+        help="Settings file (TOML: sections [link], [align], [derive], [checks], [view]);"
+        " default configs/default.toml.",
+    ),
 ]
+#: The ``--wind-source`` choices as an enum, so that typer checks them and help lists them.
+WindSourceChoice = enum.Enum(  # type: ignore[misc]
+    "WindSourceChoice", {c: c for c in WIND_SOURCE_CHOICES}, type=str
+)
 WindSource = Annotated[
-    str | None,
+    WindSourceChoice | None,
     typer.Option(
         "--wind-source",
-        help="auto (the autopilot's WIND / WIND_COV, else the estimate), WIND, WIND_COV,"
-        " estimate or none.",
+        help="auto: the autopilot's WIND / WIND_COV, else the estimate.",
+        case_sensitive=True,
+        show_default=False,
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
@@ -146,10 +156,13 @@ End = Annotated[
     typer.Option("--end", help="Stop this many seconds after the log's start.", min=0),
 ]
 
-SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].")]
-WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].")]
+SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].", min=1.0)]
+WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].", min=0.0)]
 WindFrom = Annotated[
-    float, typer.Option("--wind-from", help="Direction the wind comes FROM [deg, 0 = north].")
+    float,
+    typer.Option(
+        "--wind-from", help="Direction the wind comes FROM [deg, 0 = north].", min=0.0, max=360.0
+    ),
 ]
 
 
@@ -164,6 +177,7 @@ class Sinks:
     grpc_port: int = GRPC_PORT
     web_port: int = WEB_PORT
     connect: str | None = None
+    spawn_fallback: Path | None = None  # --spawn without a display records here (None: dated)
 
     @property
     def any(self) -> bool:
@@ -173,6 +187,7 @@ class Sinks:
 def settings(config: Path | None, wind_source: str | None = None) -> Config:
     """The configuration file (or the defaults) with command-line overrides applied."""
     cfg = load_config(config)
+    wind_source = getattr(wind_source, "value", wind_source)  # a WindSourceChoice
     if wind_source is not None:
         if wind_source not in WIND_SOURCE_CHOICES:
             raise BadInput(
@@ -192,7 +207,7 @@ def open_sinks(sinks: Sinks) -> OpenRecording:
     opened = open_recording(
         "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
         grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
-        stderr=sys.stderr,
+        spawn_fallback_rrd=sinks.spawn_fallback, stderr=sys.stderr,
     )  # fmt: skip
     for what, where in (
         ("recording to", opened.rrd_path),

@@ -64,7 +64,8 @@ def demo(
     with user_errors():
         cfg = settings(config)
         sim_cfg = sim_config(duration, wind_speed, wind_from, 0.0, "tour", 1)
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
+        fallback = rrd or Path.cwd() / "demo.rrd"  # --spawn without a display records here
+        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, fallback)
         if not (spawn or serve or connect):
             _recorded(sim_cfg, cfg, Sinks(rrd=rrd or Path.cwd() / "demo.rrd"))
         else:

@@ -60,9 +60,9 @@ def live(
         bool, typer.Option("--passive", help="Send nothing: listen beside another ground station.")
     ] = False,
     duration: Annotated[
-        float | None, typer.Option("--duration", help="Stop after this many seconds.")
+        float | None, typer.Option("--duration", help="Stop after this long [s].", min=0.0)
     ] = None,
-    baud: Annotated[int | None, typer.Option("--baud", help="Serial baud rate.")] = None,
+    baud: Annotated[int | None, typer.Option("--baud", help="Serial baud rate.", min=1)] = None,
     export: Annotated[
         Path | None,
         typer.Option(
@@ -87,7 +87,9 @@ def live(
     max_vehicles: Annotated[
         int,
         typer.Option(
-            "--max-vehicles", help="Vehicles shown at once; others are counted and ignored."
+            "--max-vehicles",
+            help="Vehicles shown at once; others are counted and ignored.",
+            min=1,
         ),
     ] = 8,
 ) -> None:

@@ -25,6 +25,7 @@ from mavframes.cli.common import (
     WebPort,
     WindSource,
     check_logs,
+    check_table_path,
     open_sinks,
     out,
     positive,
@@ -33,6 +34,7 @@ from mavframes.cli.common import (
     say,
     settings,
     user_errors,
+    write_export,
 )
 
 EPILOG = (
@@ -56,10 +58,18 @@ def replay(
             "--speed",
             help="Pace the log in real time times this (1: like a live link). Default: as fast"
             " as possible.",
+            min=0.0,
         ),
     ] = None,
     start: Start = None,
     end: End = None,
+    export: Annotated[
+        Path | None,
+        typer.Option(
+            "--export",
+            help="Also write the derived table (.parquet or .csv) from the same read of the log.",
+        ),
+    ] = None,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
@@ -69,19 +79,26 @@ def replay(
         cfg = settings(config, wind_source)
         check_logs(logs)
         positive(speed, "--speed")
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
+        name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
+        # Without a display --spawn records to <log name>.rrd here, as with no sink at all.
+        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, Path.cwd() / name)
         if not sinks.any:
-            name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
             sinks = Sinks(rrd=Path.cwd() / name)
+        if export is not None:
+            if len(logs) > 1:
+                raise BadInput(
+                    "--export writes one log's table: use `mavframes export` for several"
+                )
+            check_table_path(export, "--export")
         if speed is not None:
             if len(logs) > 1:
                 raise BadInput("--speed plays one log at a time")
-            _paced(logs[0], cfg, speed, sinks, start, end)
+            _paced(logs[0], cfg, speed, sinks, start, end, export)
         else:
-            _whole(logs, cfg, sinks, start, end)
+            _whole(logs, cfg, sinks, start, end, export)
 
 
-def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
+def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None) -> None:
     import time
 
     from mavframes.calibration import vehicle_params
@@ -119,9 +136,11 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
             on_logged=logged, say=say,
         )  # fmt: skip
     print_written(opened)
+    if export is not None:  # the tables just recorded: the log is read once
+        write_export(flights[0].vehicles, export, flights[0].modes())
 
 
-def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end) -> None:
+def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path | None) -> None:
     from mavframes.ingest.playback import paced_messages
     from mavframes.ingest.sources import format_of
     from mavframes.live import run_live
@@ -137,3 +156,5 @@ def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end) -> None:
     )  # fmt: skip
     summary(out, session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
     print_written(opened)
+    if export is not None:
+        write_export(session.tables(), export)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from pathlib import Path
 from typing import Annotated
 
@@ -18,6 +19,11 @@ from mavframes.cli.common import (
     sim_config,
     user_errors,
 )
+from mavframes.sim.plan import PLANS
+
+#: The ``--plan`` choices (:data:`mavframes.sim.plan.PLANS`), so that help lists them.
+PlanChoice = enum.Enum("PlanChoice", {p: p for p in PLANS}, type=str)  # type: ignore[misc]
+DEFAULT_PLAN = PlanChoice("tour")
 
 EPILOG = (
     "Examples: mavframes simulate --out udpout:127.0.0.1:14550  |  mavframes simulate"
@@ -61,12 +67,13 @@ def simulate(
         float, typer.Option("--wind-veer", help="Wind veer rate [deg/min] (clockwise +).")
     ] = 0.0,
     speedup: Annotated[
-        float, typer.Option("--speedup", help="Flight seconds per real second (live only).")
+        float,
+        typer.Option("--speedup", help="Flight seconds per real second (live only).", min=0.01),
     ] = 1.0,
     plan: Annotated[
-        str, typer.Option("--plan", help="tour, straight, orbits, box or box_slips.")
-    ] = "tour",
-    sysid: Annotated[int, typer.Option("--sysid", help="MAVLink system id.")] = 1,
+        PlanChoice, typer.Option("--plan", help="The flight plan.", case_sensitive=True)
+    ] = DEFAULT_PLAN,
+    sysid: Annotated[int, typer.Option("--sysid", help="MAVLink system id.", min=1, max=255)] = 1,
     replay_logs: Annotated[
         Path | None,
         typer.Option(
@@ -91,7 +98,7 @@ def simulate(
             for name, r in results.items():
                 out.print(f"wrote {r.path}: {r.frames} frames, {r.bytes / 1e6:.2f} MB ({name})")
             return
-        cfg = sim_config(duration, wind_speed, wind_from, veer, plan, sysid)
+        cfg = sim_config(duration, wind_speed, wind_from, veer, plan.value, sysid)
         if ulog is not None:
             from mavframes.sim.ulog import write_ulog
 

@@ -1,6 +1,8 @@
 """The derived table as Parquet or CSV (pyarrow): one row per attitude sample per vehicle.
 
-Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column names why).
+Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column names why, or
+says ``none``). The Parquet schema carries each column's unit and frame; CSV numbers are
+rounded to microunits.
 ``yaw_deg``, ``course_deg`` and ``wind_from_deg`` are in [0, 360); ``crab_deg`` in (-180, 180];
 ``wind_*_mps`` is the NED vector the air moves toward; ``airspeed_mps`` is |V_g - V_w|;
 ``wind_source`` names the message the wind came from, or ``none``. After these: theta - alpha,
@@ -114,9 +116,63 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
     return cols
 
 
+#: ``undefined`` of a row where everything is defined: a word, not an empty field, so that
+#: every CSV reader reads the same as the Parquet file holds (an empty field becomes NaN/None).
+NOTHING_UNDEFINED = "none"
+
+
 def _describe_masks(masks: np.ndarray) -> np.ndarray:
     uniq, inv = np.unique(masks, return_inverse=True)
-    return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
+    names = [Undefined.describe(m) or NOTHING_UNDEFINED for m in uniq]
+    return np.asarray(names, dtype=object)[inv]
+
+
+#: Unit of a column, by the end of its name.
+_UNIT_SUFFIXES = (("_deg", "deg"), ("_mps", "m/s"), ("_s", "s"))
+#: Frame of the vector components (the rest are scalars, angles or names).
+_FRAMES = {
+    **{f"{c}_mps": "NED" for c in ("vn", "ve", "vd")},
+    **{f"wind_{c}_mps": "NED, toward" for c in ("n", "e", "d")},
+    **{f"wind_estimate_{c}_mps": "NED, toward" for c in ("n", "e", "sigma_n", "sigma_e")},
+    **{f"{c}_mps": "body (x nose, y right wing, z down)" for c in ("u", "v", "w")},
+    **{f"{c}_mps": "body, air-relative" for c in ("ur", "vr", "wr")},
+    "wind_from_deg": "from, clockwise from north",
+    "yaw_deg": "clockwise from north",
+    "course_deg": "clockwise from north",
+}
+#: Digits after the decimal point in CSV: microseconds, micro-degrees, micrometres per second
+#: (the telemetry is float32: about 7 significant digits).
+CSV_DECIMALS = 6
+
+
+def column_unit(name: str) -> str:
+    """The unit of an export column, by its name's suffix (``""``: a count, name or ratio)."""
+    for suffix, unit in _UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+def _with_field_metadata(table: pa.Table) -> pa.Table:
+    """Each column's ``unit`` (and ``frame`` for vector components) in the Parquet schema."""
+    fields = []
+    for f in table.schema:
+        meta = {"unit": column_unit(f.name)}
+        if f.name in _FRAMES:
+            meta["frame"] = _FRAMES[f.name]
+        fields.append(f.with_metadata({k: v for k, v in meta.items() if v}))
+    return table.cast(pa.schema(fields, metadata=table.schema.metadata))
+
+
+def _for_csv(table: pa.Table) -> pa.Table:
+    """Floats rounded to :data:`CSV_DECIMALS` (written in their shortest form, not 17 digits)."""
+    cols = {}
+    for name in table.column_names:
+        col = table[name]
+        if pa.types.is_floating(col.type):
+            col = pa.array(np.round(col.to_numpy(zero_copy_only=False), CSV_DECIMALS))
+        cols[name] = col
+    return pa.table(cols)
 
 
 def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = None) -> pa.Table:
@@ -170,13 +226,17 @@ def write_table(
     an existing file (or the file a symlink points to) is never truncated, and a failed write
     (read-only folder, disk full, no permission) leaves it as it was and raises
     :class:`ExportError` with a one-line reason. ``metadata`` goes into the Parquet file's
-    key-value metadata (e.g. the live link's loss counters); CSV has no place for it.
+    key-value metadata (e.g. the live link's loss counters); CSV has no place for it. Parquet
+    fields carry their ``unit`` and, for vector components, their ``frame`` (field metadata);
+    CSV numbers have :data:`CSV_DECIMALS` decimals at most.
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".parquet", ".csv"):
         raise ExportError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
     table = to_table(derived, modes)
+    if suffix == ".parquet":
+        table = _with_field_metadata(table)
     if metadata and suffix == ".parquet":
         meta = dict(table.schema.metadata or {})
         meta.update({k.encode(): v.encode() for k, v in metadata.items()})
@@ -185,7 +245,7 @@ def write_table(
         if suffix == ".parquet":
             pq.write_table(table, tmp)
         else:
-            pacsv.write_csv(table, tmp)
+            pacsv.write_csv(_for_csv(table), tmp)
     return table
 
 

@@ -178,6 +178,7 @@ def open_recording(
     spawn_port: int = GRPC_PORT,
     recording_id: str | None = None,
     send_blueprint: bool = False,
+    spawn_fallback_rrd: str | Path | None = None,
     stderr: TextIO | None = None,
 ) -> OpenRecording:
     """A new recording streaming to every sink asked for.
@@ -190,7 +191,8 @@ def open_recording(
         Write an ``.rrd`` file (headless).
     spawn
         Start the native viewer (on ``spawn_port``) and stream to it; without a display, say so
-        on ``stderr`` and record to ``rrd_path`` or ``<app_id>-<date>-<time>.rrd`` instead.
+        on ``stderr`` and record to ``rrd_path``, else ``spawn_fallback_rrd`` (e.g. the log's
+        name), else ``<app_id>-<date>-<time>.rrd`` instead.
     serve
         Host the gRPC server on ``bind:grpc_port`` and the web viewer on ``bind:web_port``
         (``web_port=None``: the gRPC server only).
@@ -228,7 +230,9 @@ def open_recording(
                 sinks.append(rr.GrpcSink(opened.viewer_url))
             else:
                 if opened.rrd_path is None:
-                    opened.rrd_path = _fallback_rrd(app_id)
+                    opened.rrd_path = (
+                        Path(spawn_fallback_rrd) if spawn_fallback_rrd else _fallback_rrd(app_id)
+                    )
                 print(
                     "mavframes: no display (DISPLAY and WAYLAND_DISPLAY are unset): not starting "
                     f"the Rerun viewer; recording to {opened.rrd_path} instead",

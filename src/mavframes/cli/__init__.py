@@ -54,5 +54,25 @@ for _module in (replay, live, export, info, batch, simulate, demo):
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point."""
-    app(args=argv, prog_name="mavframes")
+    """Console-script entry point.
+
+    A usage error (unknown option, a value outside its choices or range) is one line on stderr
+    and exit status 2, like every other bad input.
+    """
+    # typer (0.29) carries its own click; its usage error is what the parser raises.
+    from typer._click.exceptions import NoArgsIsHelpError, UsageError
+
+    from mavframes.cli.common import err
+
+    try:
+        code = app(args=argv, prog_name="mavframes", standalone_mode=False)
+    except NoArgsIsHelpError as e:  # plain `mavframes`: the help
+        err.print(e.format_message(), markup=False, highlight=False)
+        raise SystemExit(2) from None
+    except UsageError as e:
+        err.print(f"mavframes: {e.format_message()}", markup=False, highlight=False)
+        raise SystemExit(2) from None
+    except typer.Abort:
+        err.print("mavframes: interrupted")
+        raise SystemExit(130) from None
+    raise SystemExit(code if isinstance(code, int) else 0)

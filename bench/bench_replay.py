@@ -34,14 +34,14 @@ from pymavlink import mavutil
 from mavframes.config import Config
 from mavframes.ingest.dialect import wanted_types
 from mavframes.live import LiveMonitor
-from mavframes.pipeline import derive_config, enum_names
+from mavframes.pipeline import enum_names
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import open_recording
 
 log, out = sys.argv[1], sys.argv[2]
 cfg = Config()
 opened = open_recording("mavframes-bench", rrd_path=out)
-monitor = LiveMonitor(cfg, derive_config(cfg), enum_names("ardupilotmega"), batch_s=0.0)
+monitor = LiveMonitor(cfg, cfg.derive, enum_names("ardupilotmega"), batch_s=0.0)
 logger = LiveLogger(opened.rec)
 conn = mavutil.mavlink_connection(log, dialect="ardupilotmega", robust_parsing=True)
 types = list(wanted_types())

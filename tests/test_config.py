@@ -1,27 +1,55 @@
-"""Configuration: the shipped file mirrors the defaults; bad keys and values are named."""
+"""Configuration: one validated config per part; the shipped file mirrors the defaults; bad keys
+and values are named in one line."""
 
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
+import tomllib
+import zipfile
 
 import pytest
 
-from mavframes.config import Config, ConfigError, from_dict, load_config
+from mavframes.checks import CheckConfig
+from mavframes.config import DEFAULT_TOML, Config, ConfigError, from_dict, load_config
+from mavframes.derive import DeriveConfig
+from mavframes.ingest.align import AlignConfig
 from mavframes.ingest.link import LinkConfig
+from mavframes.settings import toml_fields
+from mavframes.sinks.style import ViewConfig
 
+from support.cli import mavframes
 from support.shared import PROJECT_ROOT
 
 
 def test_default_toml_is_exactly_the_built_in_defaults():
-    assert load_config(PROJECT_ROOT / "configs" / "default.toml") == Config()
+    assert load_config(DEFAULT_TOML) == Config()
     assert load_config(None) == Config()
 
 
-def test_link_section_defaults_are_the_links_own():
-    link = LinkConfig("udpin:127.0.0.1:14550")
-    for f in dataclasses.fields(Config().link):
-        if f.name != "connection":
-            assert getattr(Config().link, f.name) == getattr(link, f.name), f.name
+def test_default_toml_lists_every_key_of_every_part():
+    data = tomllib.loads(DEFAULT_TOML.read_text(encoding="utf-8"))
+    parts = {"link": LinkConfig, "align": AlignConfig, "derive": DeriveConfig,
+             "view": ViewConfig, "checks": CheckConfig}  # fmt: skip
+    assert set(data) == set(parts)
+    for section, cls in parts.items():
+        assert set(data[section]) == {f.name for f in toml_fields(cls)}, section
+    # The sections are the parts' own config classes, not copies of them.
+    for f in dataclasses.fields(Config):
+        assert f.type in (cls.__name__ for cls in parts.values()), f.name
+
+
+def test_the_wheel_ships_the_defaults(tmp_path):
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
+         "-w", str(tmp_path), str(PROJECT_ROOT)],
+        check=True, capture_output=True, timeout=300,
+    )  # fmt: skip
+    (wheel,) = tmp_path.glob("mavframes-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        shipped = z.read("mavframes/default.toml").decode()
+    assert shipped == DEFAULT_TOML.read_text(encoding="utf-8")
 
 
 def test_a_partial_file_keeps_the_other_defaults():
@@ -42,6 +70,13 @@ def test_a_partial_file_keeps_the_other_defaults():
         ({"align": {"wind_source": "WINDY"}}, "align.wind_source must be one of"),
         ({"derive": {"airspeed_kind": "IAS"}}, "derive.airspeed_kind must be one of"),
         ({"checks": {"hold_s": "long"}}, "checks.hold_s: expected a number"),
+        ({"link": {"heartbeat_hz": 0.0}}, "link.heartbeat_hz must be a finite number > 0"),
+        ({"checks": {"hold_s": -1}}, "checks.hold_s must be >= 0, not -1.0"),
+        ({"align": {"stale_s": 0}}, "align.stale_s must be > 0, not 0.0"),
+        ({"derive": {"estimate_min_heading_spread_deg": 400}}, "must be >= 0 and <= 360"),
+        ({"view": {"trail_rgb": [0, 0, 256]}}, "view.trail_rgb must be >= 0 and <= 255"),
+        ({"link": {"connection": "bogus:1"}}, "[link] bad connection 'bogus:1'"),
+        ({"derive": {"chunk_rows": 5}}, "unknown key derive.chunk_rows"),  # not a file setting
     ],
 )
 def test_bad_settings_are_named(data, message):
@@ -56,3 +91,32 @@ def test_unreadable_files_are_clear(tmp_path):
     bad.write_text("[derive\nmin = 1")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_config(bad)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["[link]\nheartbeat_hz = 0.0\n", "[checks]\nhold_s = -1\n", "[derve]\n", "[link\n"],
+)
+def test_a_bad_file_is_one_line_and_exit_2(tmp_path, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    r = mavframes("info", PROJECT_ROOT / "replay_logs" / "calm.tlog", "--config", path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_info_reports_the_configured_airspeed_kind(tmp_path):
+    log = PROJECT_ROOT / "replay_logs" / "calm.tlog"
+    assert "VFR_HUD (EAS)" in mavframes("info", log).stdout  # ArduPilot reports EAS
+    path = tmp_path / "tas.toml"
+    path.write_text('[derive]\nairspeed_kind = "TAS"\n')
+    r = mavframes("info", log, "--config", path)
+    assert r.returncode == 0 and "VFR_HUD (TAS)" in r.stdout and "(EAS)" not in r.stdout
+
+
+def test_command_line_overrides_are_validated_by_the_part():
+    r = mavframes("info", PROJECT_ROOT / "replay_logs" / "calm.tlog", "--wind-source", "WINDY")
+    assert r.returncode == 2
+    assert "--wind-source must be one of auto, WIND, WIND_COV, estimate, none" in r.stderr

@@ -21,21 +21,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
+from mavframes.settings import setting, validate
 from mavframes.tables import Derived, Undefined
 
 
 @dataclass(frozen=True)
 class CheckConfig:
-    """Thresholds of the flags (speeds m/s, angles deg, times s)."""
+    """``[checks]``: thresholds of the flags (speeds m/s, angles deg, times s); a condition
+    must hold for ``hold_s`` to raise its flag."""
 
-    dead_pitot_airspeed_mps: float = 3.0
-    dead_pitot_groundspeed_mps: float = 10.0
-    triangle_residual_mps: float = 4.0
-    reversed_angle_deg: float = 150.0
-    reversed_min_wind_mps: float = 2.0
-    mismatch_angle_deg: float = 45.0
-    mismatch_min_groundspeed_mps: float = 5.0
-    hold_s: float = 5.0
+    dead_pitot_airspeed_mps: float = setting(3.0, ge=0)  # airspeed reads below this ...
+    dead_pitot_groundspeed_mps: float = setting(10.0, ge=0)  # ... while ground speed is above
+    #: | |V_g - V_w| - TAS | beyond this: the triangle does not close
+    triangle_residual_mps: float = setting(4.0, gt=0)
+    #: the autopilot's wind this far from the estimate: a reversed convention?
+    reversed_angle_deg: float = setting(150.0, gt=0, le=180)
+    reversed_min_wind_mps: float = setting(2.0, ge=0)
+    mismatch_angle_deg: float = setting(45.0, gt=0, le=180)  # velocity course vs GPS course
+    mismatch_min_groundspeed_mps: float = setting(5.0, ge=0)
+    hold_s: float = setting(5.0, ge=0)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)

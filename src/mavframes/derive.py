@@ -36,22 +36,40 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.frames import wind_estimate as we
+from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
+
+#: What ``[derive] airspeed_kind`` may be (auto: from the autopilot type).
+AIRSPEED_KINDS = ("auto", "EAS", "CAS", "TAS")
 
 
 @dataclass(frozen=True)
 class DeriveConfig:
-    """Thresholds and execution settings of :func:`derive`."""
+    """``[derive]``: thresholds of the derived quantities and the wind estimate's settings.
 
-    min_airspeed_mps: float = frames.MIN_AIRSPEED_MPS
-    min_groundspeed_mps: float = frames.MIN_GROUNDSPEED_MPS
-    estimate_window_s: float = 60.0
-    estimate_trim_alpha_deg: float = 3.0
-    estimate_min_heading_spread_deg: float = 180.0
-    estimate_hold_s: float = 300.0
-    estimate_centred: bool = True  # replay; the live path estimates causally
-    chunk_rows: int = 65536
-    workers: int = max(1, min(4, os.cpu_count() or 1))
+    ``airspeed_kind`` is what VFR_HUD.airspeed is (auto: ArduPilot EAS, PX4 CAS); ``align``
+    reads it to record the kind once. The last three fields are how derive runs, not settings
+    of a file.
+    """
+
+    #: Below it alpha, beta, gamma_a are undefined [m/s] (bench pitot noise is ~3 m/s).
+    min_airspeed_mps: float = setting(frames.MIN_AIRSPEED_MPS, gt=0)
+    #: Below it course (horizontal) and gamma (3D) are undefined [m/s].
+    min_groundspeed_mps: float = setting(frames.MIN_GROUNDSPEED_MPS, gt=0)
+    airspeed_kind: str = setting("auto", choices=AIRSPEED_KINDS)
+    #: The wind estimate: window length [s], the trim angle of attack it assumes [deg], the
+    #: heading spread it needs before it trusts its fit [deg] (below it: the heading
+    #: approximation) and how long a fitted airspeed scale is held on straight legs [s].
+    estimate_window_s: float = setting(60.0, gt=0)
+    estimate_trim_alpha_deg: float = setting(3.0, ge=-20, le=20)
+    estimate_min_heading_spread_deg: float = setting(180.0, ge=0, le=360)
+    estimate_hold_s: float = setting(300.0, ge=0)
+    estimate_centred: bool = setting(True, toml=False)  # replay; the live path is causal
+    chunk_rows: int = setting(65536, ge=1, toml=False)
+    workers: int = setting(max(1, min(4, os.cpu_count() or 1)), ge=1, toml=False)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def map_chunks(

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mavframes.config import Config
-from mavframes.derive import DeriveConfig, derive
+from mavframes.derive import derive
 from mavframes.ingest.align import align
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.dialect import load_dialect
@@ -50,19 +50,6 @@ def enum_names(dialect: str) -> Callable[[int, int], tuple[str, str]]:
     return names
 
 
-def derive_config(config: Config) -> DeriveConfig:
-    """The derive settings of a :class:`Config`."""
-    d = config.derive
-    return DeriveConfig(
-        min_airspeed_mps=d.min_airspeed_mps,
-        min_groundspeed_mps=d.min_groundspeed_mps,
-        estimate_window_s=d.estimate_window_s,
-        estimate_trim_alpha_deg=d.estimate_trim_alpha_deg,
-        estimate_min_heading_spread_deg=d.estimate_min_heading_spread_deg,
-        estimate_hold_s=d.estimate_hold_s,
-    )
-
-
 def read_log(
     path: str | Path,
     config: Config | None = None,
@@ -84,8 +71,7 @@ def read_log(
         wind_source=config.align.wind_source,
         airspeed_kind=config.derive.airspeed_kind,
     )
-    dcfg = derive_config(config)
-    return Flight(Path(path), log, [derive(a, dcfg) for a in aligned])
+    return Flight(Path(path), log, [derive(a, config.derive) for a in aligned])
 
 
 def read_tlog(

@@ -242,3 +242,15 @@ def test_the_live_demo_flies_the_simulator_into_a_viewer(tmp_path):
     assert n > 0.9 * 25 * 20  # the monitor asked for 25 Hz and the simulator obliged
     assert len(Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")) == n
     assert len(Recording(tmp_path / "demo_live.rrd").column(BODY, "Transform3D:quaternion")) == n
+
+
+def test_live_without_a_connection_uses_the_configured_one(tmp_path):
+    port = free_udp_port()
+    cfg = tmp_path / "link.toml"
+    cfg.write_text(f'[link]\nconnection = "udpin:127.0.0.1:{port}"\n')
+    mon = start("live", "--config", cfg, "--rrd", tmp_path / "c.rrd")
+    mon.wait_for(f"listening on udpin:127.0.0.1:{port}")
+    mon.signal(signal.SIGINT)
+    out, err = mon.finish()
+    assert mon.returncode == 0, err
+    assert f"udpin:127.0.0.1:{port}: 0 messages" in out

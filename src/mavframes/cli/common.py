@@ -23,7 +23,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
+from mavframes.config import Config, ConfigError, load_config
+from mavframes.ingest.align import AlignConfig
+from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
 if TYPE_CHECKING:
@@ -41,7 +43,9 @@ class BadInput(Exception):
 
 
 def fail(message: str) -> NoReturn:
-    err.print(f"[bold red]mavframes:[/] {message}", soft_wrap=True)
+    from rich.markup import escape
+
+    err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -104,14 +108,20 @@ Connect = Annotated[
 ]
 ConfigOpt = Annotated[
     Path | None,
-    typer.Option("--config", help="Settings file (TOML); default configs/default.toml."),
+    typer.Option(
+        "--config",
+        help="Settings file (TOML) with any of the keys of the built-in defaults, which are"
+        " listed in default.toml inside the installed package (mavframes/default.toml)."
+        " Default: the built-in settings.",
+    ),
 ]
 WindSource = Annotated[
     str | None,
     typer.Option(
         "--wind-source",
-        help="auto (the autopilot's WIND / WIND_COV, else the estimate), WIND, WIND_COV,"
-        " estimate or none.",
+        help="Overrides [align] wind_source: "
+        + allowed(field_of(AlignConfig, "wind_source")).removeprefix("one of ")
+        + " (auto: the autopilot's WIND, else WIND_COV, else the estimate).",
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
@@ -144,15 +154,21 @@ def settings(config: Path | None, wind_source: str | None = None) -> Config:
     """The configuration file (or the defaults) with command-line overrides applied."""
     cfg = load_config(config)
     if wind_source is not None:
-        if wind_source not in WIND_SOURCE_CHOICES:
-            raise BadInput(
-                f"--wind-source must be one of {', '.join(WIND_SOURCE_CHOICES)},"
-                f" not {wind_source!r}"
-            )
-        cfg = dataclasses.replace(
-            cfg, align=dataclasses.replace(cfg.align, wind_source=wind_source)
-        )
+        cfg = dataclasses.replace(cfg, align=override(cfg.align, "--wind-source", wind_source))
     return cfg
+
+
+def override(section, option: str, value, key: str | None = None):
+    """``section`` with the command-line ``option`` given for its ``key`` (the option's name),
+    validated by the section itself: a bad value is :class:`BadInput` naming the option."""
+    key = key or option.removeprefix("--").replace("-", "_")
+    try:
+        return dataclasses.replace(section, **{key: value})
+    except ValueError as e:
+        f = field_of(type(section), key)
+        if allowed(f) != "any value":
+            raise BadInput(f"{option} must be {allowed(f)}, not {value!r}") from None
+        raise BadInput(str(e)) from None  # the part's own check, which names what is wrong
 
 
 def open_sinks(sinks: Sinks) -> OpenRecording:

@@ -24,6 +24,7 @@ from mavframes.cli.common import (
     check_table_path,
     open_sinks,
     out,
+    override,
     positive,
     print_written,
     say,
@@ -41,13 +42,13 @@ EPILOG = (
 
 def live(
     connection: Annotated[
-        str,
+        str | None,
         typer.Argument(
             help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial"
-            " device.",
+            " device. Default: [link] connection of the settings (udpin:0.0.0.0:14550).",
             show_default=False,
         ),
-    ],
+    ] = None,
     rrd: Rrd = None,
     spawn: Spawn = False,
     serve: Serve = False,
@@ -82,6 +83,7 @@ def live(
         from mavframes.report import summary
 
         link_cfg = link_config(cfg, connection, passive, baud)
+        connection = link_cfg.connection
         sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
         opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
         with Link(link_cfg) as link:
@@ -104,12 +106,15 @@ def live(
         print_written(opened)
 
 
-def link_config(cfg: Config, connection: str, passive: bool = False, baud: int | None = None):
+def link_config(
+    cfg: Config, connection: str | None, passive: bool = False, baud: int | None = None
+):
     """The link's settings: the ``[link]`` section with the command line's overrides."""
-    from mavframes.ingest.link import LinkConfig
-
-    link = dataclasses.asdict(cfg.link)
-    link.update(connection=connection, passive=passive or cfg.link.passive)
+    link = cfg.link
+    if connection is not None:
+        link = override(link, "connection", connection)
+    if passive:
+        link = override(link, "--passive", True)
     if baud is not None:
-        link["baud"] = baud
-    return LinkConfig(**link)
+        link = override(link, "--baud", baud)
+    return link

@@ -26,6 +26,7 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.ingest.columns import Columns, local_ned_from_geodetic
+from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
 
 #: Default staleness limit [s]: an input older than this at an attitude sample is NaN there.
@@ -57,6 +58,27 @@ NON_FLYING_TYPES = frozenset(
 
 #: Wind sources in the order ``auto`` prefers them.
 AUTOPILOT_WIND_MESSAGES = ("WIND", "WIND_COV")
+#: What ``[align] wind_source`` / ``--wind-source`` may be.
+WIND_SOURCE_CHOICES = ("auto", "WIND", "WIND_COV", "estimate", "none")
+
+
+@dataclass(frozen=True)
+class AlignConfig:
+    """``[align]``: resampling the inputs onto the attitude samples."""
+
+    #: An input older than this at a sample is undefined (NaN) there [s].
+    stale_s: float = setting(STALE_S, gt=0)
+    #: auto (the autopilot's WIND, else WIND_COV, else the estimate), WIND, WIND_COV, estimate
+    #: or none.
+    wind_source: str = setting("auto", choices=WIND_SOURCE_CHOICES)
+    #: Live: attitude samples ready within this long [s] are aligned and derived together (each
+    #: is still logged on its own); 0 handles every sample alone, at more CPU.
+    live_batch_s: float = setting(0.2, ge=0, le=5)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
 #: Ground-velocity sources in order of preference (row by row, the first that is fresh).
 VELOCITY_MESSAGES = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
 

@@ -100,7 +100,7 @@ class LinkConfig:
     ask for; 0 means "do not ask"; it is stored upper-cased and read-only.
     """
 
-    connection: str
+    connection: str = "udpin:0.0.0.0:14550"  # ``[link] connection``: live's default link
     baud: int = 57600
     dialect: str = "ardupilotmega"
     mavlink2: bool = True
@@ -115,7 +115,7 @@ class LinkConfig:
     request_retry_s: float = 5.0
     #: MAVLink 2 signing: the 32-byte secret key (:func:`~mavframes.ingest.link_signing.signing_key`
     #: reads it from the command line), and whether unsigned frames are dropped.
-    signing_key: bytes | None = field(default=None, repr=False)
+    signing_key: bytes | None = field(default=None, repr=False, metadata={"toml": False})
     require_signing: bool = False
     #: Autopilots served with stream requests at once, and how long one stays served after its
     #: last message [s] (a vehicle that went quiet frees its place).

@@ -14,7 +14,7 @@ from typing import Any
 from mavframes.checks import Flag, check_vehicles
 from mavframes.config import Config
 from mavframes.live.monitor import LiveMonitor, collect
-from mavframes.pipeline import derive_config, enum_names
+from mavframes.pipeline import enum_names
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
@@ -39,7 +39,7 @@ class LiveSession:
         self.say = say
         self._heard: set[str] = set()
         self.monitor = LiveMonitor(
-            cfg, derive_config(cfg), enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s
+            cfg, cfg.derive, enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s
         )
         self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
         self.rows: list[Derived] = []

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mavframes.settings import setting, validate
+
 RGB = tuple[int, int, int]
 
 
@@ -17,13 +19,25 @@ class SceneStyle:
     ``V * triangle_m_per_mps`` m long.
     """
 
-    axis_length_m: float = 7.0
-    span_m: float = 10.0
-    triangle_m_per_mps: float = 1.0
-    trail_width_ui: float = 1.5
-    arrow_width_ui: float = 2.5
-    camera_distance_m: float = 45.0  # the chase camera's distance from the first aircraft
-    air_rgb: RGB = (255, 200, 60)  # the V_a arrow
-    wind_rgb: RGB = (80, 170, 255)  # the V_w arrow
-    ground_rgb: RGB = (80, 200, 120)  # the V_g arrow
-    trail_rgb: RGB = (255, 255, 255)
+    axis_length_m: float = setting(7.0, gt=0)
+    span_m: float = setting(10.0, gt=0)
+    triangle_m_per_mps: float = setting(1.0, gt=0)
+    trail_width_ui: float = setting(1.5, gt=0)
+    arrow_width_ui: float = setting(2.5, gt=0)
+    camera_distance_m: float = setting(45.0, gt=0)  # the chase camera's distance from the aircraft
+    air_rgb: RGB = setting((255, 200, 60), ge=0, le=255)  # the V_a arrow
+    wind_rgb: RGB = setting((80, 170, 255), ge=0, le=255)  # the V_w arrow
+    ground_rgb: RGB = setting((80, 200, 120), ge=0, le=255)  # the V_g arrow
+    trail_rgb: RGB = setting((255, 255, 255), ge=0, le=255)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class ViewConfig(SceneStyle):
+    """``[view]``: the scene's look, and how steadily it moves live."""
+
+    #: Live: each sample is shown this long [s] after it arrived, one at a time, so the scene
+    #: moves smoothly although samples are derived in batches; 0 shows each batch at once.
+    live_delay_s: float = setting(0.35, ge=0, le=10)

@@ -24,6 +24,11 @@ from mavframes import frames
 from mavframes.settings import setting, validate
 from mavframes.tables import Derived, Undefined
 
+#: Every kind of flag :func:`check` raises, in the order the checks run.
+FLAG_KINDS: tuple[str, ...] = (
+    "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
+)  # fmt: skip
+
 
 @dataclass(frozen=True)
 class CheckConfig:

@@ -45,6 +45,8 @@ def synthetic(n: int) -> Aligned:
         press_abs_pa=nan,
         temperature_k=nan,
         alt_amsl_m=nan,
+        lat_deg=nan,
+        lon_deg=nan,
         gps_groundspeed_mps=nan,
         gps_course_rad=nan,
         sim_roll=nan,

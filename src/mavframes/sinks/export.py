@@ -6,7 +6,20 @@ Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column 
 ``wind_source`` names the message the wind came from, or ``none``. After these: theta - alpha,
 the TAS of the reported airspeed, the cross-check residuals (alpha - AOA, beta - SSA,
 |V_g - V_w| - TAS, |estimate - autopilot wind|), the independent wind estimate with its mode and
-quality figures (heading spread in its window, fit residual, airspeed scale), and ``undefined``.
+quality figures, ``undefined``, and (from the log's HEARTBEATs, names from pymavlink's mode
+tables) the flight ``mode``.
+
+The estimate's columns: ``wind_estimate_n_mps`` / ``_e_mps``; ``wind_estimate_mode`` (the
+filter's ``filter`` live, ``smoothed`` in replay, ``coasting`` where a measurement has not been
+fused for a while, ``none`` before it starts; the window estimator's ``fit``,
+``heading_approx``, ``held_scale``); ``wind_estimate_heading_spread_deg`` (the window
+estimator's quality figure; NaN with the filter, which has no window: its sigmas replace it);
+``wind_estimate_residual_mps`` (``|V_g - V_w,estimate| - k TAS`` of the row, for both
+estimators; it was the window's RMS fit residual before the filter);
+``wind_estimate_airspeed_scale`` ``k``; then, after ``wind_estimate_minus_autopilot_mps``, the
+filter's: ``wind_estimate_sigma_n_mps`` / ``_sigma_e_mps`` (1 sigma per axis from its
+covariance; NaN with the window estimator), ``wind_estimate_airspeed_scale_sigma``, and
+``wind_estimate_coordinated`` (the sideslip could be fused: no slip, skid or roll seen).
 """
 
 from __future__ import annotations
@@ -90,6 +103,10 @@ def _columns(d: Derived) -> dict[str, np.ndarray]:
     cols["wind_estimate_residual_mps"] = est.residual_mps
     cols["wind_estimate_airspeed_scale"] = est.airspeed_scale
     cols["wind_estimate_minus_autopilot_mps"] = r.wind_estimate_minus_autopilot_mps
+    cols["wind_estimate_sigma_n_mps"] = est.wind_sigma_ned[:, 0]
+    cols["wind_estimate_sigma_e_mps"] = est.wind_sigma_ned[:, 1]
+    cols["wind_estimate_airspeed_scale_sigma"] = est.airspeed_scale_sigma
+    cols["wind_estimate_coordinated"] = est.coordinated
     cols["undefined"] = _describe_masks(d.undefined)
     return cols
 
@@ -99,21 +116,29 @@ def _describe_masks(masks: np.ndarray) -> np.ndarray:
     return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
 
 
-def to_table(derived: Sequence[Derived]) -> pa.Table:
-    """One pyarrow table of every vehicle's rows, vehicle after vehicle."""
+def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = None) -> pa.Table:
+    """One pyarrow table of every vehicle's rows, vehicle after vehicle.
+
+    ``modes``: per vehicle, the flight mode at each row (a ``mode`` column after the others;
+    :meth:`mavframes.pipeline.Flight.modes`).
+    """
     parts = []
-    for d in derived:
+    for i, d in enumerate(derived):
         cols = _columns(d)
+        if modes is not None:
+            cols["mode"] = np.asarray(modes[i], dtype=object)
         parts.append(pa.table({k: pa.array(v) for k, v in cols.items()}))
     if not parts:
         return pa.table({k: pa.array([], type=pa.float64()) for k in COLUMNS})
     return pa.concat_tables(parts)
 
 
-def write_table(derived: Sequence[Derived], path: str | Path) -> pa.Table:
+def write_table(
+    derived: Sequence[Derived], path: str | Path, modes: Sequence[np.ndarray] | None = None
+) -> pa.Table:
     """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table."""
     path = Path(path)
-    table = to_table(derived)
+    table = to_table(derived, modes)
     suffix = path.suffix.lower()
     if suffix == ".parquet":
         pq.write_table(table, path)

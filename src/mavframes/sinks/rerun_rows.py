@@ -228,7 +228,7 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
             ],
             axis=1,
         ),
-        "estimate": est.heading_spread_deg[:, None],
+        "estimate": est.wind_sigma_ned[:, :2],
     }
     source_scalars = {
         "wind_speed": np.where(is_src, d.wind_speed_horizontal[:, None], np.nan),

@@ -1,5 +1,7 @@
 """The derived table as Parquet or CSV (pyarrow): one row per attitude sample per vehicle.
 
+Its columns, their units and formulas are the registry's (:mod:`mavframes.sinks.registry`).
+
 Angles in degrees, speeds in m/s, NaN where undefined (the ``undefined`` column names why).
 ``yaw_deg``, ``course_deg`` and ``wind_from_deg`` are in [0, 360); ``crab_deg`` in (-180, 180];
 ``wind_*_mps`` is the NED vector the air moves toward; ``airspeed_mps`` is |V_g - V_w|;
@@ -20,6 +22,8 @@ estimators; it was the window's RMS fit residual before the filter);
 filter's: ``wind_estimate_sigma_n_mps`` / ``_sigma_e_mps`` (1 sigma per axis from its
 covariance; NaN with the window estimator), ``wind_estimate_airspeed_scale_sigma``, and
 ``wind_estimate_coordinated`` (the sideslip could be fused: no slip, skid or roll seen).
+After ``undefined``: ``groundspeed_reported_mps`` (VFR_HUD's), ``wind_estimate_speed_mps`` and
+``wind_estimate_from_deg`` (the estimate as speed and direction from, as plotted).
 """
 
 from __future__ import annotations
@@ -32,88 +36,17 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from mavframes import frames
-from mavframes.frames.wind_estimate import WIND_ESTIMATE_MODES
-from mavframes.tables import WIND_SOURCES, Derived, Undefined
+from mavframes.sinks.registry import OUTPUT_COLUMNS
+from mavframes.tables import Derived
 
-#: The export's leading columns, in order (more may follow).
-COLUMNS: tuple[str, ...] = (
-    "time_unix_s", "time_boot_s", "sysid", "compid", "roll_deg", "pitch_deg", "yaw_deg",
-    "vn_mps", "ve_mps", "vd_mps", "groundspeed_mps", "wind_n_mps", "wind_e_mps", "wind_d_mps",
-    "wind_speed_mps", "wind_from_deg", "wind_source", "u_mps", "v_mps", "w_mps", "ur_mps",
-    "vr_mps", "wr_mps", "airspeed_mps", "airspeed_reported_mps", "alpha_deg", "beta_deg",
-    "course_deg", "crab_deg", "flight_path_deg", "air_flight_path_deg", "aoa_autopilot_deg",
-    "ssa_autopilot_deg",
-)  # fmt: skip
-
-deg = np.rad2deg
+_NAMES = [c.name for c in OUTPUT_COLUMNS]
+#: The export's documented leading columns, in order (more follow: see the registry).
+COLUMNS: tuple[str, ...] = tuple(_NAMES[: _NAMES.index("ssa_autopilot_deg") + 1])
 
 
 def _columns(d: Derived) -> dict[str, np.ndarray]:
-    a = d.aligned
-    n = len(d)
-    locked = (d.undefined & np.uint32(Undefined.GIMBAL_LOCK)) != 0
-    cols: dict[str, np.ndarray] = {
-        "time_unix_s": a.t_unix_s,
-        "time_boot_s": a.t_boot_s,
-        "sysid": np.full(n, a.vehicle.sysid, np.uint8),
-        "compid": np.full(n, a.vehicle.compid, np.uint8),
-        "roll_deg": np.where(locked, np.nan, deg(a.roll)),
-        "pitch_deg": deg(a.pitch),
-        "yaw_deg": np.where(locked, np.nan, frames.wrap_360_deg(deg(a.yaw))),
-        "vn_mps": a.v_ground_ned[:, 0],
-        "ve_mps": a.v_ground_ned[:, 1],
-        "vd_mps": a.v_ground_ned[:, 2],
-        "groundspeed_mps": d.groundspeed_3d,
-        "wind_n_mps": d.wind_ned[:, 0],
-        "wind_e_mps": d.wind_ned[:, 1],
-        "wind_d_mps": d.wind_ned[:, 2],
-        "wind_speed_mps": d.wind_speed_horizontal,
-        "wind_from_deg": d.wind_from_deg,
-        "wind_source": np.asarray(WIND_SOURCES, dtype=object)[d.wind_source],
-        "u_mps": d.v_ground_body[:, 0],
-        "v_mps": d.v_ground_body[:, 1],
-        "w_mps": d.v_ground_body[:, 2],
-        "ur_mps": d.v_air_body[:, 0],
-        "vr_mps": d.v_air_body[:, 1],
-        "wr_mps": d.v_air_body[:, 2],
-        "airspeed_mps": d.airspeed_tas,
-        "airspeed_reported_mps": a.airspeed_reported,
-        "alpha_deg": deg(d.alpha),
-        "beta_deg": deg(d.beta),
-        "course_deg": frames.wrap_360_deg(deg(d.course)),
-        "crab_deg": frames.wrap_180_deg(deg(d.crab)),
-        "flight_path_deg": deg(d.flight_path),
-        "air_flight_path_deg": deg(d.air_flight_path),
-        "aoa_autopilot_deg": deg(a.aoa_autopilot),
-        "ssa_autopilot_deg": deg(a.ssa_autopilot),
-    }
-    cols["theta_minus_alpha_deg"] = deg(d.air_flight_path_wings_level)
-    cols["airspeed_tas_mps"] = d.airspeed_reported_tas
-    # The cross-checks: derived minus the autopilot's own, and the independent wind estimate
-    # with its quality figures.
-    r, est = d.residuals, d.wind_estimate
-    cols["alpha_minus_aoa_deg"] = deg(r.alpha_minus_aoa)
-    cols["beta_minus_ssa_deg"] = deg(r.beta_minus_ssa)
-    cols["airspeed_residual_mps"] = r.airspeed_minus_tas_mps
-    cols["wind_estimate_n_mps"] = est.wind_ned[:, 0]
-    cols["wind_estimate_e_mps"] = est.wind_ned[:, 1]
-    cols["wind_estimate_mode"] = np.asarray(WIND_ESTIMATE_MODES, dtype=object)[est.mode]
-    cols["wind_estimate_heading_spread_deg"] = est.heading_spread_deg
-    cols["wind_estimate_residual_mps"] = est.residual_mps
-    cols["wind_estimate_airspeed_scale"] = est.airspeed_scale
-    cols["wind_estimate_minus_autopilot_mps"] = r.wind_estimate_minus_autopilot_mps
-    cols["wind_estimate_sigma_n_mps"] = est.wind_sigma_ned[:, 0]
-    cols["wind_estimate_sigma_e_mps"] = est.wind_sigma_ned[:, 1]
-    cols["wind_estimate_airspeed_scale_sigma"] = est.airspeed_scale_sigma
-    cols["wind_estimate_coordinated"] = est.coordinated
-    cols["undefined"] = _describe_masks(d.undefined)
-    return cols
-
-
-def _describe_masks(masks: np.ndarray) -> np.ndarray:
-    uniq, inv = np.unique(masks, return_inverse=True)
-    return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
+    """Every column of one vehicle's table, in registry order."""
+    return {c.name: c.value(d) for c in OUTPUT_COLUMNS}
 
 
 def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = None) -> pa.Table:
@@ -129,7 +62,7 @@ def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = No
             cols["mode"] = np.asarray(modes[i], dtype=object)
         parts.append(pa.table({k: pa.array(v) for k, v in cols.items()}))
     if not parts:
-        return pa.table({k: pa.array([], type=pa.float64()) for k in COLUMNS})
+        return pa.table({k: pa.array([], type=pa.float64()) for k in _NAMES})
     return pa.concat_tables(parts)
 
 

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mavframes import frames
 from mavframes.ingest.columns import geodetic_from_local_ned
+from mavframes.sinks import registry
 from mavframes.sinks.rerun_scene import ARROWS, MAP_WIND_ARROW_S, SERIES_SOURCES, SceneStyle
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
@@ -206,33 +207,16 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     codes = np.array([WIND_SOURCES.index(x) for x in SERIES_SOURCES], dtype=np.int8)
     is_src = src[:, None] == codes[None, :]
     was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
-    deg = np.rad2deg
-    est, res = d.wind_estimate, d.residuals
-    est_speed, est_from = frames.meteo_from_wind_ned(est.wind_ned)
-    tas = d.airspeed_reported_tas
+    # Every plotted value comes from the column registry: one line per column that names a panel.
     scalars = {
-        "airspeed": np.stack([d.airspeed_tas, a.airspeed_reported, tas], axis=1),
-        "groundspeed": np.stack([d.groundspeed_3d, a.groundspeed_reported], axis=1),
-        "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
-        "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
-        "flight_path": deg(
-            np.stack([d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)
-        ),
-        "wind_speed/check": est_speed[:, None],
-        "wind_from/check": est_from[:, None],
-        "checks": np.stack(
-            [
-                res.airspeed_minus_tas_mps,
-                res.wind_estimate_minus_autopilot_mps,
-                est.residual_mps,
-            ],
-            axis=1,
-        ),
-        "estimate": est.wind_sigma_ned[:, :2],
+        p.key: np.stack([c.plotted(d) for c in registry.panel_columns(p.key)], axis=1)
+        for p in registry.PANELS
+        if not p.by_wind_source
     }
     source_scalars = {
-        "wind_speed": np.where(is_src, d.wind_speed_horizontal[:, None], np.nan),
-        "wind_from": np.where(is_src, d.wind_from_deg[:, None], np.nan),
+        p.key: np.where(is_src, registry.BY_NAME[p.source_column].plotted(d)[:, None], np.nan)
+        for p in registry.PANELS
+        if p.by_wind_source
     }
 
     lat_lon = np.stack([a.lat_deg, a.lon_deg], axis=1).astype(np.float64)

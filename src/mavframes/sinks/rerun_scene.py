@@ -38,9 +38,10 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from mavframes import frames
+from mavframes.sinks import registry
 from mavframes.sinks.rerun_aircraft import aircraft_mesh
 from mavframes.sinks.style import RGB, SceneStyle
-from mavframes.tables import WIND_SOURCES, Derived, Vehicle
+from mavframes.tables import Derived, Vehicle
 
 F64 = NDArray[np.float64]
 
@@ -118,107 +119,27 @@ class PlotSpec:
         return self.key.split("/")[0] if "/" in self.key else None
 
 
-_REPORTED_W = 1.0  # the autopilot's own values: thinner lines under the derived ones
-_WIND_RGB: dict[str, RGB] = {
-    "WIND": (80, 170, 255),
-    "WIND_COV": (170, 120, 255),
-    "estimate": (90, 220, 200),
-    "heading_approx": (255, 150, 200),
-}
+def _plot_specs() -> tuple[PlotSpec, ...]:
+    """The panels and their lines, from the column registry (:mod:`mavframes.sinks.registry`)."""
+    specs = []
+    for panel in registry.PANELS:
+        if panel.by_wind_source:
+            lines = registry.source_series(panel)
+            series = tuple(SeriesSpec(name, rgb, 2.0) for name, rgb in lines)
+        else:
+            series = tuple(
+                SeriesSpec(c.series.name, c.series.rgb, c.series.width)
+                for c in registry.panel_columns(panel.key)
+            )
+        specs.append(PlotSpec(panel.key, panel.title, series, panel.by_wind_source))
+    return tuple(specs)
 
-_CHECK_RGB: RGB = (255, 255, 255)
 
 #: The plots, in the order of the layout. Angles in degrees, speeds in m/s. A key
 #: ``"<panel>/<name>"`` is drawn in the panel of ``<panel>`` (see :attr:`PlotSpec.view`).
-PLOT_SPECS: tuple[PlotSpec, ...] = (
-    PlotSpec(
-        "airspeed",
-        "Airspeed V_a [m/s]",
-        (
-            SeriesSpec("V_a", (255, 200, 60), 2.0),
-            SeriesSpec("V_a VFR_HUD", (200, 200, 200), _REPORTED_W),
-            SeriesSpec("TAS from VFR_HUD", (255, 120, 60), _REPORTED_W),
-        ),
-    ),
-    PlotSpec(
-        "groundspeed",
-        "Ground speed V_g [m/s]",
-        (
-            SeriesSpec("V_g", (80, 200, 120), 2.0),
-            SeriesSpec("V_g VFR_HUD", (200, 200, 200), _REPORTED_W),
-        ),
-    ),
-    PlotSpec(
-        "alpha_beta",
-        "alpha, beta [deg]",
-        (
-            SeriesSpec("alpha", (255, 120, 60), 2.0),
-            SeriesSpec("beta", (90, 160, 255), 2.0),
-            SeriesSpec("alpha AOA_SSA", (255, 190, 150), _REPORTED_W),
-            SeriesSpec("beta AOA_SSA", (170, 210, 255), _REPORTED_W),
-        ),
-    ),
-    PlotSpec(
-        "heading",
-        "Heading psi, course chi, crab chi_c [deg]",
-        (
-            SeriesSpec("psi", (235, 235, 235), 1.5),
-            SeriesSpec("chi", (80, 200, 120), 2.0),
-            SeriesSpec("chi_c", (255, 120, 200), 1.5),
-        ),
-    ),
-    PlotSpec(
-        "flight_path",
-        "Flight path gamma, gamma_a, theta - alpha [deg]",
-        (
-            SeriesSpec("gamma", (80, 200, 120), 2.0),
-            SeriesSpec("gamma_a", (255, 200, 60), 2.0),
-            SeriesSpec("theta - alpha", (200, 200, 200), _REPORTED_W),
-        ),
-    ),
-    PlotSpec(
-        "wind_speed",
-        "Wind speed [m/s] (source)",
-        tuple(SeriesSpec(f"wind speed ({s})", _WIND_RGB[s], 2.0) for s in WIND_SOURCES[1:]),
-        by_wind_source=True,
-    ),
-    PlotSpec(
-        "wind_from",
-        "Wind from [deg] (source)",
-        tuple(SeriesSpec(f"wind from ({s})", _WIND_RGB[s], 2.0) for s in WIND_SOURCES[1:]),
-        by_wind_source=True,
-    ),
-    # The independent wind estimate drawn beside whichever source is in use: the cross-check.
-    PlotSpec(
-        "wind_speed/check",
-        "",
-        (SeriesSpec("wind speed (estimate, check)", _CHECK_RGB, _REPORTED_W),),
-    ),
-    PlotSpec(
-        "wind_from/check",
-        "",
-        (SeriesSpec("wind from (estimate, check)", _CHECK_RGB, _REPORTED_W),),
-    ),
-    PlotSpec(
-        "estimate",
-        "Wind estimate: 1-sigma uncertainty per axis [m/s]",
-        (
-            SeriesSpec("sigma north", _CHECK_RGB, 1.5),
-            SeriesSpec("sigma east", (200, 200, 200), 1.5),
-        ),
-    ),
-    PlotSpec(
-        "checks",
-        "Cross-checks [m/s]",
-        (
-            SeriesSpec("|V_g - V_w| - TAS", (255, 200, 60), 1.5),
-            SeriesSpec("|V_w estimate - V_w autopilot|", _CHECK_RGB, 1.5),
-            SeriesSpec("estimate |V_g - V_w| - k TAS", (200, 200, 200), _REPORTED_W),
-        ),
-    ),
-)
+PLOT_SPECS: tuple[PlotSpec, ...] = _plot_specs()
 #: The wind sources that have a series (all but "none"), in the order of PlotSpec.series.
-SERIES_SOURCES: tuple[str, ...] = WIND_SOURCES[1:]
+SERIES_SOURCES: tuple[str, ...] = registry.SERIES_SOURCES
 
 #: The wind-triangle arrows, in the order of their instances: name, symbol and the
 #: :class:`SceneStyle` field of their colour.

@@ -1,0 +1,44 @@
+"""The column registry: the export's schema and the plots' lines come from one table."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mavframes import frames
+from mavframes.sinks import registry
+from mavframes.sinks.export import COLUMNS, to_table
+from mavframes.sinks.rerun_rows import scene_rows
+from mavframes.sinks.rerun_scene import PLOT_SPECS, SceneStyle
+
+
+def test_the_export_is_the_registry_in_order(flight1):
+    d = flight1[0]
+    table = to_table([d])
+    assert table.column_names == [c.name for c in registry.OUTPUT_COLUMNS]
+    assert tuple(table.column_names[: len(COLUMNS)]) == COLUMNS
+    # Added columns agree with the ones they are computed beside (independent formula here).
+    t = table.to_pydict()
+    speed = np.hypot(t["wind_estimate_n_mps"], t["wind_estimate_e_mps"])
+    ok = np.isfinite(speed) & (speed > 0.1)
+    np.testing.assert_allclose(np.asarray(t["wind_estimate_speed_mps"])[ok], speed[ok])
+    np.testing.assert_allclose(t["groundspeed_reported_mps"], d.aligned.groundspeed_reported)
+
+
+def test_every_plot_line_is_a_registered_column(flight1):
+    d = flight1[0]
+    rows = scene_rows(d, SceneStyle())
+    by_key = {p.key: p for p in PLOT_SPECS}
+    assert [p.key for p in PLOT_SPECS] == [p.key for p in registry.PANELS]
+    for panel in registry.PANELS:
+        if panel.by_wind_source:
+            continue
+        cols = registry.panel_columns(panel.key)
+        assert [s.name for s in by_key[panel.key].series] == [c.series.name for c in cols]
+        assert rows.scalars[panel.key].shape == (len(d), len(cols))
+    # The heading plot draws psi in (-180, 180] where the export gives [0, 360): one angle.
+    (j,) = [i for i, s in enumerate(by_key["heading"].series) if s.name == "psi"]
+    psi_plot = rows.scalars["heading"][:, j]
+    yaw_export = np.asarray(to_table([d]).column("yaw_deg"))
+    ok = np.isfinite(yaw_export)
+    assert np.all((psi_plot[ok] > -180.0) & (psi_plot[ok] <= 180.0))
+    np.testing.assert_allclose(frames.wrap_180_deg(psi_plot[ok] - yaw_export[ok]), 0.0, atol=1e-9)

@@ -1,8 +1,9 @@
 """A 1-hour ArduPlane-like log to a complete .rrd: mavframes replay against the simple way.
 
 Both pipelines, in the same run, on the same file (the built-in simulator's 1-hour flight with
-ArduPlane's full message mix, about 536,000 frames and 22 MB, generated with pymavlink's
-encoder and cached between runs):
+ArduPlane's full message mix and ATTITUDE at 25 Hz, the rate ``mavframes live`` asks for:
+90,000 attitude samples, about 590,000 frames, generated with pymavlink's encoder and cached
+between runs; ``--attitude-hz 10`` gives the simulator's default mix, 36,000 samples):
 
 * **mavframes**: the whole ``mavframes replay LOG --rrd OUT`` process (start-up and imports
   included): vectorised decode, alignment, derivation, ``send_columns`` in chunks.
@@ -14,7 +15,8 @@ Both write the full scene; the script checks both recordings hold every attitude
 Goals: mavframes <= 2 s wall on 2 cores, >= 50x faster than the straightforward pipeline, peak
 memory <= 400 MB.
 
-Usage: python bench/bench_replay.py [--minutes M]   (default 60)
+Usage: python bench/bench_replay.py [--minutes M] [--attitude-hz HZ] [--no-straightforward]
+(defaults 60 and 25; the straightforward pipeline takes about 9 minutes at 25 Hz)
 """
 
 from __future__ import annotations
@@ -58,13 +60,15 @@ print(rows)
 """
 
 
-def _log(minutes: float) -> Path:
-    from mavframes.sim import write_tlog
+def _log(minutes: float, attitude_hz: float) -> Path:
+    from mavframes.sim import SimConfig, write_tlog
 
-    path = Path(tempfile.gettempdir()) / f"mavframes-bench-replay-{minutes:g}min.tlog"
+    name = f"mavframes-bench-replay-{minutes:g}min-{attitude_hz:g}hz.tlog"
+    path = Path(tempfile.gettempdir()) / name
     if not path.exists():
         tmp = path.with_suffix(".partial")
-        write_tlog(tmp, duration_s=60.0 * minutes, extra_streams=True, seed=1)
+        cfg = SimConfig(duration_s=60.0 * minutes, rates_hz={"ATTITUDE": attitude_hz})
+        write_tlog(tmp, config=cfg, extra_streams=True, seed=1)
         tmp.rename(path)
     return path
 
@@ -91,8 +95,10 @@ def _attitude_rows(rrd: Path) -> int:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=60.0)
+    ap.add_argument("--attitude-hz", type=float, default=25.0)
+    ap.add_argument("--no-straightforward", action="store_true", help="time mavframes only")
     args = ap.parse_args()
-    log = _log(args.minutes)
+    log = _log(args.minutes, args.attitude_hz)
     size_mb = log.stat().st_size / 1e6
     print(f"log: {log} ({size_mb:.1f} MB)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -106,6 +112,12 @@ def main() -> None:
             f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process),"
             f" peak RSS {peak_mb:.0f} MB, {fast_rows} attitude samples"
         )
+        if args.no_straightforward:
+            print(
+                f"wall goal <= 2 s: {'met' if fast_s <= 2.0 else 'NOT met'}; memory goal"
+                f" <= 400 MB: {'met' if peak_mb <= 400 else 'NOT met'}"
+            )
+            return
         slow_s, out = _run([sys.executable, "-c", STRAIGHTFORWARD, str(log), str(slow_rrd)])
         slow_rows = _attitude_rows(slow_rrd)
         print(

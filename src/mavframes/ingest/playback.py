@@ -10,6 +10,27 @@ from typing import Any
 
 from pymavlink import mavutil
 
+from mavframes.ingest.dialect import load_dialect
+
+
+def _log_reader(tlog: str | Path, dialect: str) -> mavutil.mavlogfile:
+    """pymavlink's tlog reader parsing with ``dialect``'s own classes.
+
+    ``mavlink_connection(..., dialect=...)`` would call pymavlink's process-wide
+    ``set_dialect``, changing what every other connection in the process parses; instead the
+    reader gets its own parser of the dialect module (``pymavlink.dialects.v20.<dialect>``).
+    """
+    conn = mavutil.mavlogfile(str(tlog), robust_parsing=True)
+    conn.mav = load_dialect(dialect).MAVLink(
+        conn, srcSystem=conn.source_system, srcComponent=conn.source_component
+    )
+    conn.mav.robust_parsing = True
+    # The v2.0 parser reads MAVLink 1 and 2 frames; without this, pymavlink's first-byte
+    # auto-switch would call set_dialect and replace the parser with the global one.
+    conn.first_byte = False
+    conn.WIRE_PROTOCOL_VERSION = "2.0"
+    return conn
+
 
 def paced_messages(
     tlog: str | Path,
@@ -25,7 +46,7 @@ def paced_messages(
     corrupt frames are skipped; setting ``stop`` ends the playback. ``start_s`` / ``end_s``:
     only the messages from / to that many seconds after the log's first message.
     """
-    conn = mavutil.mavlink_connection(str(tlog), dialect=dialect, robust_parsing=True)
+    conn = _log_reader(tlog, dialect)
     t_log = t_first = wall_first = None
     while not stop.is_set():
         msg = conn.recv_match()

@@ -302,11 +302,23 @@ def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:
     ``speeds_mps`` and ``ok`` are ``(..., 3)`` in :data:`~mavframes.sinks.rerun_scene.ARROWS`
     order; the labels come out in C order of the ``ok`` entries.
     """
-    symbols = np.broadcast_to(np.array([sym for _, sym, _ in ARROWS]), np.shape(ok))[ok]
-    return [
-        f"{sym} {v:.1f} m/s"
-        for sym, v in zip(symbols.tolist(), speeds_mps[ok].tolist(), strict=True)
+    arrow = np.broadcast_to(np.arange(len(ARROWS)), np.shape(ok))[ok]
+    speed = np.asarray(speeds_mps, dtype=np.float64)[ok]
+    if speed.size < 64 or not np.isfinite(speed).all() or np.abs(speed).max() > 1e5:
+        return [
+            f"{ARROWS[a][1]} {v:.1f} m/s"
+            for a, v in zip(arrow.tolist(), speed.tolist(), strict=True)
+        ]
+    # Format each distinct (arrow, speed in tenths of m/s) once: a flight has a few thousand,
+    # not one per arrow and row (the label of a tie may round the other way: display only).
+    tenths = np.rint(speed * 10.0).astype(np.int64)
+    uniq, inv = np.unique(arrow * 2_000_001 + tenths + 1_000_000, return_inverse=True)
+    a, t = np.divmod(uniq, 2_000_001)
+    text = [
+        f"{ARROWS[i][1]} {(k - 1_000_000) / 10:.1f} m/s"
+        for i, k in zip(a.tolist(), t.tolist(), strict=True)
     ]
+    return np.asarray(text, dtype=object)[inv.ravel()].tolist()
 
 
 def event_text(vehicle_key: str, undefined: int, wind_source: int) -> str:

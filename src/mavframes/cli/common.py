@@ -57,11 +57,17 @@ def user_errors() -> Iterator[None]:
     when its module has been loaded, which is the only way it can have been raised.
     """
     from mavframes.ingest.link_connection import ConnectionStringError
+    from mavframes.ingest.link_signing import SigningKeyError
+    from mavframes.ingest.link_transport import LinkOpenError
     from mavframes.ingest.sources import SourceError
+    from mavframes.sinks.export import ExportError
 
     try:
         yield
-    except (BadInput, ConfigError, SourceError, ConnectionStringError) as e:
+    except (
+        BadInput, ConfigError, SourceError, ConnectionStringError, ExportError, LinkOpenError,
+        SigningKeyError,
+    ) as e:  # fmt: skip
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -238,8 +244,15 @@ def check_tlog(path: Path) -> None:
 
 
 def check_table_path(path: Path, option: str) -> None:
+    """Check an export path before the run (nothing is created or truncated)."""
+    from mavframes.sinks.export import ExportError, check_export_path
+
     if path.suffix.lower() not in (".parquet", ".csv"):
         raise BadInput(f"{option} {path}: use a .parquet or .csv file name")
+    try:
+        check_export_path(path)
+    except ExportError as e:
+        raise BadInput(f"{option}: {e}") from None
 
 
 def positive(value: float | None, option: str, what: str = "number") -> None:
@@ -272,11 +285,16 @@ def check_logs(logs: list[Path]) -> None:
         raise BadInput(f"two inputs are named {twice[0]}: outputs are named after the inputs")
 
 
-def write_export(tables: list[Derived], path: Path, modes=None) -> None:
+def write_export(
+    tables: list[Derived], path: Path, modes=None, metadata: dict[str, str] | None = None
+) -> None:
+    """Write the export (atomically: see :func:`~mavframes.sinks.export.write_table`)."""
     from mavframes.sinks.export import write_table
 
-    table = write_table(tables, path, modes)
-    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns")
+    existed = path.exists()
+    table = write_table(tables, path, modes, metadata=metadata)
+    replaced = " (replaced the existing file)" if existed else ""
+    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
 
 
 def sim_config(

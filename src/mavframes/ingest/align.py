@@ -26,6 +26,7 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.ingest.columns import Columns, local_ned_from_geodetic
+from mavframes.ingest.inputs import INPUTS
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
 
@@ -396,20 +397,17 @@ def align_vehicle(
     stale = Undefined.STALE_WIND if wind_messages and use_messages else Undefined.NO_WIND
     undefined[no_wind] |= np.uint32(stale)
 
-    hud = sent("VFR_HUD")
-    airspeed_rep = rs(hud, "airspeed_mps")
-    flag(airspeed_rep, Undefined.NO_AIRSPEED_REPORT, Undefined.NO_AIRSPEED_REPORT)
-    aoa_msg = sent("AOA_SSA")
-    aoa, ssa = rs(aoa_msg, "aoa"), rs(aoa_msg, "ssa")
-    flag(aoa, Undefined.NO_AOA_SSA, Undefined.NO_AOA_SSA)
-    sp = sent("SCALED_PRESSURE")
-    press, temp = rs(sp, "press_abs_pa"), rs(sp, "temperature_k")
+    # The inputs resampled as they are (the input registry), each flagged where it is missing.
+    simple: dict[str, np.ndarray | None] = {}
+    for i in INPUTS:
+        simple[i.column] = rs(sent(i.message), i.field, angle=i.angle)
+        if i.undefined is not None:
+            flag(simple[i.column], i.undefined, i.undefined)
+    press, temp = simple["press_abs_pa"], simple["temperature_k"]
     if not vehicle.flies:
         undefined |= np.uint32(Undefined.NOT_AIRCRAFT)
 
     q = rs(sent("ATTITUDE_QUATERNION"), "q_wxyz")
-    gps = sent("GPS_RAW_INT")
-    sim = sent("SIMSTATE")
     imu_name = next((m for m in ("SCALED_IMU", "RAW_IMU") if sent(m) is not None), "none")
     imu = rs(sent(imu_name), "accel_body_mps2") if imu_name != "none" else None
 
@@ -423,14 +421,14 @@ def align_vehicle(
         velocity=tuple(m for m, _ in velocity),
         position=position_source,
         origin=used_origin,
-        airspeed="VFR_HUD" if airspeed_rep is not None else "none",
+        airspeed="VFR_HUD" if simple["airspeed_reported"] is not None else "none",
         airspeed_kind=airspeed_kind_of(vehicle, airspeed_kind),
         density="SCALED_PRESSURE" if measured else "ISA",
         wind_choice=wind_source,
         wind=tuple(wind_messages),
-        aoa_ssa="AOA_SSA" if aoa is not None else "none",
-        gps="GPS_RAW_INT" if gps is not None else "none",
-        truth="SIMSTATE" if sim is not None else "none",
+        aoa_ssa="AOA_SSA" if simple["aoa_autopilot"] is not None else "none",
+        gps="GPS_RAW_INT" if simple["gps_course_rad"] is not None else "none",
+        truth="SIMSTATE" if simple["sim_roll"] is not None else "none",
         imu=imu_name,
     )
     return read_only(
@@ -449,20 +447,9 @@ def align_vehicle(
             v_ground_ned=or_nan(v_ground, 3),
             wind_autopilot_ned=ap_wind,
             wind_autopilot_source=ap_source,
-            airspeed_reported=or_nan(airspeed_rep),
-            groundspeed_reported=or_nan(rs(hud, "groundspeed_mps")),
-            aoa_autopilot=or_nan(aoa),
-            ssa_autopilot=or_nan(ssa),
-            press_abs_pa=or_nan(press),
-            temperature_k=or_nan(temp),
-            alt_amsl_m=or_nan(rs(gpi, "alt_amsl_m")),
             lat_deg=or_nan(lat_lon["lat_deg"]),
             lon_deg=or_nan(lat_lon["lon_deg"]),
-            gps_groundspeed_mps=or_nan(rs(gps, "groundspeed_mps")),
-            gps_course_rad=or_nan(rs(gps, "course", angle=True)),
-            sim_roll=or_nan(rs(sim, "roll", angle=True)),
-            sim_pitch=or_nan(rs(sim, "pitch", angle=True)),
-            sim_yaw=or_nan(rs(sim, "yaw", angle=True)),
+            **{column: or_nan(value) for column, value in simple.items()},
             lateral_accel_mps2=or_nan(imu, 3)[:, 1].copy(),
             undefined=undefined,
         )

@@ -194,10 +194,6 @@ def _system_time(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"t_boot_s": _boot_ms(raw), "time_unix_s": _f(raw["time_unix_usec"]) * 1e-6}
 
 
-def _airspeed(raw: Mapping[str, np.ndarray]) -> Columns:
-    return {"airspeed_mps": _f(raw["airspeed"])}
-
-
 def _simstate(raw: Mapping[str, np.ndarray]) -> Columns:
     # ardupilotmega SIMSTATE: the simulator's true attitude [rad] and position [degE7].
     return {
@@ -222,7 +218,6 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "AOA_SSA": _aoa_ssa,
     "SCALED_PRESSURE": _scaled_pressure,
     "SYSTEM_TIME": _system_time,
-    "AIRSPEED": _airspeed,
     "SIMSTATE": _simstate,
     "STATUSTEXT": _statustext,
     "PARAM_VALUE": _param_value,

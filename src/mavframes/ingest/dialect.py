@@ -24,28 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: The message types the frame monitor reads. :func:`wanted_types` drops the ones a dialect lacks
+from mavframes.ingest import inputs
+
+#: The message types the frame monitor reads (the input registry's,
+#: :data:`mavframes.ingest.inputs.MESSAGES`). :func:`wanted_types` drops the ones a dialect lacks
 #: (WIND, AOA_SSA and SIMSTATE are ArduPilot messages, absent from e.g. ``common``).
-WANTED: tuple[str, ...] = (
-    "HEARTBEAT",
-    "ATTITUDE",
-    "ATTITUDE_QUATERNION",
-    "VFR_HUD",
-    "GLOBAL_POSITION_INT",
-    "LOCAL_POSITION_NED",
-    "GPS_RAW_INT",
-    "WIND",
-    "WIND_COV",
-    "AOA_SSA",
-    "SCALED_PRESSURE",
-    "SYSTEM_TIME",
-    "AIRSPEED",
-    "SIMSTATE",
-    "STATUSTEXT",
-    "PARAM_VALUE",
-    "SCALED_IMU",
-    "RAW_IMU",
-)
+WANTED: tuple[str, ...] = inputs.WANTED
 
 DEFAULT_DIALECT = "ardupilotmega"
 

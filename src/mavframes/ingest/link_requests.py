@@ -23,22 +23,10 @@ from dataclasses import dataclass
 from types import MappingProxyType, ModuleType
 from typing import Any
 
-#: The rates [Hz] asked for by default (the config layer reads this).
-DEFAULT_STREAM_RATES_HZ: Mapping[str, float] = MappingProxyType(
-    {
-        "ATTITUDE": 25.0,
-        "ATTITUDE_QUATERNION": 0.0,  # used when sent, not asked for: ATTITUDE suffices
-        "VFR_HUD": 10.0,
-        "GLOBAL_POSITION_INT": 10.0,
-        "LOCAL_POSITION_NED": 10.0,
-        "GPS_RAW_INT": 5.0,
-        "WIND": 5.0,
-        "WIND_COV": 5.0,
-        "AOA_SSA": 10.0,
-        "SCALED_PRESSURE": 5.0,
-        "SYSTEM_TIME": 1.0,
-    }
-)
+from mavframes.ingest import inputs
+
+#: The rates [Hz] asked for by default (the input registry's; the config layer reads this).
+DEFAULT_STREAM_RATES_HZ: Mapping[str, float] = MappingProxyType(dict(inputs.DEFAULT_RATES_HZ))
 
 #: ArduPilot stream group (``MAV_DATA_STREAM_<group>``) of each message it sends in one.
 #: From ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
@@ -50,20 +38,11 @@ DEFAULT_STREAM_RATES_HZ: Mapping[str, float] = MappingProxyType(
 #: are in no ArduPlane group: only MAV_CMD_SET_MESSAGE_INTERVAL can ask for them.
 ARDUPILOT_STREAM_GROUP: Mapping[str, str] = MappingProxyType(
     {
-        "ATTITUDE": "EXTRA1",
-        "SIMSTATE": "EXTRA1",
+        **inputs.STREAM_GROUP,  # the messages mavframes reads (the input registry)
+        # and others of the same groups, for requests of messages a user configures
         "AHRS2": "EXTRA1",
-        "AOA_SSA": "EXTRA1",
-        "VFR_HUD": "EXTRA2",
         "AHRS": "EXTRA3",
-        "WIND": "EXTRA3",
-        "SYSTEM_TIME": "EXTRA3",
-        "GLOBAL_POSITION_INT": "POSITION",
-        "LOCAL_POSITION_NED": "POSITION",
         "SYS_STATUS": "EXTENDED_STATUS",
-        "GPS_RAW_INT": "EXTENDED_STATUS",
-        "RAW_IMU": "RAW_SENSORS",
-        "SCALED_PRESSURE": "RAW_SENSORS",
         "SCALED_PRESSURE2": "RAW_SENSORS",
         "SCALED_PRESSURE3": "RAW_SENSORS",
     }

@@ -67,7 +67,15 @@ def test_export_of_several_logs_is_a_folder_of_tables_named_after_them(tmp_path,
     assert files == ["b.tlog.parquet", "flight.tlog.parquet"]
     one = tmp_path / "one.parquet"
     assert mavframes("export", a, "--out", one).returncode == 0
-    assert pq.read_table(tmp_path / "tables" / "flight.tlog.parquet").equals(pq.read_table(one))
+    got, alone = pq.read_table(tmp_path / "tables" / "flight.tlog.parquet"), pq.read_table(one)
+    assert got.schema.equals(alone.schema) and got.num_rows == alone.num_rows
+    for name in got.column_names:  # value by value, NaN equal to NaN (Table.equals is not)
+        x = got.column(name).to_numpy(zero_copy_only=False)
+        y = alone.column(name).to_numpy(zero_copy_only=False)
+        if x.dtype.kind == "f":
+            np.testing.assert_array_equal(x, y, err_msg=name)
+        else:
+            assert x.tolist() == y.tolist(), name
     r = mavframes("export", a, b, "--out", tmp_path / "csv", "--format", "csv")
     assert r.returncode == 0 and (tmp_path / "csv" / "b.tlog.csv").is_file()
     (tmp_path / "file.parquet").write_bytes(b"")

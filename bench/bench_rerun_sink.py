@@ -28,7 +28,7 @@ import numpy as np
 import rerun as rr
 
 from mavframes import frames
-from mavframes.sinks.rerun_arrow import quaternion_column
+from mavframes.sinks.rerun_arrow import QUATERNION, ArrowBatch, fixed_list_array
 from mavframes.sinks.rerun_columns import log_columns
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_rows import quat_xyzw_parent_from_child, scene_rows
@@ -162,6 +162,11 @@ def bench_live(n: int, tmp: Path) -> None:
         f"   (for scale: slicing one row out of a table with take_rows: "
         f"{(time.process_time() - c0) / n * 1e6:.0f} us)"
     )
+
+
+def quaternion_column(q_xyzw) -> rr.ComponentColumn:
+    """A ``Transform3D:quaternion`` column, one ``(x, y, z, w)`` per row, for ``send_columns``."""
+    return rr.ComponentColumn(QUATERNION, ArrowBatch(fixed_list_array(q_xyzw, 4)))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,6 @@ from mavframes.frames.wind_estimate import (
     MODE_NONE,
     WIND_ESTIMATE_MODES,
     OnlineWindEstimator,
-    airspeed_residual,
     estimate_wind,
     heading_spread_deg,
 )
@@ -231,7 +230,8 @@ def test_jsbsim_steady_wind_after_one_turn(jsbsim_steady, alpha):
     k_true = np.median(J.tas_mps / J.eas_mps)
     assert np.max(np.abs(est.airspeed_scale[after] - k_true)) < 0.015
     # With the estimated wind, |V_g - V_w| matches JSBSim's true airspeed.
-    res = airspeed_residual(J.v_ground_ned[after], est.wind_ned[after], J.tas_mps[after])
+    # the triangle check |V_g - V_w| - TAS (derive computes it as Residuals.airspeed_minus_tas_mps)
+    res = np.linalg.norm(J.v_ground_ned[after] - est.wind_ned[after], axis=1) - J.tas_mps[after]
     assert np.sqrt(np.mean(res**2)) < 0.5
 
 
@@ -473,12 +473,6 @@ def test_online_starts_afresh_when_time_goes_back():
     assert r.n_samples[0] == 1 and r.mode[0] == MODE_NONE
     with pytest.raises(ValueError, match="finite"):
         online.update(np.nan, f["v_ground"][0], f["airspeed"][0], f["R"][0])
-
-
-def test_airspeed_residual_by_hand():
-    assert airspeed_residual([20.0, 5.0, 0.0], [0.0, 5.0, 0.0], 20.0) == pytest.approx(0.0)
-    assert airspeed_residual([3.0, 4.0, 0.0], [0.0, 0.0, 0.0], 4.0) == pytest.approx(1.0)
-    assert np.isnan(airspeed_residual([np.nan, 0.0, 0.0], [0.0, 0.0, 0.0], 4.0))
 
 
 def test_the_fitted_scale_is_held_where_the_window_is_not_well_posed():

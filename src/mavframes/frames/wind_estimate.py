@@ -76,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavframes.frames.aero_frames import rot_body_from_wind
-from mavframes.frames.airdata import MIN_AIRSPEED_MPS, body_to_ned, speed
+from mavframes.frames.airdata import MIN_AIRSPEED_MPS, body_to_ned
 from mavframes.frames.rotations import euler_from_rot_body_from_ned, rot_body_from_ned
 from mavframes.frames.wind import wind_ned_from_heading_approx
 
@@ -567,15 +567,3 @@ class OnlineWindEstimator:
             mode[take] = MODE_HELD_SCALE
             est = WindEstimate(wind, scale, est.heading_spread_deg, residual, est.n_samples, mode)
         return est
-
-
-def airspeed_residual(
-    v_ground_ned: ArrayLike, wind_ned: ArrayLike, tas_mps: ArrayLike
-) -> NDArray[np.float64]:
-    """The wind-triangle check ``|V_g - V_w| - TAS`` [m/s], ``(...)`` from ``(..., 3)`` vectors.
-
-    Near 0 when the wind (from a message or :func:`estimate_wind`), the ground velocity and the
-    true airspeed agree; a steady offset proportional to the speed is an airspeed scale error,
-    one that changes sign with the heading a wind error. NaN in gives NaN.
-    """
-    return speed(_f(v_ground_ned) - _f(wind_ned)) - _f(tas_mps)

@@ -86,8 +86,3 @@ def scalars_batch(values: ArrayLike) -> list[rr.DescribedComponentBatch]:
     """One row of ``Scalars:scalars`` (one value per series), for ``rr.log``."""
     array = pa.array(np.asarray(values, dtype=np.float64).reshape(-1))
     return [rr.DescribedComponentBatch(ArrowBatch(array), SCALARS)]
-
-
-def quaternion_column(q_xyzw: ArrayLike) -> rr.ComponentColumn:
-    """A ``Transform3D:quaternion`` column, one ``(x, y, z, w)`` per row, for ``send_columns``."""
-    return rr.ComponentColumn(QUATERNION, ArrowBatch(fixed_list_array(q_xyzw, 4)))

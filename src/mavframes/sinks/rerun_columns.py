@@ -55,10 +55,12 @@ from mavframes.sinks.rerun_scene import (
     paths,
     vehicle_keys,
 )
-from mavframes.tables import Derived
+from mavframes.tables import Derived, take_rows
 
-#: Default number of rows per ``send_columns`` call.
-CHUNK_ROWS = 50_000
+#: Default number of rows per ``send_columns`` call, and per pass of the scene's values: the
+#: transient memory of a pass is about 2.5 kB per row (the 25 Hz 1-hour bench peaked at
+#: 450 MB with 50k rows, 320 MB with 10k), and smaller chunks cost no time.
+CHUNK_ROWS = 10_000
 
 
 class _Times:
@@ -246,7 +248,7 @@ def log_columns(
         ``/world/<Vehicle.key>`` and its own series in every plot. (Several tables of one
         vehicle, e.g. the segments of a log, are logged in turn to the same subtree.)
     chunk_rows
-        Rows per ``send_columns`` call (10k-100k keeps each chunk a few MB).
+        Rows per ``send_columns`` call and per pass of :func:`scene_rows` (bounded memory).
     style
         Sizes of the scene; :class:`~mavframes.sinks.rerun_scene.SceneStyle` defaults if None.
     send_blueprint
@@ -272,8 +274,15 @@ def log_columns(
     logged = 0
     for d in derived_list:
         index = keys.index(d.vehicle.key)
-        rows = scene_rows(d, style)
-        logged += send_scene_rows(
-            rec, paths(d.vehicle), rows, style, arrow_colors(index, style), chunk_rows
-        )
+        colors = arrow_colors(index, style)
+        # Chunk by chunk, each joined to the one before (as the live logger joins rows), so the
+        # drawn values of a whole flight are never all in memory at once.
+        carry = None
+        for start in range(0, max(len(d), 1), chunk_rows):
+            part = take_rows(d, slice(start, start + chunk_rows)) if len(d) > chunk_rows else d
+            if len(part) == 0:
+                continue
+            rows = scene_rows(part, style, carry)
+            carry = rows.carry()
+            logged += send_scene_rows(rec, paths(d.vehicle), rows, style, colors, chunk_rows)
     return logged

@@ -85,6 +85,7 @@ class Panel:
     title: str
     by_wind_source: bool = False
     source_column: str | None = None
+    wraps: bool = False  # angles that wrap: a line is broken where it jumps across the panel
 
 
 def _locked(d: Derived) -> np.ndarray:
@@ -221,17 +222,17 @@ OUTPUT_COLUMNS: tuple[OutputColumn, ...] = (
 
 #: The plot panels in layout order. Angles in degrees, speeds in m/s.
 PANELS: tuple[Panel, ...] = (
-    Panel("airspeed", "Airspeed V_a [m/s]"),
-    Panel("groundspeed", "Ground speed V_g [m/s]"),
-    Panel("alpha_beta", "alpha, beta [deg]"),
-    Panel("heading", "Heading psi, course chi, crab chi_c [deg]"),
-    Panel("flight_path", "Flight path gamma, gamma_a, theta - alpha [deg]"),
-    Panel("wind_speed", "Wind speed [m/s] (source)", True, "wind_speed_mps"),
-    Panel("wind_from", "Wind from [deg] (source)", True, "wind_from_deg"),
+    Panel("airspeed", "Airspeed V_a, VFR_HUD, TAS [m/s]"),
+    Panel("groundspeed", "Ground speed V_g, VFR_HUD [m/s]"),
+    Panel("alpha_beta", "α, β (and AOA_SSA) [deg]"),
+    Panel("heading", "ψ, χ, χ_c [deg]", wraps=True),
+    Panel("flight_path", "γ, γ_a, θ − α [deg]"),
+    Panel("wind_speed", "Wind speed by source [m/s]", True, "wind_speed_mps"),
+    Panel("wind_from", "Wind from by source [deg]", True, "wind_from_deg", wraps=True),
     # The independent wind estimate drawn beside whichever source is in use: the cross-check.
     Panel("wind_speed/check", ""),
-    Panel("wind_from/check", ""),
-    Panel("estimate", "Wind estimate: 1-sigma uncertainty per axis [m/s]"),
+    Panel("wind_from/check", "", wraps=True),
+    Panel("estimate", "Wind estimate σ north, east [m/s]"),
     Panel("checks", "Cross-checks [m/s]"),
 )
 
@@ -239,6 +240,8 @@ PANELS: tuple[Panel, ...] = (
 SERIES_SOURCES: tuple[str, ...] = WIND_SOURCES[1:]
 
 BY_NAME: dict[str, OutputColumn] = {c.name: c for c in OUTPUT_COLUMNS}
+#: The panels of angles that wrap.
+WRAPPING_PANELS: tuple[str, ...] = tuple(p.key for p in PANELS if p.wraps)
 
 
 def panel_columns(key: str) -> tuple[OutputColumn, ...]:

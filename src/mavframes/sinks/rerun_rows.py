@@ -342,15 +342,21 @@ def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:
             for a, v in zip(arrow.tolist(), speed.tolist(), strict=True)
         ]
     # Format each distinct (arrow, speed in tenths of m/s) once: a flight has a few thousand,
-    # not one per arrow and row (the label of a tie may round the other way: display only).
-    tenths = np.rint(speed * 10.0).astype(np.int64)
+    # not one per arrow and row. Away from a tie x.x5, rint(10 v) is what "{:.1f}" prints; the
+    # near-ties are formatted one by one, so every label is exactly "{:.1f}"'s.
+    scaled = speed * 10.0
+    tie = np.abs(scaled - np.floor(scaled) - 0.5) < 1e-6
+    tenths = np.rint(scaled).astype(np.int64)
     uniq, inv = np.unique(arrow * 2_000_001 + tenths + 1_000_000, return_inverse=True)
     a, t = np.divmod(uniq, 2_000_001)
     text = [
         f"{ARROWS[i][1]} {(k - 1_000_000) / 10:.1f} m/s"
         for i, k in zip(a.tolist(), t.tolist(), strict=True)
     ]
-    return np.asarray(text, dtype=object)[inv.ravel()].tolist()
+    out = np.asarray(text, dtype=object)[inv.ravel()]
+    for j in np.flatnonzero(tie).tolist():
+        out[j] = f"{ARROWS[int(arrow[j])][1]} {speed[j]:.1f} m/s"
+    return out.tolist()
 
 
 def event_text(vehicle_key: str, undefined: int, wind_source: int) -> str:

@@ -30,7 +30,7 @@ from mavframes.calibration import airspeed_calibration, params_of
 from mavframes.config import Config
 from mavframes.frames import wind_filter as wf
 from mavframes.live import LiveMonitor
-from mavframes.pipeline import derive_config, enum_names, read_tlog
+from mavframes.pipeline import enum_names, read_tlog
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.sim.flight import Flight
 from mavframes.tables import WIND_SOURCES, Undefined, concat_rows
@@ -208,7 +208,7 @@ def test_live_numbers_equal_the_filters_batch_run(tmp_path):
     path = tmp_path / "live.tlog"
     write_tlog(path, config=cfg, extra_streams=False)
     config = Config()
-    mon = LiveMonitor(config, derive_config(config), enum_names("ardupilotmega"))
+    mon = LiveMonitor(config, config.derive, enum_names("ardupilotmega"))
     rows = []
     log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
     while (msg := log.recv_match()) is not None:

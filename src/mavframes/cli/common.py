@@ -24,7 +24,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
+from mavframes.config import Config, ConfigError, load_config
+from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
+from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
 if TYPE_CHECKING:
@@ -42,7 +44,9 @@ class BadInput(Exception):
 
 
 def fail(message: str) -> NoReturn:
-    err.print(f"[bold red]mavframes:[/] {message}", soft_wrap=True)
+    from rich.markup import escape
+
+    err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -121,8 +125,9 @@ ConfigOpt = Annotated[
     Path | None,
     typer.Option(
         "--config",
-        help="Settings file (TOML: sections [link], [align], [derive], [checks], [view]);"
-        " default configs/default.toml.",
+        help="Settings file (TOML) with any of the keys of the built-in defaults, which are"
+        " listed in default.toml inside the installed package (mavframes/default.toml)."
+        " Default: the built-in settings.",
     ),
 ]
 #: The ``--wind-source`` choices as an enum, so that typer checks them and help lists them.
@@ -133,7 +138,9 @@ WindSource = Annotated[
     WindSourceChoice | None,
     typer.Option(
         "--wind-source",
-        help="auto: the autopilot's WIND / WIND_COV, else the estimate.",
+        help="Overrides [align] wind_source: "
+        + allowed(field_of(AlignConfig, "wind_source")).removeprefix("one of ")
+        + " (auto: the autopilot's WIND, else WIND_COV, else the estimate).",
         case_sensitive=True,
         show_default=False,
     ),
@@ -189,15 +196,21 @@ def settings(config: Path | None, wind_source: str | None = None) -> Config:
     cfg = load_config(config)
     wind_source = getattr(wind_source, "value", wind_source)  # a WindSourceChoice
     if wind_source is not None:
-        if wind_source not in WIND_SOURCE_CHOICES:
-            raise BadInput(
-                f"--wind-source must be one of {', '.join(WIND_SOURCE_CHOICES)},"
-                f" not {wind_source!r}"
-            )
-        cfg = dataclasses.replace(
-            cfg, align=dataclasses.replace(cfg.align, wind_source=wind_source)
-        )
+        cfg = dataclasses.replace(cfg, align=override(cfg.align, "--wind-source", wind_source))
     return cfg
+
+
+def override(section, option: str, value, key: str | None = None):
+    """``section`` with the command-line ``option`` given for its ``key`` (the option's name),
+    validated by the section itself: a bad value is :class:`BadInput` naming the option."""
+    key = key or option.removeprefix("--").replace("-", "_")
+    try:
+        return dataclasses.replace(section, **{key: value})
+    except ValueError as e:
+        f = field_of(type(section), key)
+        if allowed(f) != "any value":
+            raise BadInput(f"{option} must be {allowed(f)}, not {value!r}") from None
+        raise BadInput(str(e)) from None  # the part's own check, which names what is wrong
 
 
 def open_sinks(sinks: Sinks) -> OpenRecording:

@@ -34,8 +34,9 @@ def test_help_keeps_units_and_section_names():
     sim = _help("simulate")
     assert "Flight time [s]" in sim and "Wind speed [m/s]" in sim
     assert "[deg, 0 = north]" in sim
-    assert "[link]" in _help("replay")
-    assert "Stop after this long [s]" in _help("live")
+    live = _help("live")
+    assert "Stop after this long [s]" in live
+    assert "[link]" in live and "[align]" in live and "[align]" in _help("replay")
 
 
 def test_choices_are_listed_and_checked():
@@ -117,12 +118,16 @@ def test_export_units_and_the_same_table_in_csv_and_parquet(sim_log, tmp_path):
     assert mavframes("export", path, "--out", csv_path).returncode == 0
     schema = pq.read_schema(pq_path)
     meta = {f.name: {k.decode(): v.decode() for k, v in (f.metadata or {}).items()} for f in schema}
-    assert meta["alpha_deg"] == {"unit": "deg"}
-    assert meta["airspeed_mps"] == {"unit": "m/s"}
+    assert meta["alpha_deg"] == {"unit": "deg", "frame": "body"}
+    assert meta["airspeed_mps"]["unit"] == "m/s"
     assert meta["time_boot_s"] == {"unit": "s"}
-    assert meta["vn_mps"]["frame"] == "NED" and meta["wind_n_mps"]["frame"].startswith("NED")
-    assert meta["u_mps"]["frame"].startswith("body")
+    assert meta["vn_mps"] == {"unit": "m/s", "frame": "NED"}
+    assert meta["wind_n_mps"]["frame"] == "NED" and meta["u_mps"]["frame"] == "body"
     assert meta["sysid"] == {}
+    from mavframes.sinks.registry import OUTPUT_COLUMNS
+
+    for c in OUTPUT_COLUMNS:  # every column says what the registry says
+        assert meta[c.name].get("unit", "") == c.unit and meta[c.name].get("frame", "") == c.frame
     # `undefined`: the same words in both, with a word (not an empty field) where nothing is.
     p = pq.read_table(pq_path)
     with open(csv_path, newline="") as f:

@@ -67,7 +67,14 @@ def test_export_of_several_logs_is_a_folder_of_tables_named_after_them(tmp_path,
     assert files == ["b.tlog.parquet", "flight.tlog.parquet"]
     one = tmp_path / "one.parquet"
     assert mavframes("export", a, "--out", one).returncode == 0
-    assert pq.read_table(tmp_path / "tables" / "flight.tlog.parquet").equals(pq.read_table(one))
+    # the same table (pyarrow's equals counts NaN as unequal: compare NaN-aware, column by
+    # column)
+    got, want = pq.read_table(tmp_path / "tables" / "flight.tlog.parquet"), pq.read_table(one)
+    assert got.schema == want.schema and got.num_rows == want.num_rows
+    for name in want.column_names:
+        g, w = (t[name].to_numpy(zero_copy_only=False) for t in (got, want))
+        same = np.array_equal(g, w, equal_nan=True) if g.dtype.kind == "f" else (g == w).all()
+        assert same, name
     r = mavframes("export", a, b, "--out", tmp_path / "csv", "--format", "csv")
     assert r.returncode == 0 and (tmp_path / "csv" / "b.tlog.csv").is_file()
     (tmp_path / "file.parquet").write_bytes(b"")

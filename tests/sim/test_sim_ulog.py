@@ -121,16 +121,14 @@ def test_same_derived_table_as_the_tlog_and_both_match_the_truth(both, tmp_path)
     np.testing.assert_allclose(
         du.residuals.airspeed_minus_tas_mps, dt.residuals.airspeed_minus_tas_mps, atol=1e-5
     )
-    # The batch wind estimate: its windows end exactly on the 10 Hz sample times, and t_boot_s
-    # is ms * 1e-3 from the tlog but us / 1e6 from the ulog (at times one ulp apart), so a
-    # sample may fall in a window in one table and out of it in the other. Where the windows
-    # hold the same samples the estimates agree.
+    # The batch wind estimate (the filter, on 0.5 s bins of the boot clock): t_boot_s is
+    # ms * 1e-3 from the tlog but us / 1e6 from the ulog (at times one ulp apart), so a sample
+    # on a bin edge may fall in the neighbouring bin in one table; the estimates still agree.
     et, eu = dt.wind_estimate, du.wind_estimate
-    assert np.max(np.abs(et.n_samples.astype(int) - eu.n_samples)) <= 1
-    same = et.n_samples == eu.n_samples
-    assert same.mean() > 0.5
-    np.testing.assert_array_equal(et.mode[same], eu.mode[same])
-    np.testing.assert_allclose(eu.wind_ned[same], et.wind_ned[same], atol=2e-3)
+    assert (et.mode == eu.mode).mean() > 0.95
+    both = np.isfinite(et.wind_ned).all(axis=1) & np.isfinite(eu.wind_ned).all(axis=1)
+    assert both.mean() > 0.5
+    np.testing.assert_allclose(eu.wind_ned[both], et.wind_ned[both], atol=0.05)
     # What only one format has: AOA_SSA (ArduPilot's tlog), the simulator's truth (the ulog).
     assert np.isnan(du.residuals.alpha_minus_aoa).all()
     assert np.isfinite(dt.residuals.alpha_minus_aoa).all()

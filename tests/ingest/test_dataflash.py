@@ -52,6 +52,13 @@ def test_monitor_types_match_dfreader_on_the_wind_log():
         15_863, 31_726, 31_725, 3_172,
     )  # fmt: skip
     assert "IMU" not in log.records and log.stats.per_type["IMU"] == 63_450
+    # every type's count against DFReader's index (this log ends on a whole record)
+    from pymavlink import DFReader
+
+    index = DFReader.DFReader_binary(str(path))
+    theirs = {index.id_to_name.get(i, "FMT"): c for i, c in enumerate(index.counts) if c}
+    ours = {k: v for k, v in log.stats.per_type.items() if v}
+    assert ours == theirs and len(ours) > 60
 
 
 def _damage(data: bytes, rng: np.random.Generator, n: int) -> tuple[bytearray, list[int]]:
@@ -81,6 +88,10 @@ def test_damaged_copy_resynchronises_and_keeps_what_dfreader_keeps(tmp_path):
         assert intact <= set(log.file_order[name].tolist()), name
     reference = dfreader_columns(bad, ["ATT", "XKF1", "GPS", "PARM", "MSG"])
     assert _mismatches(log, reference) == []
+    assert sum(log.stats.resyncs_after.values()) == log.stats.resyncs
+    damage = sources.read_source(bad).damage
+    assert damage.total("resync") == log.stats.resyncs
+    assert damage.bytes_skipped == log.stats.skipped_bytes
 
 
 def test_truncated_tail_is_counted_and_every_whole_record_kept(tmp_path):

@@ -25,6 +25,7 @@ from mavframes.cli.common import (
     check_table_path,
     open_sinks,
     out,
+    override,
     positive,
     print_written,
     say,
@@ -42,13 +43,13 @@ EPILOG = (
 
 def live(
     connection: Annotated[
-        str,
+        str | None,
         typer.Argument(
             help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial"
-            " device.",
+            " device. Default: [link] connection of the settings (udpin:0.0.0.0:14550).",
             show_default=False,
         ),
-    ],
+    ] = None,
     rrd: Rrd = None,
     spawn: Spawn = False,
     serve: Serve = False,
@@ -111,6 +112,7 @@ def live(
             link_config(cfg, connection, passive, baud, key, require_signing),
             max_targets=max_vehicles,  # stream requests only for vehicles that can be shown
         )
+        connection = link_cfg.connection
         link = Link(link_cfg)
         try:
             link.open(strict=True)  # a link that cannot work fails before any output is opened
@@ -249,18 +251,25 @@ class LinkStatus:
 
 def link_config(
     cfg: Config,
-    connection: str,
+    connection: str | None,
     passive: bool = False,
     baud: int | None = None,
     signing_key: bytes | None = None,
     require_signing: bool = False,
 ):
     """The link's settings: the ``[link]`` section with the command line's overrides."""
-    from mavframes.ingest.link import LinkConfig
-
-    link = dataclasses.asdict(cfg.link)
-    link.update(connection=connection, passive=passive or cfg.link.passive)
+    link = cfg.link
+    if connection is not None:
+        link = override(link, "connection", connection)
+    if passive:
+        link = override(link, "--passive", True)
     if baud is not None:
-        link["baud"] = baud
-    link.update(signing_key=signing_key, require_signing=require_signing)
-    return LinkConfig(**link)
+        link = override(link, "--baud", baud)
+    if signing_key is not None or require_signing:
+        try:
+            link = dataclasses.replace(
+                link, signing_key=signing_key, require_signing=require_signing
+            )
+        except ValueError as e:
+            raise BadInput(str(e)) from None
+    return link

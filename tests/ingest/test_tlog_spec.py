@@ -312,3 +312,30 @@ def test_a_log_that_cannot_be_placed_in_time_is_an_error(tmp_path):
         TlogError, match="no message carries a boot clock: the log cannot be placed"
     ):
         read_source(path)
+
+
+def test_paced_playback_gives_every_intact_frame_too(tmp_path):
+    import threading
+
+    from mavframes.ingest.playback import paced_messages
+
+    b = TlogBuilder()
+    for msg, kw in standard_mix(1500, seed=2):
+        b.add(msg, **kw)
+    recs, cols, rec_of = _rows_by_record(bytes(b.data))
+    copy = damaged_copy(recs, 3, 0.03)
+    path = tmp_path / "paced.tlog"
+    path.write_bytes(copy.data)
+    got = [(t, m) for t, m in paced_messages(path, "ardupilotmega", 1e9, threading.Event())]
+    log = decode_tlog(path, types=TYPES)
+    for name in ("ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT"):
+        mine = [(t, m) for t, m in got if m.get_type() == name]
+        assert [t for t, _ in mine] == log.messages[name]["t_unix_s"].tolist(), name
+        assert len(mine) == int(np.array(copy.intact)[rec_of[name]].sum()), name
+    att = [m for _, m in got if m.get_type() == "ATTITUDE"]
+    assert [m.time_boot_ms for m in att] == log.messages["ATTITUDE"]["time_boot_ms"].tolist()
+    clean = b.write(tmp_path / "clean.tlog")  # 20 ms apart
+    few = list(paced_messages(clean, "ardupilotmega", 1e9, threading.Event(), 5.0, 10.0))
+    t = np.array([x for x, _ in few]) - b.sent[0].t_us * 1e-6
+    assert t.min() == pytest.approx(5.0) and t.max() == pytest.approx(10.0)
+    assert len(few) == 251

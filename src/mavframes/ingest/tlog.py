@@ -41,7 +41,7 @@ before it is kept.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -573,3 +573,34 @@ def source_log(
         t_first_s=first,
         t_last_s=last,
     )
+
+
+def iter_records(
+    path: str | Path, dialect: str = DEFAULT_DIALECT, window_bytes: int = 1 << 20
+) -> Iterator[tuple[float, bytes]]:
+    """Every kept record of a ``.tlog``, in file order: ``(t_unix_s, frame bytes)``.
+
+    The same records :func:`decode_tlog` keeps (to the specification, window by window), for
+    the paced playback, which hands each frame to pymavlink's parser one message at a time.
+    """
+    path = Path(path)
+    mod = load_dialect(dialect)
+    wire = tf.Wire.from_module(mod)
+    scanner = tf.FrameScanner(wire, layouts(dialect), mod.x25crc)
+    size = path.stat().st_size
+    over = wire.max_record + 8
+    limit = size - tf.TIMESTAMP_LEN - 1
+    with open(path, "rb", buffering=0) as f:
+        reader = _WindowReader(f, size, window_bytes + over)
+        base = 0
+        while base < limit:
+            end = min(base + window_bytes, limit)
+            buf = reader.read(base, end - base + over)
+            win = scanner.scan(buf, base, end, size)
+            kept = win.kept
+            rel = (kept.offset - base).tolist()
+            for t, r, n in zip(
+                kept.t_s(slice(None)).tolist(), rel, kept.mlen.tolist(), strict=True
+            ):
+                yield t, buf[r + tf.TIMESTAMP_LEN : r + n].tobytes()
+            base = win.carry

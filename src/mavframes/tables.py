@@ -18,7 +18,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from mavframes.frames.wind_estimate import WindEstimate
+from mavframes.frames.wind_filter import WindFilterEstimate
 
 F64 = NDArray[np.float64]
 T = TypeVar("T")
@@ -39,6 +39,7 @@ class Undefined(enum.IntFlag):
     NO_POSITION = 1 << 9  # no position message (or stale)
     NO_AOA_SSA = 1 << 10  # the autopilot sent no AOA_SSA (or it is stale)
     WIND_APPROXIMATE = 1 << 11  # wind from the heading approximation (not NaN: a caveat)
+    WIND_COASTING = 1 << 12  # wind estimate coasting: a measurement not fused (not NaN: a caveat)
 
     @classmethod
     def describe(cls, mask: int) -> str:
@@ -89,6 +90,7 @@ class Sources:
     aoa_ssa: str = "none"  # AOA_SSA or none
     gps: str = "none"  # GPS_RAW_INT or none (its own course and speed, for the cross-check)
     truth: str = "none"  # SIMSTATE (a simulator's true attitude) or none
+    imu: str = "none"  # SCALED_IMU or RAW_IMU (the lateral specific force), or none
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,9 @@ class Aligned:
     sim_roll: F64
     sim_pitch: F64
     sim_yaw: F64
+    #: (N,) body-y specific force from the IMU (SCALED_IMU, else RAW_IMU) [m/s^2]: what a
+    #: slip or skid shows; NaN where absent
+    lateral_accel_mps2: F64
     undefined: NDArray[np.uint32]  # (N,) Undefined flags known at alignment time
 
     def __len__(self) -> int:
@@ -176,7 +181,7 @@ class Derived:
     wind_from_deg: F64  # (N,) meteorological, [0, 360)
     #: The independent wind estimate and its quality figures (the estimator's own typed
     #: output, one row per row; all NaN / mode none where it did not run).
-    wind_estimate: WindEstimate
+    wind_estimate: WindFilterEstimate
     residuals: Residuals
     undefined: NDArray[np.uint32]  # (N,) Undefined flags
 

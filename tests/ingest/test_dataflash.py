@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mavframes.ingest import sources
 from mavframes.ingest.dataflash import DataFlashError, looks_like_dataflash, read_dataflash
 
 from support.dataflash import dfreader_columns, same_values, shared_bin
@@ -51,6 +52,13 @@ def test_monitor_types_match_dfreader_on_the_wind_log():
         15_863, 31_726, 31_725, 3_172,
     )  # fmt: skip
     assert "IMU" not in log.records and log.stats.per_type["IMU"] == 63_450
+    # every type's count against DFReader's index (this log ends on a whole record)
+    from pymavlink import DFReader
+
+    index = DFReader.DFReader_binary(str(path))
+    theirs = {index.id_to_name.get(i, "FMT"): c for i, c in enumerate(index.counts) if c}
+    ours = {k: v for k, v in log.stats.per_type.items() if v}
+    assert ours == theirs and len(ours) > 60
 
 
 def _damage(data: bytes, rng: np.random.Generator, n: int) -> tuple[bytearray, list[int]]:
@@ -80,6 +88,10 @@ def test_damaged_copy_resynchronises_and_keeps_what_dfreader_keeps(tmp_path):
         assert intact <= set(log.file_order[name].tolist()), name
     reference = dfreader_columns(bad, ["ATT", "XKF1", "GPS", "PARM", "MSG"])
     assert _mismatches(log, reference) == []
+    assert sum(log.stats.resyncs_after.values()) == log.stats.resyncs
+    damage = sources.read_source(bad).damage
+    assert damage.total("resync") == log.stats.resyncs
+    assert damage.bytes_skipped == log.stats.skipped_bytes
 
 
 def test_truncated_tail_is_counted_and_every_whole_record_kept(tmp_path):
@@ -117,3 +129,14 @@ def test_units_and_multipliers_from_fmtu():
     assert unit == "deg" and np.array_equal(roll, log.column("ATT", "Roll"))
     assert log.formats["XKF1"].instance_field == "C"
     assert set(np.unique(log.instance("XKF1")).tolist()) == {0, 1}
+
+
+def test_garbage_before_the_first_record(tmp_path):
+    path = shared_bin(PLANE45_BIN)
+    prefix = np.random.default_rng(3).bytes(300).replace(b"\xa3", b"\x00")
+    padded = tmp_path / "padded.bin"
+    padded.write_bytes(prefix + path.read_bytes())
+    log, clean = read_dataflash(padded), read_dataflash(path)
+    assert log.stats.leading_bytes == 300 and log.stats.records == clean.stats.records
+    assert np.array_equal(log.file_order["ATT"], clean.file_order["ATT"] + 300)
+    assert sources.sniff(padded).name == "dataflash"

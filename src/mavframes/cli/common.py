@@ -23,7 +23,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
+from mavframes.config import Config, ConfigError, load_config
+from mavframes.ingest.align import AlignConfig
+from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
 if TYPE_CHECKING:
@@ -41,7 +43,9 @@ class BadInput(Exception):
 
 
 def fail(message: str) -> NoReturn:
-    err.print(f"[bold red]mavframes:[/] {message}", soft_wrap=True)
+    from rich.markup import escape
+
+    err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -53,11 +57,17 @@ def user_errors() -> Iterator[None]:
     when its module has been loaded, which is the only way it can have been raised.
     """
     from mavframes.ingest.link_connection import ConnectionStringError
+    from mavframes.ingest.link_signing import SigningKeyError
+    from mavframes.ingest.link_transport import LinkOpenError
     from mavframes.ingest.sources import SourceError
+    from mavframes.sinks.export import ExportError
 
     try:
         yield
-    except (BadInput, ConfigError, SourceError, ConnectionStringError) as e:
+    except (
+        BadInput, ConfigError, SourceError, ConnectionStringError, ExportError, LinkOpenError,
+        SigningKeyError,
+    ) as e:  # fmt: skip
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -112,14 +122,20 @@ Connect = Annotated[
 ]
 ConfigOpt = Annotated[
     Path | None,
-    typer.Option("--config", help="Settings file (TOML); default configs/default.toml."),
+    typer.Option(
+        "--config",
+        help="Settings file (TOML) with any of the keys of the built-in defaults, which are"
+        " listed in default.toml inside the installed package (mavframes/default.toml)."
+        " Default: the built-in settings.",
+    ),
 ]
 WindSource = Annotated[
     str | None,
     typer.Option(
         "--wind-source",
-        help="auto (the autopilot's WIND / WIND_COV, else the estimate), WIND, WIND_COV,"
-        " estimate or none.",
+        help="Overrides [align] wind_source: "
+        + allowed(field_of(AlignConfig, "wind_source")).removeprefix("one of ")
+        + " (auto: the autopilot's WIND, else WIND_COV, else the estimate).",
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
@@ -168,15 +184,21 @@ def settings(config: Path | None, wind_source: str | None = None) -> Config:
     """The configuration file (or the defaults) with command-line overrides applied."""
     cfg = load_config(config)
     if wind_source is not None:
-        if wind_source not in WIND_SOURCE_CHOICES:
-            raise BadInput(
-                f"--wind-source must be one of {', '.join(WIND_SOURCE_CHOICES)},"
-                f" not {wind_source!r}"
-            )
-        cfg = dataclasses.replace(
-            cfg, align=dataclasses.replace(cfg.align, wind_source=wind_source)
-        )
+        cfg = dataclasses.replace(cfg, align=override(cfg.align, "--wind-source", wind_source))
     return cfg
+
+
+def override(section, option: str, value, key: str | None = None):
+    """``section`` with the command-line ``option`` given for its ``key`` (the option's name),
+    validated by the section itself: a bad value is :class:`BadInput` naming the option."""
+    key = key or option.removeprefix("--").replace("-", "_")
+    try:
+        return dataclasses.replace(section, **{key: value})
+    except ValueError as e:
+        f = field_of(type(section), key)
+        if allowed(f) != "any value":
+            raise BadInput(f"{option} must be {allowed(f)}, not {value!r}") from None
+        raise BadInput(str(e)) from None  # the part's own check, which names what is wrong
 
 
 def open_sinks(sinks: Sinks) -> OpenRecording:
@@ -222,8 +244,15 @@ def check_tlog(path: Path) -> None:
 
 
 def check_table_path(path: Path, option: str) -> None:
+    """Check an export path before the run (nothing is created or truncated)."""
+    from mavframes.sinks.export import ExportError, check_export_path
+
     if path.suffix.lower() not in (".parquet", ".csv"):
         raise BadInput(f"{option} {path}: use a .parquet or .csv file name")
+    try:
+        check_export_path(path)
+    except ExportError as e:
+        raise BadInput(f"{option}: {e}") from None
 
 
 def positive(value: float | None, option: str, what: str = "number") -> None:
@@ -256,11 +285,16 @@ def check_logs(logs: list[Path]) -> None:
         raise BadInput(f"two inputs are named {twice[0]}: outputs are named after the inputs")
 
 
-def write_export(tables: list[Derived], path: Path, modes=None) -> None:
+def write_export(
+    tables: list[Derived], path: Path, modes=None, metadata: dict[str, str] | None = None
+) -> None:
+    """Write the export (atomically: see :func:`~mavframes.sinks.export.write_table`)."""
     from mavframes.sinks.export import write_table
 
-    table = write_table(tables, path, modes)
-    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns")
+    existed = path.exists()
+    table = write_table(tables, path, modes, metadata=metadata)
+    replaced = " (replaced the existing file)" if existed else ""
+    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
 
 
 def sim_config(

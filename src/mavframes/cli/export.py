@@ -66,6 +66,7 @@ def export(
             out_path.mkdir(parents=True, exist_ok=True)
             targets = [out_path / f"{log.name}.{table_format}" for log in logs]
         cfg = settings(config, wind_source)
+        from mavframes.calibration import vehicle_params
         from mavframes.checks import check_vehicles
         from mavframes.report import summary
 
@@ -73,4 +74,10 @@ def export(
             flight = read_flight(log, cfg, start, end)
             flags = check_vehicles(flight.vehicles, cfg.checks)
             write_export(flight.vehicles, target, flight.modes())
-            summary(out, flight.vehicles, flags, f"{log.name}: {flight.source.summary()}")
+            summary(
+                out,
+                flight.vehicles,
+                flags,
+                f"{log.name}: {flight.source.summary()}",
+                params=vehicle_params(flight.messages),
+            )

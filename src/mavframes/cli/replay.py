@@ -84,6 +84,7 @@ def replay(
 def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
     import time
 
+    from mavframes.calibration import vehicle_params
     from mavframes.checks import check_vehicles
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight, record_flights
@@ -95,19 +96,28 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
 
     def logged(rows: int) -> None:
         for log, flight, fl in zip(logs, flights, flags, strict=True):
-            summary(out, flight.vehicles, fl, f"{log.name}: {flight.source.summary()}")
+            summary(
+                out,
+                flight.vehicles,
+                fl,
+                f"{log.name}: {flight.source.summary()}",
+                params=vehicle_params(flight.messages),
+            )
         out.print(f"logged {rows} rows in {time.perf_counter() - t0:.1f} s")
 
     if len(flights) == 1:
         record_flight(
-            opened, flights[0].vehicles, flags[0], cfg.view, keep_serving=sinks.serve,
-            on_logged=logged, say=say,
+            opened, flights[0].vehicles, flags[0], cfg.view, flights[0].events,
+            keep_serving=sinks.serve, on_logged=logged, say=say,
         )  # fmt: skip
     else:
         named = [
             (log.name, f.vehicles, fl) for log, f, fl in zip(logs, flights, flags, strict=True)
         ]
-        record_flights(opened, named, cfg.view, keep_serving=sinks.serve, on_logged=logged, say=say)
+        record_flights(
+            opened, named, cfg.view, [f.events for f in flights], keep_serving=sinks.serve,
+            on_logged=logged, say=say,
+        )  # fmt: skip
     print_written(opened)
 
 

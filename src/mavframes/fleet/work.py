@@ -52,11 +52,11 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("vehicle_type", pa.string(), "MAV_TYPE name from the HEARTBEAT, e.g. FIXED_WING"),
     ("autopilot", pa.string(), "MAV_AUTOPILOT name, e.g. ARDUPILOTMEGA"),
     ("flies", pa.bool_(), "an aircraft (air data derived)"),
-    ("firmware", pa.string(), "firmware version (null: not yet read from logs)"),
+    ("firmware", pa.string(), "firmware and version from the autopilot's messages (null: none)"),
     ("start_time", pa.timestamp("us", tz="UTC"), "wall clock of the first attitude sample"),
     ("duration_s", pa.float64(), "time the samples span on the boot clock, per segment [s]"),
-    ("airborne_s", pa.float64(), "time airborne [s] (null: not yet read from logs)"),
-    ("distance_m", pa.float64(), "distance flown [m] (null: not yet read from logs)"),
+    ("airborne_s", pa.float64(), "time above 3 m over home [s] (null: no GLOBAL_POSITION_INT)"),
+    ("distance_m", pa.float64(), "horizontal distance flown while airborne [m] (null: idem)"),
     ("rows", pa.int64(), "attitude samples (rows in rows/)"),
     ("wind_mean_n_mps", pa.float64(), "mean wind vector, north (toward) [m/s]"),
     ("wind_mean_e_mps", pa.float64(), "mean wind vector, east (toward) [m/s]"),
@@ -64,9 +64,13 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("wind_mean_from_deg", pa.float64(), "direction the mean wind blows from [deg]"),
     ("wind_max_mps", pa.float64(), "largest horizontal wind speed [m/s]"),
     ("wind_source", pa.string(), "wind source most rows used"),
-    ("airspeed_scale", pa.float64(), "median fitted airspeed scale k, V_a = k V_reported"),
+    ("airspeed_scale", pa.float64(), "the wind filter's airspeed scale k, V_a = k TAS_reported"),
+    ("airspeed_scale_sigma", pa.float64(), "1 sigma of k"),
     ("airspeed_scale_samples", pa.int64(), "rows where k was fitted"),
-    ("airspeed_calibration", pa.string(), "parameter change suggested (null: not yet computed)"),
+    ("airspeed_calibration", pa.string(), "what to do about k, one line as info prints it"),
+    ("airspeed_param", pa.string(), "the parameter it calibrates: ARSPD_RATIO, ASPD_SCALE_1"),
+    ("airspeed_param_old", pa.float64(), "its value in the log (PARAM_VALUE)"),
+    ("airspeed_param_new", pa.float64(), "the value suggested (null: no change suggested)"),
     *_residual_columns("alpha_minus_aoa", "deg"),
     *_residual_columns("beta_minus_ssa", "deg"),
     *_residual_columns("airspeed_residual", "mps"),
@@ -137,7 +141,9 @@ def one_line(e: BaseException) -> str:
 
 
 def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
+    from mavframes.calibration import airspeed_calibration, vehicle_params
     from mavframes.flight_stats import vehicle_stats
+    from mavframes.flight_story import flight_story
 
     dmg = flight.source.damage
     common = {
@@ -149,6 +155,12 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     }  # fmt: skip
     by_sender = dmg.by_sender()
     lost = {(q.sysid, q.compid): q.lost for q in dmg.sequence}
+    story = flight_story(
+        flight.source, [(d.vehicle.sysid, d.vehicle.compid) for d in flight.vehicles]
+    )
+    air = {(v.sysid, v.compid): v for v in story.vehicles}  # none without GLOBAL_POSITION_INT
+    common["firmware"] = story.firmware
+    params = vehicle_params(flight.messages)
     rows = []
     for d in flight.vehicles:
         st = vehicle_stats(d, flags[d.vehicle.key])
@@ -157,6 +169,8 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
         if all(c.sysid is not None for c in dmg.counts):  # else the reader names no senders
             row["sender_damaged"] = sum(by_sender.get(key, {}).values())
         row["sender_lost"] = lost.get(key) if dmg.sequence else None
+        if key in air:
+            row.update(airborne_s=air[key].airborne_s, distance_m=air[key].distance_m)
         row.update(
             sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,
             autopilot=st.autopilot, flies=st.flies, rows=st.rows,
@@ -164,17 +178,23 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
             duration_s=st.duration_s, wind_mean_n_mps=st.wind_mean_n_mps,
             wind_mean_e_mps=st.wind_mean_e_mps, wind_mean_speed_mps=st.wind_mean_speed_mps,
             wind_mean_from_deg=st.wind_mean_from_deg, wind_max_mps=st.wind_max_mps,
-            wind_source=st.wind_source, airspeed_scale=st.airspeed_scale,
-            airspeed_scale_samples=st.airspeed_scale_samples,
+            wind_source=st.wind_source, airspeed_scale_samples=st.airspeed_scale_samples,
         )  # fmt: skip
+        cal = airspeed_calibration(d, params.get(key))
+        if cal is not None:
+            row.update(
+                airspeed_scale=cal.scale, airspeed_scale_sigma=cal.scale_sigma,
+                airspeed_calibration=cal.text, airspeed_param=cal.param,
+                airspeed_param_old=cal.old_value, airspeed_param_new=cal.new_value,
+            )  # fmt: skip
         for name, unit in (
             ("alpha_minus_aoa", "deg"), ("beta_minus_ssa", "deg"),
             ("airspeed_residual", "mps"), ("wind_estimate_minus_autopilot", "mps"),
         ):  # fmt: skip
             r = getattr(st, f"{name}_{unit}")
             for stat in _RES:
-                key = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
-                row[key] = getattr(r, stat)
+                col = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
+                row[col] = getattr(r, stat)
         for kind, total in st.flags.items():
             row[f"flag_{kind.lower()}_spans"] = total.spans
             row[f"flag_{kind.lower()}_s"] = total.total_s
@@ -191,8 +211,8 @@ def _row_files(flight, log_id: str, path: str) -> list[tuple[str, pa.Table]]:
     from mavframes.sinks.export import to_table
 
     out = []
-    for d in flight.vehicles:
-        table = to_table([d])
+    for d, mode in zip(flight.vehicles, flight.modes(), strict=True):
+        table = to_table([d], [mode])
         n = table.num_rows
         table = table.drop_columns(["sysid"])
         table = table.add_column(0, "log_path", pa.array([path] * n, pa.string()))

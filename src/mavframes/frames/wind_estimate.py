@@ -76,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavframes.frames.aero_frames import rot_body_from_wind
-from mavframes.frames.airdata import MIN_AIRSPEED_MPS, body_to_ned, speed
+from mavframes.frames.airdata import MIN_AIRSPEED_MPS, body_to_ned
 from mavframes.frames.rotations import euler_from_rot_body_from_ned, rot_body_from_ned
 from mavframes.frames.wind import wind_ned_from_heading_approx
 
@@ -85,7 +85,16 @@ MODE_NONE = 0  # too few valid samples in the window: everything NaN
 MODE_FIT = 1  # least-squares fit of wind and airspeed scale
 MODE_HEADING_APPROX = 2  # heading spread too small (or k out of bounds): heading approximation
 MODE_HELD_SCALE = 3  # not well posed, k held from a fit within hold_s: scaled heading approx.
-WIND_ESTIMATE_MODES: tuple[str, ...] = ("none", "fit", "heading_approx", "held_scale")
+#: Codes 4-6 are the recursive filter's (:mod:`mavframes.frames.wind_filter`).
+WIND_ESTIMATE_MODES: tuple[str, ...] = (
+    "none",
+    "fit",
+    "heading_approx",
+    "held_scale",
+    "filter",
+    "smoothed",
+    "coasting",
+)
 
 # Columns of the per-sample statistics whose window sums make the normal equations.
 _N, _AN, _AE, _AD, _AAH, _AAD, _VN, _VE, _VD, _AVH, _AVD, _VVH, _VVD = range(13)
@@ -558,15 +567,3 @@ class OnlineWindEstimator:
             mode[take] = MODE_HELD_SCALE
             est = WindEstimate(wind, scale, est.heading_spread_deg, residual, est.n_samples, mode)
         return est
-
-
-def airspeed_residual(
-    v_ground_ned: ArrayLike, wind_ned: ArrayLike, tas_mps: ArrayLike
-) -> NDArray[np.float64]:
-    """The wind-triangle check ``|V_g - V_w| - TAS`` [m/s], ``(...)`` from ``(..., 3)`` vectors.
-
-    Near 0 when the wind (from a message or :func:`estimate_wind`), the ground velocity and the
-    true airspeed agree; a steady offset proportional to the speed is an airspeed scale error,
-    one that changes sign with the heading a wind error. NaN in gives NaN.
-    """
-    return speed(_f(v_ground_ned) - _f(wind_ned)) - _f(tas_mps)

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from mavframes import frames
+from mavframes.frames.atmosphere import G0
 
 Columns = dict[str, np.ndarray]
 
@@ -70,6 +71,24 @@ def _statustext(raw: Mapping[str, np.ndarray]) -> Columns:
         "id": np.asarray(raw["id"], dtype=np.uint16) if "id" in raw else zeros,
         "chunk_seq": np.asarray(raw["chunk_seq"], dtype=np.uint8) if "chunk_seq" in raw else zeros,
     }
+
+
+def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
+    """PARAM_VALUE: ``param_id`` as str (cut at the first NUL) and ``param_value`` (float; the
+    autopilot's parameters as a ground station reads them, e.g. ARSPD_RATIO)."""
+    pid = np.asarray(raw["param_id"])
+    if pid.dtype.kind == "S":
+        pid = np.char.decode(pid, "ascii", errors="replace")
+    return {"param_id": pid.astype(str), "param_value": _f(raw["param_value"])}
+
+
+def _imu(raw: Mapping[str, np.ndarray]) -> Columns:
+    """SCALED_IMU / RAW_IMU: ``accel_body_mps2`` (N, 3), the specific force in body axes from
+    ``xacc, yacc, zacc`` [mG] (ArduPilot sends RAW_IMU in mG too). All three 0 (an IMU that is
+    not fitted) is NaN."""
+    acc = np.stack([_f(raw[k]) for k in ("xacc", "yacc", "zacc")], axis=-1) * (G0 / 1000.0)
+    acc[(acc == 0.0).all(axis=-1)] = np.nan
+    return {"accel_body_mps2": acc}
 
 
 def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
@@ -175,10 +194,6 @@ def _system_time(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"t_boot_s": _boot_ms(raw), "time_unix_s": _f(raw["time_unix_usec"]) * 1e-6}
 
 
-def _airspeed(raw: Mapping[str, np.ndarray]) -> Columns:
-    return {"airspeed_mps": _f(raw["airspeed"])}
-
-
 def _simstate(raw: Mapping[str, np.ndarray]) -> Columns:
     # ardupilotmega SIMSTATE: the simulator's true attitude [rad] and position [degE7].
     return {
@@ -203,9 +218,11 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "AOA_SSA": _aoa_ssa,
     "SCALED_PRESSURE": _scaled_pressure,
     "SYSTEM_TIME": _system_time,
-    "AIRSPEED": _airspeed,
     "SIMSTATE": _simstate,
     "STATUSTEXT": _statustext,
+    "PARAM_VALUE": _param_value,
+    "SCALED_IMU": _imu,
+    "RAW_IMU": _imu,
 }
 
 

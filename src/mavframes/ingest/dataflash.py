@@ -116,7 +116,9 @@ class DataFlashStats:
     bytes stepped over to resynchronise (garbage, corrupt records, records of an unknown type)
     in ``resyncs`` places; ``leading_bytes`` before the first header; ``tail_bytes`` after the
     last complete record (a record cut short by the end of the file, or padding);
-    ``bad_formats`` FMT records that do not describe a valid layout.
+    ``bad_formats`` FMT records that do not describe a valid layout; ``resyncs_after`` the
+    type name of the last good record before each resynchronisation -> how many (the record
+    that was being written when the damage came is often of that type or the next).
     """
 
     bytes_total: int = 0
@@ -127,6 +129,7 @@ class DataFlashStats:
     tail_bytes: int = 0
     bad_formats: int = 0
     per_type: dict[str, int] = field(default_factory=dict)
+    resyncs_after: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
 
@@ -311,8 +314,11 @@ def _read_bytes(path: Path) -> np.ndarray:
 def _gather(data: np.ndarray, pos: NDArray[np.int64], fmt: Format) -> np.ndarray:
     """The bodies of the records at ``pos`` as one structured array of ``fmt.dtype``."""
     body = fmt.length - 3
-    idx = pos[:, None] + (3 + np.arange(body))
-    return np.ascontiguousarray(data[idx]).view(fmt.dtype).reshape(len(pos))
+    if len(pos) == 0:
+        return np.zeros(0, fmt.dtype)
+    # rows of a strided (copy-free) view, one per possible start: only the records are copied
+    windows = np.lib.stride_tricks.sliding_window_view(data[3:], body)
+    return np.ascontiguousarray(windows[pos]).view(fmt.dtype).reshape(len(pos))
 
 
 def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> DataFlashLog:
@@ -324,8 +330,8 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     data = _read_bytes(path)
     n_bytes = len(data)
     stats = DataFlashStats(bytes_total=n_bytes)
-    is_head = (data[:-2] == HEAD1) & (data[1:-1] == HEAD2)
-    heads = np.flatnonzero(is_head).astype(np.int64)
+    heads = np.flatnonzero(data[:-2] == HEAD1)  # one pass; then the second byte of those
+    heads = heads[data[heads + 1] == HEAD2].astype(np.int64)
     tid = data[heads + 2]
 
     # Layouts from every FMT record; those off the chain are checked again below.
@@ -333,10 +339,8 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     by_id: dict[int, Format] = {}
     for rec in _gather(data, fmt_pos, _FMT_SELF).tolist():
         f = _parse_format(*rec)
-        if f is None or f.type_id == FMT_TYPE:
-            stats.bad_formats += f is None
-            continue
-        by_id[f.type_id] = f
+        if f is not None and f.type_id != FMT_TYPE:
+            by_id[f.type_id] = f
     if not by_id:
         raise DataFlashError(f"{path}: no DataFlash FMT record (not a .bin log)")
     length = np.zeros(256, np.int64)
@@ -367,8 +371,12 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
     chain_fmts: dict[int, Format] = {}
     for rec in _gather(data, on_chain, _FMT_SELF).tolist():
         f = _parse_format(*rec)
-        if f is not None and f.type_id != FMT_TYPE:
+        if f is None:
+            stats.bad_formats += 1
+        elif f.type_id != FMT_TYPE:
             chain_fmts[f.type_id] = f
+    if stats.bad_formats:
+        stats.warnings.append(f"{stats.bad_formats} FMT records that describe no valid layout")
     formats = {"FMT": _FMT_SELF}
     type_ids = {FMT_TYPE: "FMT"}
     for f in chain_fmts.values():
@@ -382,6 +390,12 @@ def read_dataflash(path: str | Path, types: Iterable[str] | None = None) -> Data
         p = pos[order[bounds[t_id] : bounds[t_id + 1]]]
         positions[name] = p
         stats.per_type[name] = len(p)
+    if stats.resyncs:
+        before, n_before = np.unique(ptype[:-1][gaps > 0], return_counts=True)
+        stats.resyncs_after = {
+            type_ids.get(int(t), f"type {int(t)}"): int(c)
+            for t, c in zip(before.tolist(), n_before.tolist(), strict=True)
+        }
     unknown = int(sum(bounds[t + 1] - bounds[t] for t in range(256) if t not in type_ids))
     if unknown:
         stats.warnings.append(f"{unknown} records of a type with no valid FMT on the chain")

@@ -7,9 +7,10 @@ too (ArduPilot writes the FMT records first). :func:`read` decodes the file with
 :func:`mavframes.ingest.dataflash_si.messages_from_dataflash`. Only the standard library is
 imported at module level; the reader (numpy) loads in :func:`read`.
 
-Damage: the format has no checksum, so nothing is counted per record; ``bytes_skipped`` are the
+Damage: the format has no checksum, so no record is known to be bad; ``bytes_skipped`` are the
 bytes stepped over to resynchronise (and before the first record), ``truncated_bytes`` those
-after the last whole record.
+after the last whole record, and ``counts`` has one :class:`DamageCount` of kind ``"resync"`` per
+record type that preceded a resynchronisation (no sender: DataFlash has none).
 """
 
 from __future__ import annotations
@@ -17,7 +18,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mavframes.ingest.sources import Damage, Progress, SourceError, SourceLog, time_span
+from mavframes.ingest.sources import (
+    Damage,
+    DamageCount,
+    Progress,
+    SourceError,
+    SourceLog,
+    time_span,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
@@ -28,11 +36,17 @@ _FMT_LENGTH = 89
 
 
 def sniff(head: bytes) -> bool:
-    """Whether ``head`` starts like a DataFlash log: an FMT record, then another record."""
-    if not head.startswith(_HEAD):
+    """Whether ``head`` starts like a DataFlash log: an FMT record, then another record.
+
+    The FMT record may follow a little garbage (a log downloaded over MAVLink can start with
+    padding): the first ``A3 95 80`` within the head counts, if the next record's header is
+    where FMT's length puts it (or the file ends there).
+    """
+    at = head.find(_HEAD)
+    if at < 0:
         return False
-    nxt = head[_FMT_LENGTH : _FMT_LENGTH + 2]
-    return nxt == _HEAD[:2] or (len(head) == _FMT_LENGTH)
+    nxt = head[at + _FMT_LENGTH : at + _FMT_LENGTH + 2]
+    return nxt == _HEAD[:2] or len(head) == at + _FMT_LENGTH
 
 
 def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
@@ -58,6 +72,7 @@ def read(path: Path, config: Config, progress: Progress | None = None) -> Source
         records_kept=s.records,
         bytes_skipped=s.skipped_bytes + s.leading_bytes,
         truncated_bytes=s.tail_bytes,
+        counts=[DamageCount("resync", name, n) for name, n in sorted(s.resyncs_after.items())],
         warnings=list(s.warnings),
     )
     offset = log.unix_offset_s()

@@ -34,7 +34,7 @@ def paced_messages(
     only the messages from / to that many seconds after the log's first message.
     """
     mod = load_dialect(dialect)
-    mav = mod.MAVLink(None)
+    mav = mod.MAVLink(None)  # its own parser: pymavlink's process-wide dialect is left alone
     t_log = t_first = wall_first = None
     t_prev = 0.0
     for t_rec, frame in iter_records(tlog, dialect):

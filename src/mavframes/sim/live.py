@@ -10,9 +10,12 @@ paced by the monotonic clock (``speedup`` times real time); between sends the lo
 
 from __future__ import annotations
 
+import signal
 import struct
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +37,7 @@ DEFAULT_CONNECTION = "udpout:127.0.0.1:14550"
 class ServeResult:
     """What :func:`serve` did: frames sent and received per type, the GCS it heard, why it stopped.
 
-    ``stopped_by`` is ``"duration"``, ``"stop_event"`` or ``"interrupt"`` (KeyboardInterrupt);
+    ``stopped_by`` is ``"duration"``, ``"stop_event"`` or ``"interrupt"`` (SIGINT or KeyboardInterrupt);
     ``flight_time_s`` the flight time reached; ``rates_hz`` the message rates at the end.
     """
 
@@ -45,6 +48,30 @@ class ServeResult:
     flight_time_s: float
     stopped_by: str
     rates_hz: dict[str, float] = field(default_factory=dict)
+
+
+@contextmanager
+def _interrupt_as_stop(interrupted: threading.Event) -> Iterator[None]:
+    """In the main thread, turn the first SIGINT into ``interrupted`` (checked between frames).
+
+    A KeyboardInterrupt raised in the middle of a send would leave a frame counted as sent but
+    missing from the socket or the ``.tlog``; a flag checked between frames cannot. A second
+    SIGINT still raises KeyboardInterrupt, to break out of anything stuck.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handle(signum: int, frame: object) -> None:
+        if interrupted.is_set():
+            raise KeyboardInterrupt
+        interrupted.set()
+
+    previous = signal.signal(signal.SIGINT, handle)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class _Stop(Exception):
@@ -115,7 +142,11 @@ def serve(
         if log is not None:
             log.write(_TS.pack(pilot.wall_us(t_ms)) + buf)
 
+    interrupted = threading.Event()
+
     def check_stop() -> None:
+        if interrupted.is_set():
+            raise _Stop("interrupt")
         if stop_event is not None and stop_event.is_set():
             raise _Stop("stop_event")
 
@@ -151,30 +182,31 @@ def serve(
 
     stopped_by = "duration"
     try:
-        if connection.startswith(("udpin:", "udp:")):  # a UDP server: no peer known yet
-            while not drain(0):
-                check_stop()
-                conn.select(_POLL_S)
-            state["real0"] = time.monotonic()
-        while end_ms is None or state["t_ms"] < end_ms:
-            w0 = state["t_ms"]
-            w1 = w0 + _WINDOW_MS if end_ms is None else min(w0 + _WINDOW_MS, end_ms)
-            state["changed"] = False
-            t_due, msgs = pilot.messages(w0, w1)
-            resume = w1
-            for t, msg in zip(t_due.tolist(), msgs, strict=True):
-                wait_until(t)
-                if state["changed"]:
-                    resume = t  # not sent yet: regenerate from here at the new rates
-                    break
-                send(pilot.pack(msg), t)
-                w0 = t + 1
-            else:
-                wait_until(w1)
-                if state["changed"]:
-                    resume = w0  # just after the last frame sent
-            state["t_ms"] = resume
-            drain(state["t_ms"])
+        with _interrupt_as_stop(interrupted):
+            if connection.startswith(("udpin:", "udp:")):  # a UDP server: no peer known yet
+                while not drain(0):
+                    check_stop()
+                    conn.select(_POLL_S)
+                state["real0"] = time.monotonic()
+            while end_ms is None or state["t_ms"] < end_ms:
+                w0 = state["t_ms"]
+                w1 = w0 + _WINDOW_MS if end_ms is None else min(w0 + _WINDOW_MS, end_ms)
+                state["changed"] = False
+                t_due, msgs = pilot.messages(w0, w1)
+                resume = w1
+                for t, msg in zip(t_due.tolist(), msgs, strict=True):
+                    wait_until(t)
+                    if state["changed"]:
+                        resume = t  # not sent yet: regenerate from here at the new rates
+                        break
+                    send(pilot.pack(msg), t)
+                    w0 = t + 1
+                else:
+                    wait_until(w1)
+                    if state["changed"]:
+                        resume = w0  # just after the last frame sent
+                state["t_ms"] = resume
+                drain(state["t_ms"])
     except _Stop as stop:
         stopped_by = stop.reason
     except KeyboardInterrupt:

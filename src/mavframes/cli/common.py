@@ -7,6 +7,7 @@ work shows a progress bar with ETA on stderr and ends with a short summary on st
 from __future__ import annotations
 
 import dataclasses
+import enum
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -23,7 +24,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import WIND_SOURCE_CHOICES, Config, ConfigError, load_config
+from mavframes.config import Config, ConfigError, load_config
+from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
+from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
 if TYPE_CHECKING:
@@ -41,7 +44,9 @@ class BadInput(Exception):
 
 
 def fail(message: str) -> NoReturn:
-    err.print(f"[bold red]mavframes:[/] {message}", soft_wrap=True)
+    from rich.markup import escape
+
+    err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -118,14 +123,26 @@ Connect = Annotated[
 ]
 ConfigOpt = Annotated[
     Path | None,
-    typer.Option("--config", help="Settings file (TOML); default configs/default.toml."),
+    typer.Option(
+        "--config",
+        help="Settings file (TOML) with any of the keys of the built-in defaults, which are"
+        " listed in default.toml inside the installed package (mavframes/default.toml)."
+        " Default: the built-in settings.",
+    ),
 ]
+#: The ``--wind-source`` choices as an enum, so that typer checks them and help lists them.
+WindSourceChoice = enum.Enum(  # type: ignore[misc]
+    "WindSourceChoice", {c: c for c in WIND_SOURCE_CHOICES}, type=str
+)
 WindSource = Annotated[
-    str | None,
+    WindSourceChoice | None,
     typer.Option(
         "--wind-source",
-        help="auto (the autopilot's WIND / WIND_COV, else the estimate), WIND, WIND_COV,"
-        " estimate or none.",
+        help="Overrides [align] wind_source: "
+        + allowed(field_of(AlignConfig, "wind_source")).removeprefix("one of ")
+        + " (auto: the autopilot's WIND, else WIND_COV, else the estimate).",
+        case_sensitive=True,
+        show_default=False,
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
@@ -146,10 +163,13 @@ End = Annotated[
     typer.Option("--end", help="Stop this many seconds after the log's start.", min=0),
 ]
 
-SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].")]
-WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].")]
+SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].", min=1.0)]
+WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].", min=0.0)]
 WindFrom = Annotated[
-    float, typer.Option("--wind-from", help="Direction the wind comes FROM [deg, 0 = north].")
+    float,
+    typer.Option(
+        "--wind-from", help="Direction the wind comes FROM [deg, 0 = north].", min=0.0, max=360.0
+    ),
 ]
 
 
@@ -164,6 +184,7 @@ class Sinks:
     grpc_port: int = GRPC_PORT
     web_port: int = WEB_PORT
     connect: str | None = None
+    spawn_fallback: Path | None = None  # --spawn without a display records here (None: dated)
 
     @property
     def any(self) -> bool:
@@ -173,16 +194,23 @@ class Sinks:
 def settings(config: Path | None, wind_source: str | None = None) -> Config:
     """The configuration file (or the defaults) with command-line overrides applied."""
     cfg = load_config(config)
+    wind_source = getattr(wind_source, "value", wind_source)  # a WindSourceChoice
     if wind_source is not None:
-        if wind_source not in WIND_SOURCE_CHOICES:
-            raise BadInput(
-                f"--wind-source must be one of {', '.join(WIND_SOURCE_CHOICES)},"
-                f" not {wind_source!r}"
-            )
-        cfg = dataclasses.replace(
-            cfg, align=dataclasses.replace(cfg.align, wind_source=wind_source)
-        )
+        cfg = dataclasses.replace(cfg, align=override(cfg.align, "--wind-source", wind_source))
     return cfg
+
+
+def override(section, option: str, value, key: str | None = None):
+    """``section`` with the command-line ``option`` given for its ``key`` (the option's name),
+    validated by the section itself: a bad value is :class:`BadInput` naming the option."""
+    key = key or option.removeprefix("--").replace("-", "_")
+    try:
+        return dataclasses.replace(section, **{key: value})
+    except ValueError as e:
+        f = field_of(type(section), key)
+        if allowed(f) != "any value":
+            raise BadInput(f"{option} must be {allowed(f)}, not {value!r}") from None
+        raise BadInput(str(e)) from None  # the part's own check, which names what is wrong
 
 
 def open_sinks(sinks: Sinks) -> OpenRecording:
@@ -192,7 +220,7 @@ def open_sinks(sinks: Sinks) -> OpenRecording:
     opened = open_recording(
         "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
         grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
-        stderr=sys.stderr,
+        spawn_fallback_rrd=sinks.spawn_fallback, stderr=sys.stderr,
     )  # fmt: skip
     for what, where in (
         ("recording to", opened.rrd_path),

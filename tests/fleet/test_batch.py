@@ -370,3 +370,9 @@ def test_a_worker_that_dies_sends_only_its_own_log_to_errors(tmp_path):
     assert "died" in reason and sorted(flights(out)["log_path"]) == [
         str(logs / "a.tlog"), str(logs / "d.tlog")
     ]  # fmt: skip
+
+
+def test_the_fleet_package_does_not_import_dask():
+    code = "import sys, mavframes.fleet; print(sorted({'dask', 'distributed'} & set(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", done.stderr

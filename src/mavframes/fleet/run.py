@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mavframes.fleet.discover import find_logs
 from mavframes.fleet.store import Dataset, path_id
@@ -28,6 +29,9 @@ from mavframes.fleet.work import ERRORS_SCHEMA, FLIGHTS_SCHEMA, Outcome, error_r
 #: ``flights.parquet`` and ``errors.parquet`` are rewritten after this many logs (and at the end),
 #: so a long batch can be looked at while it runs.
 COMPACT_EVERY = 100
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mavframes.config import Config
 
 
 @dataclass
@@ -148,7 +152,7 @@ def _tally(o: Outcome, ds: Dataset, result: BatchResult, flights, errors, known)
 def run_batch(
     paths: list[str | Path],
     out: str | Path,
-    config=None,
+    config: Config | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     retry_errors: bool = False,

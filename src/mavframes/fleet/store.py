@@ -16,9 +16,10 @@ filesystem), so a reader never sees half a file. A log's row files are renamed f
 ``_state/logs`` part last: the part is the log's commit. An interrupted batch leaves at most the
 row files of the log it was writing (complete files, the same names and contents the next run
 writes again) and its files under ``_tmp/``, which the next run removes. ``flights.parquet`` and
-``errors.parquet`` are rebuilt from the parts at the end of every run (:meth:`Dataset.compact`),
-so they list exactly the committed logs. Names starting with ``_`` are skipped by
-pyarrow.dataset, Dask and pandas, which read ``rows/`` or the dataset folder.
+``errors.parquet`` are rebuilt from the parts by the driver (:class:`Catalogue`) every
+:data:`~mavframes.fleet.run.COMPACT_EVERY` logs and at the end of every run, so they list
+exactly the committed logs. Names starting with ``_`` are skipped by pyarrow.dataset, Dask and
+pandas, which read ``rows/`` or the dataset folder.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import shutil
 import uuid
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -39,6 +41,9 @@ LAYOUT_VERSION = 1
 
 #: Hexadecimal digits of the SHA-256 of a log's bytes that make its ``log_id``.
 LOG_ID_HEX = 16
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mavframes.config import Config
 
 
 class DatasetError(ValueError):
@@ -56,7 +61,7 @@ def path_id(path: str) -> str:
     return "path-" + hashlib.sha256(path.encode()).hexdigest()[:LOG_ID_HEX]
 
 
-def settings_of(config) -> dict:
+def settings_of(config: Config) -> dict:
     """What the derived numbers depend on: every section of the settings but the view and the
     link (of which only the dialect counts)."""
     d = asdict(config)
@@ -81,7 +86,7 @@ class Dataset:
         self.paths_cache = self.state / "paths.parquet"
 
     # -- the driver ---------------------------------------------------------------------------
-    def open(self, config) -> None:
+    def open(self, config: Config) -> None:
         """Create the folders, check the settings match earlier runs, clear leftover temp files.
 
         Raises :class:`DatasetError` for a folder that is not a dataset (not empty, no

@@ -19,6 +19,7 @@ import math
 import os
 import traceback
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -28,6 +29,9 @@ from mavframes.checks import FLAG_KINDS
 from mavframes.fleet.store import Dataset, content_id, path_id
 
 _RES = ("median", "median_abs", "p95_abs", "samples")
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mavframes.config import Config
 
 
 def _residual_columns(name: str, unit: str) -> list[tuple[str, pa.DataType, str]]:
@@ -241,7 +245,7 @@ def error_row(log_id: str, path: str, size: int | None, e: BaseException) -> pa.
     return pa.Table.from_pylist([row], schema=ERRORS_SCHEMA)
 
 
-def read_log(path: str, config):
+def read_log(path: str, config: Config):
     """Read (any registered format), align, derive and check one log, as ``export`` does."""
     from mavframes.checks import check
     from mavframes.pipeline import read_log as read
@@ -251,7 +255,7 @@ def read_log(path: str, config):
     return flight, flags
 
 
-def process_log(path: str, root: str, config, retry_errors: bool = False) -> Outcome:
+def process_log(path: str, root: str, config: Config, retry_errors: bool = False) -> Outcome:
     """Read one log into the dataset at ``root`` unless it is committed already.
 
     Safe to run for the same content twice at once (both write the same files).

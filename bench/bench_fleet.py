@@ -157,8 +157,22 @@ def main() -> int:
             print(f"   {r['summary']}")
         tables = [pq.read_table(work / f"fleet_{w}" / "flights.parquet") for w in counts]
         assert all(t.num_rows == args.logs for t in tables), "a log is missing"
-        assert all(t.to_pandas().equals(tables[0].to_pandas()) for t in tables), "runs differ"
         ok = True
+        first = tables[0].to_pandas()
+        for w, t in zip(counts[1:], tables[1:], strict=True):
+            other = t.to_pandas()
+            differ = [c for c in first.columns if not first[c].equals(other[c])]
+            if differ:
+                ok = False
+                for c in differ:
+                    rows = (first[c] != other[c]) & ~(first[c].isna() & other[c].isna())
+                    print(
+                        f"flights.parquet differs with {w} workers in {c}: {int(rows.sum())} rows,"
+                        f" e.g. {first.loc[rows, c].head(2).tolist()} vs"
+                        f" {other.loc[rows, c].head(2).tolist()}"
+                    )
+                args.keep = True
+        print("flights.parquet: the same with every worker count" if ok else f"kept {work}")
         if len(counts) > 1:
             lo, hi = counts[0], counts[-1]
             speedup = results[lo]["wall_s"] / results[hi]["wall_s"]

@@ -107,14 +107,17 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end) -> None:
 
     if len(flights) == 1:
         record_flight(
-            opened, flights[0].vehicles, flags[0], cfg.view, keep_serving=sinks.serve,
-            on_logged=logged, say=say,
+            opened, flights[0].vehicles, flags[0], cfg.view, flights[0].events,
+            keep_serving=sinks.serve, on_logged=logged, say=say,
         )  # fmt: skip
     else:
         named = [
             (log.name, f.vehicles, fl) for log, f, fl in zip(logs, flights, flags, strict=True)
         ]
-        record_flights(opened, named, cfg.view, keep_serving=sinks.serve, on_logged=logged, say=say)
+        record_flights(
+            opened, named, cfg.view, [f.events for f in flights], keep_serving=sinks.serve,
+            on_logged=logged, say=say,
+        )  # fmt: skip
     print_written(opened)
 
 

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mavframes import frames
 from mavframes.ingest.columns import geodetic_from_local_ned
+from mavframes.sinks import registry
 from mavframes.sinks.rerun_scene import ARROWS, MAP_WIND_ARROW_S, SERIES_SOURCES, SceneStyle
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
@@ -110,7 +111,7 @@ class RowCarry:
 
 #: Plots of angles that wrap (ψ, χ, χ_c in (-180, 180], wind-from in [0, 360)): a line between
 #: two samples more than 180 deg apart is broken (see :func:`wrap_breaks`), not drawn across.
-ANGLE_PLOTS = ("heading", "wind_from", "wind_from/check")
+ANGLE_PLOTS = registry.WRAPPING_PANELS
 
 
 def wrap_breaks(values_deg: F64, previous_deg: F64 | None) -> BOOL:
@@ -231,33 +232,16 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     codes = np.array([WIND_SOURCES.index(x) for x in SERIES_SOURCES], dtype=np.int8)
     is_src = src[:, None] == codes[None, :]
     was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
-    deg = np.rad2deg
-    est, res = d.wind_estimate, d.residuals
-    est_speed, est_from = frames.meteo_from_wind_ned(est.wind_ned)
-    tas = d.airspeed_reported_tas
+    # Every plotted value comes from the column registry: one line per column that names a panel.
     scalars = {
-        "airspeed": np.stack([d.airspeed_tas, a.airspeed_reported, tas], axis=1),
-        "groundspeed": np.stack([d.groundspeed_3d, a.groundspeed_reported], axis=1),
-        "alpha_beta": deg(np.stack([alpha, beta, a.aoa_autopilot, a.ssa_autopilot], axis=1)),
-        "heading": deg(np.stack([a.yaw, d.course, d.crab], axis=1)),
-        "flight_path": deg(
-            np.stack([d.flight_path, d.air_flight_path, d.air_flight_path_wings_level], axis=1)
-        ),
-        "wind_speed/check": est_speed[:, None],
-        "wind_from/check": est_from[:, None],
-        "checks": np.stack(
-            [
-                res.airspeed_minus_tas_mps,
-                res.wind_estimate_minus_autopilot_mps,
-                est.residual_mps,
-            ],
-            axis=1,
-        ),
-        "estimate": est.wind_sigma_ned[:, :2],
+        p.key: np.stack([c.plotted(d) for c in registry.panel_columns(p.key)], axis=1)
+        for p in registry.PANELS
+        if not p.by_wind_source
     }
     source_scalars = {
-        "wind_speed": np.where(is_src, d.wind_speed_horizontal[:, None], np.nan),
-        "wind_from": np.where(is_src, d.wind_from_deg[:, None], np.nan),
+        p.key: np.where(is_src, registry.BY_NAME[p.source_column].plotted(d)[:, None], np.nan)
+        for p in registry.PANELS
+        if p.by_wind_source
     }
 
     lat_lon = np.stack([a.lat_deg, a.lon_deg], axis=1).astype(np.float64)
@@ -350,11 +334,29 @@ def arrow_labels(speeds_mps: F64, ok: BOOL) -> list[str]:
     ``speeds_mps`` and ``ok`` are ``(..., 3)`` in :data:`~mavframes.sinks.rerun_scene.ARROWS`
     order; the labels come out in C order of the ``ok`` entries.
     """
-    symbols = np.broadcast_to(np.array([sym for _, sym, _ in ARROWS]), np.shape(ok))[ok]
-    return [
-        f"{sym} {v:.1f} m/s"
-        for sym, v in zip(symbols.tolist(), speeds_mps[ok].tolist(), strict=True)
+    arrow = np.broadcast_to(np.arange(len(ARROWS)), np.shape(ok))[ok]
+    speed = np.asarray(speeds_mps, dtype=np.float64)[ok]
+    if speed.size < 64 or not np.isfinite(speed).all() or np.abs(speed).max() > 1e5:
+        return [
+            f"{ARROWS[a][1]} {v:.1f} m/s"
+            for a, v in zip(arrow.tolist(), speed.tolist(), strict=True)
+        ]
+    # Format each distinct (arrow, speed in tenths of m/s) once: a flight has a few thousand,
+    # not one per arrow and row. Away from a tie x.x5, rint(10 v) is what "{:.1f}" prints; the
+    # near-ties are formatted one by one, so every label is exactly "{:.1f}"'s.
+    scaled = speed * 10.0
+    tie = np.abs(scaled - np.floor(scaled) - 0.5) < 1e-6
+    tenths = np.rint(scaled).astype(np.int64)
+    uniq, inv = np.unique(arrow * 2_000_001 + tenths + 1_000_000, return_inverse=True)
+    a, t = np.divmod(uniq, 2_000_001)
+    text = [
+        f"{ARROWS[i][1]} {(k - 1_000_000) / 10:.1f} m/s"
+        for i, k in zip(a.tolist(), t.tolist(), strict=True)
     ]
+    out = np.asarray(text, dtype=object)[inv.ravel()]
+    for j in np.flatnonzero(tie).tolist():
+        out[j] = f"{ARROWS[int(arrow[j])][1]} {speed[j]:.1f} m/s"
+    return out.tolist()
 
 
 def event_text(vehicle_key: str, undefined: int, wind_source: int) -> str:

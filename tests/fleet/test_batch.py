@@ -376,3 +376,25 @@ def test_the_fleet_package_does_not_import_dask():
     code = "import sys, mavframes.fleet; print(sorted({'dask', 'distributed'} & set(sys.modules)))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == "[]", done.stderr
+
+
+def test_ctrl_c_keeps_what_was_committed_and_lists_it(tmp_path):
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    for i in range(4):
+        cfg = SimConfig(duration_s=20.0, wind_speed_mps=2.0 + i)
+        write_tlog(logs / f"f{i}.tlog", config=cfg, extra_streams=False)
+    out = tmp_path / "fleet"
+    cmd = [sys.executable, "-m", "mavframes", "batch", logs, "--out", out, "--workers", "1"]
+    proc = subprocess.Popen(
+        list(map(str, cmd)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    for line in proc.stderr:
+        if line.startswith("done "):
+            proc.send_signal(signal.SIGINT)
+            break
+    _, stderr = proc.communicate()
+    assert proc.returncode == 130 and "interrupted" in stderr
+    parts = list((out / "_state" / "logs").glob("*.flights.parquet"))
+    assert 1 <= len(parts) and len(flights(out)) == len(parts)  # the list matches what is there

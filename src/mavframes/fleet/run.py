@@ -233,6 +233,8 @@ def run_batch(
     finally:
         if known != known_before:
             ds.remember_paths(known)
+        flights.sync()
+        errors.sync()
         result.flights_rows, result.errors_rows = flights.write(), errors.write()
         result.elapsed_s = time.perf_counter() - t0
     return result

@@ -230,6 +230,15 @@ class Catalogue:
         if self.tables.pop(log_id, None) is not None:
             self.changed = True
 
+    def sync(self) -> None:
+        """Take the parts committed on disk that were not counted (a run stopped while its
+        workers were finishing) and drop the ones that are gone."""
+        ids = {i for i, k in self.ds.committed().items() if k == self.kind}
+        for log_id in ids - self.tables.keys():
+            self.add(log_id)
+        for log_id in self.tables.keys() - ids:
+            self.discard(log_id)
+
     def rows(self) -> int:
         return sum(t.num_rows for t in self.tables.values())
 

@@ -47,6 +47,34 @@ _NAMES = [c.name for c in OUTPUT_COLUMNS]
 COLUMNS: tuple[str, ...] = tuple(_NAMES[: _NAMES.index("ssa_autopilot_deg") + 1])
 
 
+#: Digits after the decimal point in CSV: microseconds, micro-degrees, micrometres per second
+#: (the telemetry is float32, about 7 significant digits): numbers in their shortest form, not
+#: the 17 digits of a binary double.
+CSV_DECIMALS = 6
+
+
+def _with_field_metadata(table: pa.Table) -> pa.Table:
+    """Each column's ``unit`` and ``frame`` (the registry's) in the Parquet schema's fields."""
+    by_name = {c.name: c for c in OUTPUT_COLUMNS}
+    fields = []
+    for f in table.schema:
+        c = by_name.get(f.name)
+        meta = {"unit": c.unit, "frame": c.frame} if c is not None else {}
+        fields.append(f.with_metadata({k: v for k, v in meta.items() if v}))
+    return table.cast(pa.schema(fields, metadata=table.schema.metadata))
+
+
+def _for_csv(table: pa.Table) -> pa.Table:
+    """Floats rounded to :data:`CSV_DECIMALS` (pyarrow then writes their shortest form)."""
+    cols = {}
+    for name in table.column_names:
+        col = table[name]
+        if pa.types.is_floating(col.type):
+            col = pa.array(np.round(col.to_numpy(zero_copy_only=False), CSV_DECIMALS))
+        cols[name] = col
+    return pa.table(cols)
+
+
 def _columns(d: Derived) -> dict[str, np.ndarray]:
     """Every column of one vehicle's table, in registry order."""
     return {c.name: c.value(d) for c in OUTPUT_COLUMNS}
@@ -103,13 +131,17 @@ def write_table(
     an existing file (or the file a symlink points to) is never truncated, and a failed write
     (read-only folder, disk full, no permission) leaves it as it was and raises
     :class:`ExportError` with a one-line reason. ``metadata`` goes into the Parquet file's
-    key-value metadata (e.g. the live link's loss counters); CSV has no place for it.
+    key-value metadata (e.g. the live link's loss counters); CSV has no place for it. Parquet
+    fields carry their ``unit`` and ``frame`` (field metadata, from the registry); CSV numbers
+    have :data:`CSV_DECIMALS` decimals at most.
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".parquet", ".csv"):
         raise ExportError(f"cannot export to {path.name!r}: use a .parquet or .csv file name")
     table = to_table(derived, modes)
+    if suffix == ".parquet":
+        table = _with_field_metadata(table)
     if metadata and suffix == ".parquet":
         meta = dict(table.schema.metadata or {})
         meta.update({k.encode(): v.encode() for k, v in metadata.items()})
@@ -120,7 +152,7 @@ def write_table(
         if suffix == ".parquet":
             pq.write_table(table, f)
         else:
-            pacsv.write_csv(table, f)
+            pacsv.write_csv(_for_csv(table), f)
         f.flush()
         if os.path.isfile(tmp):
             os.fsync(f.fileno())

@@ -96,9 +96,15 @@ def _names(names: tuple[str, ...], codes: np.ndarray) -> np.ndarray:
     return np.asarray(names, dtype=object)[codes]
 
 
+#: ``undefined`` of a row where everything is defined: a word, not an empty field, so that
+#: every CSV reader reads what the Parquet file holds (an empty CSV field becomes NaN or None).
+NOTHING_UNDEFINED = "none"
+
+
 def _describe_masks(masks: np.ndarray) -> np.ndarray:
     uniq, inv = np.unique(masks, return_inverse=True)
-    return np.asarray([Undefined.describe(m) for m in uniq], dtype=object)[inv]
+    names = [Undefined.describe(m) or NOTHING_UNDEFINED for m in uniq]
+    return np.asarray(names, dtype=object)[inv]
 
 
 def _estimate_meteo(d: Derived) -> tuple[np.ndarray, np.ndarray]:

@@ -7,6 +7,7 @@ work shows a progress bar with ETA on stderr and ends with a short summary on st
 from __future__ import annotations
 
 import dataclasses
+import enum
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -24,7 +25,7 @@ from rich.progress import (
 )
 
 from mavframes.config import Config, ConfigError, load_config
-from mavframes.ingest.align import AlignConfig
+from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
 from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
@@ -129,13 +130,19 @@ ConfigOpt = Annotated[
         " Default: the built-in settings.",
     ),
 ]
+#: The ``--wind-source`` choices as an enum, so that typer checks them and help lists them.
+WindSourceChoice = enum.Enum(  # type: ignore[misc]
+    "WindSourceChoice", {c: c for c in WIND_SOURCE_CHOICES}, type=str
+)
 WindSource = Annotated[
-    str | None,
+    WindSourceChoice | None,
     typer.Option(
         "--wind-source",
         help="Overrides [align] wind_source: "
         + allowed(field_of(AlignConfig, "wind_source")).removeprefix("one of ")
         + " (auto: the autopilot's WIND, else WIND_COV, else the estimate).",
+        case_sensitive=True,
+        show_default=False,
     ),
 ]
 Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
@@ -156,10 +163,13 @@ End = Annotated[
     typer.Option("--end", help="Stop this many seconds after the log's start.", min=0),
 ]
 
-SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].")]
-WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].")]
+SimDuration = Annotated[float, typer.Option("--duration", help="Flight time [s].", min=1.0)]
+WindSpeed = Annotated[float, typer.Option("--wind-speed", help="Wind speed [m/s].", min=0.0)]
 WindFrom = Annotated[
-    float, typer.Option("--wind-from", help="Direction the wind comes FROM [deg, 0 = north].")
+    float,
+    typer.Option(
+        "--wind-from", help="Direction the wind comes FROM [deg, 0 = north].", min=0.0, max=360.0
+    ),
 ]
 
 
@@ -174,6 +184,7 @@ class Sinks:
     grpc_port: int = GRPC_PORT
     web_port: int = WEB_PORT
     connect: str | None = None
+    spawn_fallback: Path | None = None  # --spawn without a display records here (None: dated)
 
     @property
     def any(self) -> bool:
@@ -183,6 +194,7 @@ class Sinks:
 def settings(config: Path | None, wind_source: str | None = None) -> Config:
     """The configuration file (or the defaults) with command-line overrides applied."""
     cfg = load_config(config)
+    wind_source = getattr(wind_source, "value", wind_source)  # a WindSourceChoice
     if wind_source is not None:
         cfg = dataclasses.replace(cfg, align=override(cfg.align, "--wind-source", wind_source))
     return cfg
@@ -208,7 +220,7 @@ def open_sinks(sinks: Sinks) -> OpenRecording:
     opened = open_recording(
         "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
         grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
-        stderr=sys.stderr,
+        spawn_fallback_rrd=sinks.spawn_fallback, stderr=sys.stderr,
     )  # fmt: skip
     for what, where in (
         ("recording to", opened.rrd_path),

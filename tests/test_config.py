@@ -118,5 +118,6 @@ def test_info_reports_the_configured_airspeed_kind(tmp_path):
 
 def test_command_line_overrides_are_validated_by_the_part():
     r = mavframes("info", PROJECT_ROOT / "replay_logs" / "calm.tlog", "--wind-source", "WINDY")
-    assert r.returncode == 2
-    assert "--wind-source must be one of auto, WIND, WIND_COV, estimate, none" in r.stderr
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    # the allowed values are the part's own (AlignConfig's wind_source choices)
+    assert "--wind-source" in r.stderr and "'WIND_COV', 'estimate', 'none'" in r.stderr

@@ -37,7 +37,8 @@ DEFAULT_CONNECTION = "udpout:127.0.0.1:14550"
 class ServeResult:
     """What :func:`serve` did: frames sent and received per type, the GCS it heard, why it stopped.
 
-    ``stopped_by`` is ``"duration"``, ``"stop_event"`` or ``"interrupt"`` (SIGINT or KeyboardInterrupt);
+    ``stopped_by`` is ``"duration"``, ``"stop_event"`` or ``"interrupt"`` (SIGINT or
+    KeyboardInterrupt);
     ``flight_time_s`` the flight time reached; ``rates_hz`` the message rates at the end.
     """
 

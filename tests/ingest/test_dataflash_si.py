@@ -192,3 +192,41 @@ def test_ekf2_when_ahrs_says_so(plane45):
     np.testing.assert_array_equal(
         m["LOCAL_POSITION_NED"]["v_ground_ned"][:, 1], nk["VE"][nk["C"] == 0]
     )
+
+
+def test_a_log_that_starts_at_arming_is_armed_until_its_disarm():
+    # LOG_DISARMED 0 (the default): logging starts at arming, so the log's only ARM record is
+    # the disarm at the end; its MSG records say when the throttle was armed and disarmed.
+    log = read_dataflash(shared_bin(PLANE47_WIND_BIN), types=TYPES)
+    m, _ = messages_from_dataflash(log)
+    msg_t = log.t_boot_s("MSG")
+    text = [bytes(b).decode() for b in log.records["MSG"]["Message"]]
+    t_disarm = msg_t[text.index("Throttle disarmed")]
+    hb = m["HEARTBEAT"]
+    armed = (hb["base_mode"] & 128) != 0  # MAV_MODE_FLAG_SAFETY_ARMED
+    assert armed[hb["t_boot_s"] < t_disarm - 0.5].all()
+    assert not armed[hb["t_boot_s"] > t_disarm + 0.5].any()
+    kinds = flight_events(m).kind.tolist()
+    assert kinds.count("disarm") == 1
+
+
+def test_ardupilot_47_system_id_and_a_level_trim(plane45):
+    log, _, _ = plane45
+    parm = log.records["PARM"].copy()
+    parm["Name"][parm["Name"] == b"SYSID_THISMAV"] = b"MAV_SYSID"  # the 4.7 name
+    parm["Value"][parm["Name"] == b"MAV_SYSID"] = 7.0
+    parm["Value"][parm["Name"] == b"AHRS_TRIM_Y"] = 0.05
+    renamed = dataclasses.replace(log, records={**log.records, "PARM": parm})
+    m, _ = messages_from_dataflash(renamed)
+    assert set(m["ATTITUDE"]["sysid"].tolist()) == {7}
+    # XKQ is the EKF's attitude before the AHRS's level trim: with a trim, ATT is the attitude
+    assert m.get("ATTITUDE_QUATERNION") is None
+
+
+def test_a_varying_simulated_wind_states_no_steady_sitl_wind(tmp_path):
+    from mavframes.sim.dataflash import sim_params
+
+    steady = sim_params(SimConfig(wind_speed_mps=8.0))
+    assert steady["SIM_WIND_SPD"] == 8.0
+    for varying in (SimConfig(wind_swing_mps=3.0), SimConfig(turbulence_mps=1.0)):
+        assert "SIM_WIND_SPD" not in sim_params(varying)

@@ -7,7 +7,8 @@ downstream run unchanged. Every record type has a ``TimeUS`` boot clock, so ever
 ``t_boot_s``; ``t_unix_s`` is ``t_boot_s`` plus the GPS clock offset
 (:meth:`~mavframes.ingest.dataflash.DataFlashLog.unix_offset_s`), NaN in a log without a GPS
 time (then alignment runs on the boot clock, which it prefers anyway). ``file_order`` is the
-record's byte offset. ``sysid`` is ``SYSID_THISMAV`` (default 1), ``compid`` 1.
+record's byte offset. ``sysid`` is ``MAV_SYSID`` (``SYSID_THISMAV`` before 4.7; default 1),
+``compid`` 1.
 
 Units come from the log's own FMTU/UNIT/MULT records and are checked against what is expected
 (:func:`_si`), never assumed. The sources, ArduPilot ``libraries/AP_Logger/LogStructure.h``,
@@ -116,7 +117,8 @@ class _Mapper:
         self.log = log
         self.params = log.params()
         self.offset_s = log.unix_offset_s()
-        self.sysid = int(self.params.get("SYSID_THISMAV", 1)) or 1
+        # ArduPilot 4.7 renamed SYSID_THISMAV to MAV_SYSID.
+        self.sysid = int(self.params.get("MAV_SYSID", self.params.get("SYSID_THISMAV", 1))) or 1
         self.ekf = self._ekf_prefix()
         self.airspeed_record = ""
 
@@ -202,8 +204,16 @@ class _Mapper:
         return self.at("IMU", sel, gyro, t_boot_s)
 
     def attitude_quaternion(self) -> Columns | None:
+        """The primary core's quaternion; None where it is not the attitude ATT reports.
+
+        XKQ/NKQ is the EKF core's own attitude, before the AHRS applies its level trim
+        (``AHRS_TRIM_X/Y/Z``); with a trim set, ATT (the AHRS's, as the tlog's ATTITUDE) is
+        the attitude the autopilot flies, so the quaternion is left out and ATT is used.
+        """
         name = f"{self.ekf}KQ" if self.ekf else None
         if name is None or not self.has(name):
+            return None
+        if any(self.params.get(f"AHRS_TRIM_{ax}", 0.0) != 0.0 for ax in "XYZ"):
             return None
         sel = self.primary_mask(name)
         out = self.base(name, sel)
@@ -404,7 +414,12 @@ class _Mapper:
         k_mode = np.searchsorted(t_mode, t, side="right") - 1
         k_arm = np.searchsorted(t_arm, t, side="right") - 1
         custom = np.where(k_mode >= 0, modes[np.maximum(k_mode, 0)] if len(modes) else 0, 0)
-        is_armed = (k_arm >= 0) & ((armed[np.maximum(k_arm, 0)] != 0) if len(armed) else False)
+        # Before the first ARM record the state is the opposite of what it records: a log that
+        # starts at arming (LOG_DISARMED 0, the default) holds only the disarm at its end.
+        armed_before = bool(len(armed) and armed[0] == 0)
+        is_armed = np.where(
+            k_arm >= 0, (armed[np.maximum(k_arm, 0)] != 0) if len(armed) else False, armed_before
+        )
         n = len(t)
         base_mode = np.where(
             is_armed,

@@ -440,7 +440,13 @@ def sim_params(config: SimConfig) -> dict[str, float]:
         "ARSPD_TYPE": 100.0,  # SITL
         "ARSPD_USE": 1.0,
     }
-    if config.wind_veer_deg_per_min == 0.0 and config.wind_down_mps == 0.0:
+    steady = (
+        config.wind_veer_deg_per_min == 0.0
+        and config.wind_down_mps == 0.0
+        and config.wind_swing_mps == 0.0
+        and config.turbulence_mps == 0.0
+    )
+    if steady:  # SITL's SIM_WIND_* can state only a steady wind
         params.update(
             SIM_WIND_SPD=config.wind_speed_mps,
             SIM_WIND_DIR=config.wind_from_deg,

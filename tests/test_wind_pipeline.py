@@ -21,6 +21,8 @@ it to 0.1-0.4 %.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pymavlink import mavutil
@@ -199,6 +201,23 @@ def test_calibration_turns_the_scale_into_arspd_ratio(jsbsim_results):
     _, d_ok, _ = jsbsim_results["jsbsim_veer"]
     ok = airspeed_calibration(d_ok, {"ARSPD_RATIO": ARSPD_RATIO})
     assert ok is not None and ok.well_determined and not ok.change
+
+
+def test_calibration_of_a_px4_pitot_scales_its_airspeed(jsbsim_results):
+    """The same 2 %-high pitot on a PX4 vehicle: PX4 scales the airspeed, so ASPD_SCALE_1 (or
+    ASPD_SCALE, its name before PX4 1.13) becomes old x k."""
+    _, d, _ = jsbsim_results["jsbsim_box"]
+    vehicle = dataclasses.replace(d.vehicle, autopilot=12)  # MAV_AUTOPILOT_PX4
+    px4 = dataclasses.replace(d, aligned=dataclasses.replace(d.aligned, vehicle=vehicle))
+    k = 1.0 / PITOT_SCALE["jsbsim_box"]
+    for name in ("ASPD_SCALE_1", "ASPD_SCALE"):
+        cal = airspeed_calibration(px4, {name: 1.0})
+        assert cal is not None and cal.change and cal.param == name
+        assert cal.new_value == pytest.approx(k, rel=0.005)
+        assert f"{name} 1 -> " in cal.text
+    unknown = airspeed_calibration(px4, {})
+    assert unknown.param == "ASPD_SCALE_1" and unknown.old_value is None
+    assert "(not in the log)" in unknown.text
 
 
 def test_live_numbers_equal_the_filters_batch_run(tmp_path):

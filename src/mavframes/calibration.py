@@ -6,7 +6,8 @@ covariance. A pitot's airspeed goes as the square root of its differential press
 
 * ArduPilot scales the pressure: ``airspeed = sqrt(ARSPD_RATIO * dp)``, so the ratio that makes
   the reported airspeed true is ``ARSPD_RATIO_new = ARSPD_RATIO_old * k**2``;
-* PX4 scales the airspeed: ``ASPD_SCALE_1_new = ASPD_SCALE_1_old * k``.
+* PX4 scales the airspeed: ``ASPD_SCALE_1_new = ASPD_SCALE_1_old * k`` (``ASPD_SCALE``
+  before PX4 1.13).
 
 The old value comes from the log's PARAM_VALUE messages when it carries them. A change is only
 suggested when the scale is well determined (``sigma_k <= MAX_SCALE_SIGMA``) and differs from 1
@@ -50,14 +51,14 @@ class AirspeedCalibration:
             return f"{head}: not well determined (needs sigma <= {MAX_SCALE_SIGMA:.4f}; more turns)"
         if not self.change:
             return f"{head}: agrees with 1, no calibration change"
-        how = {"ARSPD_RATIO": f"x k^2 = x {k * k:.4f}", "ASPD_SCALE_1": f"x k = x {k:.4f}"}
+        how = {"ARSPD_RATIO": f"x k^2 = x {k * k:.4f}"}.get(self.param, f"x k = x {k:.4f}")
         if self.param is None:
             return f"{head}: the reported airspeed reads {100 * (1 / k - 1):+.1f} % off"
         if self.old_value is None:
-            return f"{head}: multiply {self.param} {how[self.param]} (not in the log)"
+            return f"{head}: multiply {self.param} {how} (not in the log)"
         return (
             f"{head}: set {self.param} {self.old_value:.4g} -> {self.new_value:.4g}"
-            f" ({how[self.param]}; k includes any error of the air density)"
+            f" ({how}; k includes any error of the air density)"
         )
 
 
@@ -102,7 +103,10 @@ def airspeed_calibration(
         if ap == AUTOPILOT_PX4
         else None
     )
-    old = None if param is None else (params or {}).get(param)
+    params = params or {}
+    if param == "ASPD_SCALE_1" and param not in params and "ASPD_SCALE" in params:
+        param = "ASPD_SCALE"  # PX4 before 1.13: one airspeed sensor, one scale
+    old = None if param is None else params.get(param)
     new = None
     if change and old is not None:
         new = old * kk * kk if param == "ARSPD_RATIO" else old * kk

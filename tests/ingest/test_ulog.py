@@ -284,3 +284,10 @@ def test_firmware_from_the_version_info(bench, bench_path):
     story = flight_story(read_source(bench_path), [(1, 1)])
     assert story.firmware == "PX4 1.11.2 (8583f1da)"
     assert story.start_utc == "2021-04-21 06:30:58 UTC"
+
+
+def test_parameters_are_read_as_a_ground_station_reads_them(bench, pyulog_bench):
+    pv = bench.messages["PARAM_VALUE"]
+    got = dict(zip(pv["param_id"].tolist(), pv["param_value"].tolist(), strict=True))
+    assert got == pytest.approx(dict(pyulog_bench.initial_parameters))
+    assert got["ASPD_SCALE"] == 1.0  # the airspeed scale a calibration would change

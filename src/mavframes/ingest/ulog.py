@@ -590,6 +590,24 @@ def _autopilot_version(ulog: Any, build: _Builder, out: dict, read: dict) -> Non
     read["AUTOPILOT_VERSION"] = "info ver_sw_release, ver_sw"
 
 
+def _parameters(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
+    """The log's parameters as a ground station reads them (PARAM_VALUE): the initial values at
+    the log's start, then each change at its time."""
+    initial = dict(ulog.initial_parameters)
+    changed = list(getattr(ulog, "changed_parameters", []) or [])  # (timestamp us, name, value)
+    if not initial and not changed:
+        return
+    t0 = ulog.start_timestamp / US_PER_S
+    t = [t0] * len(initial) + [ts / US_PER_S for ts, _, _ in changed]
+    names = list(initial) + [name for _, name, _ in changed]
+    values = list(initial.values()) + [value for _, _, value in changed]
+    out["PARAM_VALUE"] = build(
+        np.asarray(t, dtype=np.float64),
+        {"param_id": np.asarray(names, dtype=str), "param_value": np.asarray(values, float)},
+    )
+    read["PARAM_VALUE"] = "parameters (initial and changed)"
+
+
 def to_mavlink(ulog: Any) -> tuple[dict[str, Columns], dict[str, str], float]:
     """MAVLink-vocabulary SI columns of a parsed pyulog ``ULog``.
 
@@ -613,6 +631,7 @@ def to_mavlink(ulog: Any) -> tuple[dict[str, Columns], dict[str, str], float]:
     _truth(ulog, build, out, read)
     _autopilot_version(ulog, build, out, read)
     _statustext(ulog, build, out, read)
+    _parameters(ulog, build, out, read)
     return out, read, offset
 
 

@@ -301,7 +301,7 @@ class Flight:
         course = frames.course(v_ground)
         wind_speed = np.hypot(wind[:, 0], wind[:, 1])
         if c.turbulence_mps > 0:  # the direction of the wind as it blows, gusts included
-            from_deg = np.rad2deg(np.arctan2(-wind[:, 1], -wind[:, 0]))
+            from_deg = frames.meteo_from_wind_ned(wind)[1]
         t_boot = c.boot_offset_ms / 1000.0 + t
         return Truth(
             t_s=t,

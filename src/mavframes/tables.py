@@ -224,14 +224,22 @@ def take_rows(table: T, index: np.ndarray | slice) -> T:
 
 
 def concat_rows(tables: list[T]) -> T:
-    """Tables of one vehicle stacked row-wise (the inverse of splitting with :func:`take_rows`)."""
+    """Tables of one vehicle stacked row-wise (the inverse of splitting with :func:`take_rows`).
+
+    A column that is a read-only broadcast fill in every part (zero strides, e.g. one dropped
+    by :func:`mavframes.live.session.compact`) stays one, of the summed length.
+    """
     first = tables[0]
     kwargs = {}
     for f in fields(first):
         v = getattr(first, f.name)
         parts = [getattr(t, f.name) for t in tables]
         if isinstance(v, np.ndarray):
-            kwargs[f.name] = np.concatenate(parts, axis=0)
+            if all(p.ndim and not any(p.strides) for p in parts):  # broadcast fills stay so
+                n = sum(len(p) for p in parts)
+                kwargs[f.name] = np.broadcast_to(v[:1], (n, *v.shape[1:]))
+            else:
+                kwargs[f.name] = np.concatenate(parts, axis=0)
         elif _is_table(v):
             kwargs[f.name] = concat_rows(parts)
         else:

@@ -309,6 +309,14 @@ def write_export(
     out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
 
 
+def finish_export(session, path: Path, metadata: dict[str, str] | None = None) -> None:
+    """Complete a live session's streamed export (:class:`~mavframes.sinks.export.ExportStream`)."""
+    existed = path.exists()
+    rows, columns = session.write_export(metadata)
+    replaced = " (replaced the existing file)" if existed else ""
+    out.print(f"wrote {path}: {rows} rows, {columns} columns{replaced}")
+
+
 def sim_config(
     duration: float, wind_speed: float, wind_from: float, veer: float, plan: str, sysid: int
 ) -> SimConfig:

@@ -23,6 +23,7 @@ from mavframes.cli.common import (
     WebPort,
     WindSource,
     check_table_path,
+    finish_export,
     open_sinks,
     out,
     override,
@@ -31,7 +32,6 @@ from mavframes.cli.common import (
     say,
     settings,
     user_errors,
-    write_export,
 )
 from mavframes.config import Config
 
@@ -67,7 +67,8 @@ def live(
     export: Annotated[
         Path | None,
         typer.Option(
-            "--export", help="Also write the derived table (.parquet or .csv) at the end."
+            "--export",
+            help="Also write the derived table (.parquet or .csv), streamed to disk as it goes.",
         ),
     ] = None,
     config: ConfigOpt = None,
@@ -126,7 +127,7 @@ def live(
             opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
             if link.stats.rcvbuf_bytes:
                 say(f"UDP receive buffer: {link.stats.rcvbuf_bytes / 1e6:.1f} MB granted")
-            session = LiveSession(opened, cfg, say=say, max_vehicles=max_vehicles)
+            session = LiveSession(opened, cfg, say=say, max_vehicles=max_vehicles, export=export)
             status = LinkStatus(link, session, opened.rec)
             session = run_live(
                 opened, cfg, lambda stop: status.watch(link.messages(duration_s=duration)),
@@ -151,7 +152,7 @@ def live(
                 f" live_delay_s {cfg.view.live_delay_s:g})"
             )
         if export is not None:
-            write_export(session.tables(), export, metadata=status.metadata())
+            finish_export(session, export, metadata=status.metadata())
         print_written(opened)
 
 

@@ -26,6 +26,7 @@ from mavframes.cli.common import (
     WindSource,
     check_logs,
     check_table_path,
+    finish_export,
     open_sinks,
     out,
     positive,
@@ -143,7 +144,7 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
 def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path | None) -> None:
     from mavframes.ingest.playback import paced_messages
     from mavframes.ingest.sources import format_of
-    from mavframes.live import run_live
+    from mavframes.live import LiveSession, run_live
     from mavframes.report import summary
 
     if format_of(tlog).name != "tlog":
@@ -152,9 +153,9 @@ def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path
     session = run_live(
         opened, cfg,
         lambda stop: paced_messages(tlog, cfg.link.dialect, speed, stop, start_s=start, end_s=end),
-        keep_serving=sinks.serve, say=say,
+        keep_serving=sinks.serve, say=say, session=LiveSession(opened, cfg, say=say, export=export),
     )  # fmt: skip
     summary(out, session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
     print_written(opened)
     if export is not None:
-        write_export(session.tables(), export)
+        finish_export(session, export)

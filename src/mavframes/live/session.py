@@ -7,18 +7,57 @@ messages end, flushes what is pending and closes the recording with its footer.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Callable, Iterable
-from typing import Any
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
 
 from mavframes.checks import Flag, check_vehicles
 from mavframes.config import Config
-from mavframes.live.monitor import MAX_VEHICLES, LiveMonitor, collect
+from mavframes.live.monitor import MAX_VEHICLES, LiveMonitor
 from mavframes.pipeline import enum_names
+from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
-from mavframes.tables import Derived
+from mavframes.tables import Derived, concat_rows
+
+T = TypeVar("T")
+
+#: Rows of a vehicle gathered before they become one NumPy chunk (and one export row group):
+#: 30 s of a 25 Hz attitude stream.
+CHUNK_ROWS = 750
+
+#: The columns the summary (:func:`mavframes.report.summary`, with the airspeed calibration)
+#: and the flags (:func:`mavframes.checks.check`) read: the only ones a live run keeps for the
+#: whole flight (dotted names are columns of a sub-table; a sub-table named whole keeps all).
+SUMMARY_COLUMNS = frozenset(
+    {
+        "aligned.t_unix_s", "aligned.t_boot_s", "aligned.segment", "aligned.airspeed_reported",
+        "aligned.gps_course_rad", "aligned.gps_groundspeed_mps", "aligned.wind_autopilot_ned",
+        "groundspeed_3d", "airspeed_tas", "alpha", "course", "wind_source", "undefined",
+        "wind_estimate", "residuals",
+    }
+)  # fmt: skip
+
+
+def compact(table: T, keep: frozenset[str] = SUMMARY_COLUMNS, prefix: str = "") -> T:
+    """``table`` with only the ``keep`` columns stored: the others become read-only broadcast
+    fills of their shape (NaN, or 0 for integers and booleans) that take no memory."""
+    kwargs = {}
+    for f in dataclasses.fields(table):
+        v, name = getattr(table, f.name), prefix + f.name
+        if isinstance(v, np.ndarray) and name not in keep:
+            fill = np.array(np.nan if v.dtype.kind == "f" else 0, dtype=v.dtype)
+            v = np.broadcast_to(fill, v.shape)
+        elif dataclasses.is_dataclass(v) and hasattr(v, "__len__") and name not in keep:
+            v = compact(v, keep, name + ".")
+        kwargs[f.name] = v
+    return type(table)(**kwargs)
+
 
 #: ``messages(stop)``: the ``(t_recv_unix_s, pymavlink message)`` a run feeds on; it should end
 #: soon after ``stop`` is set.
@@ -26,15 +65,23 @@ Messages = Callable[[threading.Event], Iterable[tuple[float, Any]]]
 
 
 class LiveSession:
-    """Live rows from messages into the live logger (and kept for the export and the summary)."""
+    """Live rows from messages into the live logger, the export and the summary, in bounded
+    memory.
+
+    Each vehicle's rows are gathered until :data:`CHUNK_ROWS`, then stacked into one table:
+    written to the ``export`` (an :class:`~mavframes.sinks.export.ExportStream`: Parquet row
+    groups on disk) and kept only as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 240
+    bytes a row) for :meth:`tables` and :meth:`flags`.
+    """
 
     def __init__(
         self,
         opened: OpenRecording,
         cfg: Config,
-        keep_rows: bool = True,
         say: Callable[[str], None] = lambda line: None,
         max_vehicles: int = MAX_VEHICLES,
+        export: Path | None = None,
+        chunk_rows: int = CHUNK_ROWS,
     ) -> None:
         self.cfg = cfg
         self.say = say
@@ -44,8 +91,12 @@ class LiveSession:
             max_vehicles=max_vehicles,
         )  # fmt: skip
         self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
-        self.rows: list[Derived] = []
-        self.keep_rows = keep_rows
+        self.export = ExportStream(export) if export is not None else None
+        self.chunk_rows = chunk_rows
+        #: per vehicle key: the rows not yet stacked, and their count
+        self.pending: dict[str, tuple[list[Derived], int]] = {}
+        #: per vehicle key: the compact stacked chunks
+        self.chunks: dict[str, list[Derived]] = {}
         self._finished = False
         self._tables: list[Derived] | None = None
 
@@ -56,8 +107,20 @@ class LiveSession:
                 self._heard.add(v.key)
                 self.say(f"receiving {v.key}: {v.type_name} / {v.autopilot_name}")
             self.logger.log(row)
-            if self.keep_rows:
-                self.rows.append(row)
+            rows, n = self.pending.get(v.key, ([], 0))
+            rows.append(row)
+            self.pending[v.key] = (rows, n + len(row))
+            if n + len(row) >= self.chunk_rows:
+                self._stack(v.key)
+
+    def _stack(self, key: str) -> None:
+        rows, _ = self.pending.pop(key, ([], 0))
+        if not rows:
+            return
+        chunk = concat_rows(rows)
+        if self.export is not None:
+            self.export.write(chunk)
+        self.chunks.setdefault(key, []).append(compact(chunk))
 
     def feed(self, t: float, msg: Any) -> None:
         """Take one message received at ``t`` [s, Unix]; log the rows it completes."""
@@ -70,13 +133,23 @@ class LiveSession:
             return
         self._finished = True
         self._log(self.monitor.flush())
+        for key in list(self.pending):
+            self._stack(key)
         self.logger.flush()
 
     def tables(self) -> list[Derived]:
-        """The run's rows as one table per vehicle."""
+        """The run's rows as one table per vehicle (the :data:`SUMMARY_COLUMNS`; the others
+        are fills), vehicles in the order first heard."""
         if self._tables is None:
-            self._tables = collect(self.rows) if self.rows else []
+            self.finish()
+            self._tables = [concat_rows(c) for c in self.chunks.values()]
         return self._tables
+
+    def write_export(self, metadata: dict[str, str] | None = None) -> tuple[int, int]:
+        """Complete the export (rows, columns); raises ``ExportError`` (one line)."""
+        assert self.export is not None
+        self.finish()
+        return self.export.finish(metadata)
 
     def flags(self) -> dict[str, list[Flag]]:
         """The cross-check flags of the whole run, per vehicle."""

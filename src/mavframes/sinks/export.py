@@ -29,6 +29,7 @@ After ``undefined``: ``groundspeed_reported_mps`` (VFR_HUD's), ``wind_estimate_s
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -204,3 +205,105 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+class ExportStream:
+    """The export written as the flight goes: each vehicle's rows as Parquet row groups.
+
+    :meth:`write` appends one vehicle's chunk of rows (the table :func:`to_table` builds, with
+    the registry's field metadata) to that vehicle's part file, in a hidden folder beside
+    ``path``; :meth:`finish` copies the parts row group by row group, vehicle after vehicle
+    (the order of :func:`write_table`), into ``path`` through :func:`atomic_output` (temporary
+    file, fsync, rename), as Parquet with ``metadata`` or as CSV (rounded as
+    :func:`write_table` does). Memory holds one row group at a time. A write error is kept and
+    raised by :meth:`finish` as :class:`ExportError` (one line); the run goes on without the
+    export meanwhile.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = check_export_path(path)
+        target = self.path.resolve() if self.path.is_symlink() else self.path
+        folder = target.parent if str(target.parent) else Path(".")
+        self._dir: Path | None = None
+        self._parts: dict[str, tuple[Path, object, pq.ParquetWriter]] = {}
+        self.error: ExportError | None = None
+        self.rows = 0
+        try:
+            self._dir = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".parts", dir=folder)
+            )
+        except OSError as e:
+            self.error = ExportError(f"cannot write {self.path}: {e.strerror or e}")
+
+    def write(self, d: Derived) -> None:
+        """Append the rows of one vehicle's table ``d`` (a row group of its part file)."""
+        if self.error is not None or len(d) == 0:
+            return
+        table = _with_field_metadata(to_table([d]))
+        try:
+            key = d.vehicle.key
+            if key not in self._parts:
+                assert self._dir is not None
+                part = self._dir / f"{len(self._parts)}.parquet"
+                f = open(part, "wb")  # Python's file: every write error raises (see write_table)
+                self._parts[key] = (part, f, pq.ParquetWriter(f, table.schema))
+            _, _, writer = self._parts[key]
+            writer.write_table(table.cast(writer.schema))
+            self.rows += len(d)
+        except OSError as e:
+            self.error = ExportError(f"cannot write {self.path}: {e.strerror or e}")
+            self.close()
+
+    def finish(self, metadata: Mapping[str, str] | None = None) -> tuple[int, int]:
+        """Write ``path`` from the parts; returns (rows, columns). Raises :class:`ExportError`."""
+        try:
+            if self.error is None:
+                for _, f, writer in self._parts.values():
+                    writer.close()
+                    f.close()
+            if self.error is not None:
+                raise self.error
+            parts = [pq.ParquetFile(p) for p, _, _ in self._parts.values()]
+            if not parts:
+                table = write_table([], self.path, metadata=metadata)
+                return table.num_rows, table.num_columns
+            schema = parts[0].schema_arrow
+            if metadata:
+                meta = dict(schema.metadata or {})
+                meta.update({k.encode(): v.encode() for k, v in metadata.items()})
+                schema = schema.with_metadata(meta)
+            csv = self.path.suffix.lower() == ".csv"
+            with atomic_output(self.path) as tmp, open(tmp, "wb") as f:
+                writer = None
+                for part in parts:
+                    for i in range(part.num_row_groups):
+                        group = part.read_row_group(i).cast(schema)
+                        if csv:
+                            group = _for_csv(group)
+                            writer = writer or pacsv.CSVWriter(f, group.schema)
+                        else:
+                            writer = writer or pq.ParquetWriter(f, schema)
+                        writer.write_table(group)
+                writer.close()
+                f.flush()
+                if os.path.isfile(tmp):
+                    os.fsync(f.fileno())
+            return self.rows, len(schema)
+        except ExportError:
+            raise
+        except OSError as e:
+            raise ExportError(f"cannot write {self.path}: {e.strerror or e}") from None
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Remove the part files (idempotent)."""
+        for _, f, _ in self._parts.values():
+            try:
+                f.close()
+            except OSError:
+                pass
+        self._parts.clear()
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+            self._dir = None

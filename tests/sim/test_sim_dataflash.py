@@ -41,7 +41,14 @@ def twin_logs(tmp_path_factory):
     return cfg, res_tlog, res_bin, read_log(folder / "f.tlog"), read_log(folder / "f.bin")
 
 
+#: Columns a .bin fills from another record than the tlog's message: VFR_HUD's ground speed is
+#: the EKF velocity's horizontal length there (float32 parts), VFR_HUD's float in the tlog.
+OTHER_RECORD_TOL = {"groundspeed_reported_mps": 1e-3}
+
+
 def _tol(name: str) -> float:
+    if name in OTHER_RECORD_TOL:
+        return OTHER_RECORD_TOL[name]
     return ANGLE_TOL_DEG if name.endswith("_deg") else SPEED_TOL_MPS
 
 

@@ -122,10 +122,10 @@ class LiveMonitor:
             return []
         self.received += 1
         key = (msg.get_srcSystem(), msg.get_srcComponent())
-        if key in self.ground_stations:
-            return []
         if mtype == "HEARTBEAT":
             return self._heartbeat(key, msg, t_recv_unix_s)
+        if key in self.ground_stations:
+            return []
         state = self.vehicles.get(key)
         if state is None:  # a vehicle exists only once its HEARTBEAT has been heard
             self.ignored_messages += 1
@@ -179,9 +179,14 @@ class LiveMonitor:
     def _heartbeat(self, key: tuple[int, int], msg: Any, t_recv_unix_s: float) -> list[Derived]:
         out: list[Derived] = []
         if msg.type == MAV_TYPE_GCS:
-            self.ground_stations.add(key)
-            self.vehicles.pop(key, None)
+            if key in self.vehicles:
+                # a vehicle's own id claiming to be a ground station (spoofed, or a GCS set to
+                # the vehicle's id): the vehicle and what it has sent stay; the claim is counted
+                self.ignored_messages += 1
+            else:
+                self.ground_stations.add(key)
             return out
+        self.ground_stations.discard(key)  # a sender that now says it is a vehicle
         state = self.vehicles.get(key)
         if state is None:
             out = self._expire(t_recv_unix_s)

@@ -1,0 +1,84 @@
+"""The live monitor's idea of who is a vehicle, fed real MAVLink 2 frames parsed by pymavlink."""
+
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from mavframes.config import Config
+from mavframes.live.monitor import LiveMonitor
+from mavframes.pipeline import enum_names
+
+FIXED_WING, GCS = mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_TYPE_GCS
+ARDUPILOT, INVALID = mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink2.MAV_AUTOPILOT_INVALID
+
+
+class Sender:
+    """Encodes messages as one (sysid, compid) would and parses them back as received."""
+
+    def __init__(self, sysid: int, compid: int) -> None:
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.rx = mavlink2.MAVLink(None)
+
+    def __call__(self, msg):
+        (parsed,) = self.rx.parse_buffer(msg.pack(self.mav))
+        self.mav.seq = (self.mav.seq + 1) & 0xFF
+        return parsed
+
+
+def heartbeat(mav_type: int, autopilot: int):
+    return mavlink2.MAVLink_heartbeat_message(mav_type, autopilot, 0, 0, 4, 3)
+
+
+def flight(send: Sender, t0_ms: int, n: int):
+    """``n`` attitude samples at 10 Hz, each with the velocity message of its cycle."""
+    for k in range(n):
+        t_ms = t0_ms + 100 * k
+        yield t_ms, send(mavlink2.MAVLink_attitude_message(t_ms, 0.1, 0.05, 1.0, 0, 0, 0))
+        yield (
+            t_ms,
+            send(
+                mavlink2.MAVLink_global_position_int_message(
+                    t_ms, 473_977_420, 85_455_940, 600_000, 100_000, 2000, 0, 0, 9000
+                )
+            ),
+        )
+
+
+def rows_of(out) -> int:
+    return sum(len(d) for d in out)
+
+
+def monitor() -> LiveMonitor:
+    config = Config()
+    return LiveMonitor(config, config.derive, enum_names("ardupilotmega"))
+
+
+def test_a_ground_station_heartbeat_on_a_vehicles_id_does_not_wipe_the_vehicle():
+    mon, plane = monitor(), Sender(1, 1)
+    t_unix0 = 1.7e9
+    rows = rows_of(mon.feed(t_unix0, plane(heartbeat(FIXED_WING, ARDUPILOT))))
+    for t_ms, msg in flight(plane, 1000, 20):
+        rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    # a forged (or misconfigured) GCS heartbeat carrying the vehicle's own (sysid, compid)
+    rows += rows_of(mon.feed(t_unix0 + 3.05, plane(heartbeat(GCS, INVALID))))
+    for t_ms, msg in flight(plane, 3100, 20):
+        rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    rows += rows_of(mon.flush())
+    assert rows == 40  # every attitude sample of the vehicle, before and after the claim
+    assert list(mon.vehicles) == [(1, 1)]
+    assert mon.ignored_messages == 1  # the claim itself, counted
+
+
+def test_a_ground_station_that_turns_out_to_be_a_vehicle_becomes_one():
+    mon, sender = monitor(), Sender(7, 1)
+    t_unix0 = 1.7e9
+    mon.feed(t_unix0, sender(heartbeat(GCS, INVALID)))
+    rows = 0
+    for t_ms, msg in flight(sender, 1000, 5):  # a ground station's traffic: not a vehicle's
+        rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    assert rows_of(mon.flush()) == 0 and not mon.vehicles
+    mon.feed(t_unix0 + 2.0, sender(heartbeat(FIXED_WING, ARDUPILOT)))
+    for t_ms, msg in flight(sender, 2100, 5):
+        rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    rows += rows_of(mon.flush())
+    assert rows == 5 and list(mon.vehicles) == [(7, 1)]

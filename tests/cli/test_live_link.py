@@ -107,11 +107,13 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
     """The monitor is stopped (SIGSTOP) while far more arrives than its buffer holds."""
     port = free_udp_port()
     cfg = tmp_path / "unbatched.toml"
-    cfg.write_text("[align]\nlive_batch_s = 0.0\n")  # each row as soon as it can be derived
+    # each row as soon as it can be derived; a small socket buffer (what the OS grants for 64 KB
+    # is the same for root and for users), so a few thousand frames overflow it
+    cfg.write_text("[link]\nrcvbuf_bytes = 65536\n[align]\nlive_batch_s = 0.0\n")
     mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "k.rrd",
                 "--export", tmp_path / "k.parquet", "--config", cfg)  # fmt: skip
     mon.wait_for("listening on")
-    frames = _attitude_frames(60000)
+    frames = _attitude_frames(3000)
     marker = _attitude_frames(80, sysid=2)
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
@@ -131,6 +133,8 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
                 break
             except AssertionError:
                 continue
+        else:
+            pytest.fail("the second vehicle's rows never came")
     finally:
         sender.close()
     mon.signal(signal.SIGINT)

@@ -120,10 +120,15 @@ def sim_results(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def jsbsim_results(tmp_path_factory):
+def jsbsim_flights():
+    """Each JSBSim flight, flown once for the module."""
+    return {name: fly(alt_m=1100.0, **kw) for name, kw in JSBSIM_FLIGHTS.items()}
+
+
+@pytest.fixture(scope="module")
+def jsbsim_results(tmp_path_factory, jsbsim_flights):
     out = {}
-    for name, kw in JSBSIM_FLIGHTS.items():
-        f = fly(alt_m=1100.0, **kw)
+    for name, f in jsbsim_flights.items():
         path = tmp_path_factory.mktemp("wind") / f"{name}.tlog"
         scale = PITOT_SCALE.get(name, 1.0)
         write_jsbsim_tlog(
@@ -176,12 +181,12 @@ def test_slips_coast_and_are_flagged(sim_results):
     assert 0.05 < np.mean(coasting != 0) < 0.4
 
 
-def test_the_imu_lateral_force_is_aligned_and_sees_the_slips(jsbsim_results):
+def test_the_imu_lateral_force_is_aligned_and_sees_the_slips(jsbsim_results, jsbsim_flights):
     """RAW_IMU's y acceleration reaches the aligned table in m/s^2 (JSBSim's own specific
     force, to the mG rounding), and it is large where JSBSim slips."""
     _, d, _ = jsbsim_results["jsbsim_slips"]
     a = d.aligned
-    f = fly(alt_m=1100.0, **JSBSIM_FLIGHTS["jsbsim_slips"])
+    f = jsbsim_flights["jsbsim_slips"]
     np.testing.assert_allclose(a.lateral_accel_mps2, f.accel_body_mps2[:, 1], atol=0.006)
     slipping = np.abs(np.rad2deg(f.beta)) > 4.0
     assert np.median(np.abs(a.lateral_accel_mps2[slipping])) > 0.3

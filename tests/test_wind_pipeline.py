@@ -21,6 +21,8 @@ it to 0.1-0.4 %.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pymavlink import mavutil
@@ -118,10 +120,15 @@ def sim_results(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def jsbsim_results(tmp_path_factory):
+def jsbsim_flights():
+    """Each JSBSim flight, flown once for the module."""
+    return {name: fly(alt_m=1100.0, **kw) for name, kw in JSBSIM_FLIGHTS.items()}
+
+
+@pytest.fixture(scope="module")
+def jsbsim_results(tmp_path_factory, jsbsim_flights):
     out = {}
-    for name, kw in JSBSIM_FLIGHTS.items():
-        f = fly(alt_m=1100.0, **kw)
+    for name, f in jsbsim_flights.items():
         path = tmp_path_factory.mktemp("wind") / f"{name}.tlog"
         scale = PITOT_SCALE.get(name, 1.0)
         write_jsbsim_tlog(
@@ -174,12 +181,12 @@ def test_slips_coast_and_are_flagged(sim_results):
     assert 0.05 < np.mean(coasting != 0) < 0.4
 
 
-def test_the_imu_lateral_force_is_aligned_and_sees_the_slips(jsbsim_results):
+def test_the_imu_lateral_force_is_aligned_and_sees_the_slips(jsbsim_results, jsbsim_flights):
     """RAW_IMU's y acceleration reaches the aligned table in m/s^2 (JSBSim's own specific
     force, to the mG rounding), and it is large where JSBSim slips."""
     _, d, _ = jsbsim_results["jsbsim_slips"]
     a = d.aligned
-    f = fly(alt_m=1100.0, **JSBSIM_FLIGHTS["jsbsim_slips"])
+    f = jsbsim_flights["jsbsim_slips"]
     np.testing.assert_allclose(a.lateral_accel_mps2, f.accel_body_mps2[:, 1], atol=0.006)
     slipping = np.abs(np.rad2deg(f.beta)) > 4.0
     assert np.median(np.abs(a.lateral_accel_mps2[slipping])) > 0.3
@@ -199,6 +206,23 @@ def test_calibration_turns_the_scale_into_arspd_ratio(jsbsim_results):
     _, d_ok, _ = jsbsim_results["jsbsim_veer"]
     ok = airspeed_calibration(d_ok, {"ARSPD_RATIO": ARSPD_RATIO})
     assert ok is not None and ok.well_determined and not ok.change
+
+
+def test_calibration_of_a_px4_pitot_scales_its_airspeed(jsbsim_results):
+    """The same 2 %-high pitot on a PX4 vehicle: PX4 scales the airspeed, so ASPD_SCALE_1 (or
+    ASPD_SCALE, its name before PX4 1.13) becomes old x k."""
+    _, d, _ = jsbsim_results["jsbsim_box"]
+    vehicle = dataclasses.replace(d.vehicle, autopilot=12)  # MAV_AUTOPILOT_PX4
+    px4 = dataclasses.replace(d, aligned=dataclasses.replace(d.aligned, vehicle=vehicle))
+    k = 1.0 / PITOT_SCALE["jsbsim_box"]
+    for name in ("ASPD_SCALE_1", "ASPD_SCALE"):
+        cal = airspeed_calibration(px4, {name: 1.0})
+        assert cal is not None and cal.change and cal.param == name
+        assert cal.new_value == pytest.approx(k, rel=0.005)
+        assert f"{name} 1 -> " in cal.text
+    unknown = airspeed_calibration(px4, {})
+    assert unknown.param == "ASPD_SCALE_1" and unknown.old_value is None
+    assert "(not in the log)" in unknown.text
 
 
 def test_live_numbers_equal_the_filters_batch_run(tmp_path):

@@ -31,6 +31,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import weakref
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -232,6 +233,8 @@ class ExportStream:
             self._dir = Path(
                 tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".parts", dir=folder)
             )
+            # a run that ends without finish (an error elsewhere) leaves no part files either
+            weakref.finalize(self, shutil.rmtree, self._dir, True)
         except OSError as e:
             self.error = ExportError(f"cannot write {self.path}: {e.strerror or e}")
 

@@ -1,0 +1,107 @@
+"""Memory of a long live flight: RSS after hours of a 25 Hz stream, with and without --export.
+
+A one-minute flight of the built-in simulator (attitude at 25 Hz, ArduPlane's stream rates) is
+written to a .tlog and parsed once by pymavlink; its messages are then fed again and again,
+their boot and arrival clocks moved on by a minute each lap, straight into a
+:class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
+file, for ``--hours`` of flight. Each run is its own process; printed: rows, wall time, the RSS
+at the end (VmRSS, and the peak VmHWM), the export's size. Goal: RSS <= 500 MB after 10 hours.
+
+Usage: python bench/bench_live_memory.py [--hours 10] [--export]   (one run)
+       python bench/bench_live_memory.py --both [--hours 10]       (without, then with export)
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GOAL_MB = 500.0
+LAP_S = 60.0
+
+
+def _status_mb(field: str) -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _lap(tmp: Path) -> list:
+    from pymavlink import mavutil
+
+    from mavframes.sim import SimConfig, write_tlog
+
+    path = tmp / "lap.tlog"
+    write_tlog(path, config=SimConfig(duration_s=LAP_S, plan="box", wind_speed_mps=8.0))
+    log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    msgs = []
+    while (msg := log.recv_match()) is not None:
+        msgs.append(msg)
+    return msgs
+
+
+def run(hours: float, export: bool) -> float:
+    from mavframes.config import Config
+    from mavframes.live import LiveSession
+    from mavframes.sinks.rerun_open import open_recording
+
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        msgs = _lap(tmp)
+        t0_unix = msgs[0]._timestamp
+        boot_ms0 = {id(m): getattr(m, "time_boot_ms", None) for m in msgs}
+        unix0 = {id(m): m._timestamp for m in msgs}
+        cfg = Config()
+        opened = open_recording("mavframes-bench", rrd_path=tmp / "live.rrd")
+        out = tmp / "live.parquet"
+        session = LiveSession(opened, cfg, export=out if export else None)
+        laps = max(1, round(hours * 3600 / LAP_S))
+        start = time.perf_counter()
+        for k in range(laps):
+            for m in msgs:
+                b = boot_ms0[id(m)]
+                if b is not None:
+                    m.time_boot_ms = b + int(k * LAP_S * 1000)
+                t = unix0[id(m)] + k * LAP_S
+                m._timestamp = t
+                session.feed(t, m)
+        session.finish()
+        opened.close()
+        rows = sum(len(d) for d in session.tables())
+        size = ""
+        if export:
+            n, _ = session.write_export()
+            size = f", export {n} rows, {out.stat().st_size / 1e6:.0f} MB"
+        rss, hwm = _status_mb("VmRSS"), _status_mb("VmHWM")
+        print(
+            f"{hours:g} h{' --export' if export else ''}: {rows} rows in"
+            f" {time.perf_counter() - start:.0f} s; RSS {rss:.0f} MB (peak {hwm:.0f} MB){size};"
+            f" from {t0_unix:.0f}"
+        )
+        return hwm
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--hours", type=float, default=10.0)
+    p.add_argument("--export", action="store_true")
+    p.add_argument("--both", action="store_true", help="one process without, one with export")
+    a = p.parse_args()
+    if a.both:
+        worst = 0
+        for flag in ([], ["--export"]):
+            r = subprocess.run([sys.executable, __file__, "--hours", str(a.hours), *flag])
+            worst = max(worst, r.returncode)
+        return worst
+    hwm = run(a.hours, a.export)
+    print(f"goal: peak RSS <= {GOAL_MB:.0f} MB: {'met' if hwm <= GOAL_MB else 'NOT met'}")
+    return 0 if hwm <= GOAL_MB else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

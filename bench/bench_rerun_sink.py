@@ -31,7 +31,7 @@ from mavframes import frames
 from mavframes.sinks.rerun_arrow import QUATERNION, ArrowBatch, fixed_list_array
 from mavframes.sinks.rerun_columns import log_columns
 from mavframes.sinks.rerun_live import LiveLogger
-from mavframes.sinks.rerun_rows import quat_xyzw_parent_from_child, scene_rows
+from mavframes.sinks.rerun_rows import scene_rows
 from mavframes.sinks.rerun_scene import SceneStyle
 from mavframes.tables import take_rows
 
@@ -64,7 +64,7 @@ def bench_transforms(n: int, tmp: Path) -> None:
     print(f"1. transforms, {n} rows (build columns / send + flush), best of 3:")
     R_parent_from_child = frames.transpose(R).astype(np.float32)
     t0 = time.perf_counter()
-    q = quat_xyzw_parent_from_child(R)
+    q = frames.quat_from_rot_body_from_ned(R)[..., [1, 2, 3, 0]].astype(np.float32)
     t_quat = time.perf_counter() - t0
     print(f"   {'(making them from matrices, frames core)':44s} {t_quat * 1e3:8.1f} ms")
 
@@ -131,20 +131,14 @@ def bench_live(n: int, tmp: Path) -> None:
         f"3. live: LiveLogger.log of {n - 1} single rows (CPU of the whole process per row; "
         f"share of one core at 50 rows/s):"
     )
-    for label, batch in (
-        ("rr.log per row (max_delay_s=0)", 0),
-        ("buffered, sent every 5 rows (0.1 s at 50 Hz)", 5),
-        ("buffered, sent every 10 rows (0.2 s at 50 Hz)", 10),
-    ):
-        rec = _file_recording(tmp / f"live-{batch}.rrd")
-        logger = LiveLogger(rec, max_delay_s=0.0 if batch == 0 else 3600.0)
+    for label in ("rr.log per row",):
+        rec = _file_recording(tmp / "live.rrd")
+        logger = LiveLogger(rec)
         logger.log(singles[0])  # first sight: static styling and blueprint, not per-row cost
         logger.flush()
         c0, t0 = time.process_time(), time.perf_counter()
-        for k, row in enumerate(singles[1:], start=1):
+        for row in singles[1:]:
             logger.log(row)
-            if batch and k % batch == 0:
-                logger.flush()
         logger.flush()
         rec.flush()
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0

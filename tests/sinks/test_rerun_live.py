@@ -1,4 +1,4 @@
-"""The live logger draws the replay logger's scene, row by row (and buffered), read back."""
+"""The live logger draws the replay logger's scene, row by row, read back."""
 
 from __future__ import annotations
 
@@ -42,24 +42,20 @@ def recordings(tmp_path_factory, flight1, flight2, read_rrd):
     log_columns(opened.rec, flights)
     opened.close()
     out["replay"] = read_rrd(tmp / "replay.rrd")
-    for name, delay in (("live", 0.0), ("buffered", 3600.0)):
-        opened = open_recording("mavframes-test", rrd_path=tmp / f"{name}.rrd")
-        logger = LiveLogger(opened.rec, max_delay_s=delay)
-        for k, row in enumerate(_interleaved(flights)):
-            logger.log(row)
-            if delay and k % 7 == 0:
-                logger.flush()
-        logger.flush()
-        out[name + "_rows"] = logger.rows_logged
-        opened.close()
-        out[name] = read_rrd(tmp / f"{name}.rrd")
+    opened = open_recording("mavframes-test", rrd_path=tmp / "live.rrd")
+    logger = LiveLogger(opened.rec)
+    for row in _interleaved(flights):
+        logger.log(row)
+    logger.flush()
+    out["live_rows"] = logger.rows_logged
+    opened.close()
+    out["live"] = read_rrd(tmp / "live.rrd")
     return out
 
 
-@pytest.mark.parametrize("mode", ["live", "buffered"])
-def test_live_draws_exactly_the_replay_scene(recordings, mode, flight1, flight2):
-    replay, live = recordings["replay"], recordings[mode]
-    assert recordings[mode + "_rows"] == len(flight1[0]) + len(flight2[0])
+def test_live_draws_exactly_the_replay_scene(recordings, flight1, flight2):
+    replay, live = recordings["replay"], recordings["live"]
+    assert recordings["live_rows"] == len(flight1[0]) + len(flight2[0])
     expected = replay.temporal_components()
     got = live.temporal_components()
     assert set(got) == set(expected)
@@ -68,7 +64,7 @@ def test_live_draws_exactly_the_replay_scene(recordings, mode, flight1, flight2)
         assert got[entity] == components, entity
         for component in components:
             a, b = replay.column(entity, component), live.column(entity, component)
-            if mode == "live" and entity in decimated:
+            if entity in decimated:
                 # Per sample, the slow cross-check plots are logged at most at CHECK_PLOT_HZ:
                 # a subset of the replay's rows, with the same values at those times.
                 assert 0 < len(b) < len(a), entity
@@ -106,13 +102,6 @@ def test_live_blueprint_includes_every_vehicle(recordings):
                 if entity.startswith(f"{v['entity']}/ViewContents/overrides/"):
                     overrides.add(entity.split("/overrides")[1].rsplit("/visualizers", 1)[0])
     assert {"/world/sys1_comp1/trail", "/world/sys2_comp1/trail"} <= overrides
-
-
-def test_negative_delay_is_refused():
-    import rerun as rr
-
-    with pytest.raises(ValueError, match="max_delay_s"):
-        LiveLogger(rr.RecordingStream("mavframes-test"), max_delay_s=-1.0)
 
 
 def test_paced_rows_are_logged_when_due_and_all_on_flush(flight1):

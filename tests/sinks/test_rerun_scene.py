@@ -23,7 +23,6 @@ from mavframes.sinks.rerun_rows import (
     arrow_labels,
     chain_quats_xyzw,
     euler_for_drawing,
-    quat_xyzw_parent_from_child,
     scene_rows,
 )
 from mavframes.sinks.rerun_scene import (
@@ -56,6 +55,12 @@ def test_entity_paths_mirror_the_frame_chain():
     assert all(p.axes[f] == p.frames[f] + "/axes" for f in p.frames)
     assert set(p.plots) == {s.key for s in PLOT_SPECS}
     assert p.events == "/events/sys1_comp1"
+
+
+def quat_xyzw_parent_from_child(R_child_from_parent):
+    """Rerun's (x, y, z, w) of a child entity from a passive matrix: the scalar-first
+    quaternion the frames core gives for it (that of its transpose), reordered as the sink does."""
+    return frames.quat_from_rot_body_from_ned(R_child_from_parent)[..., [1, 2, 3, 0]]
 
 
 def test_quaternion_of_a_passive_matrix_is_its_transpose_in_xyzw():

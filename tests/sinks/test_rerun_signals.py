@@ -28,7 +28,7 @@ from mavframes.tables import take_rows
 
 derived, _ = flight_one()
 opened = open_recording("mavframes-test", rrd_path=sys.argv[1])
-logger = LiveLogger(opened.rec, max_delay_s=float(sys.argv[2]))
+logger = LiveLogger(opened.rec)
 with StopOnSignals(opened, before_close=logger.flush) as guard:
     for i in range(len(derived)):
         if guard.stop.is_set():
@@ -66,16 +66,12 @@ class _Lines:
         self._thread.join(timeout=10)
 
 
-@pytest.mark.parametrize(
-    ("signum", "max_delay_s"),
-    [(signal.SIGINT, 0.0), (signal.SIGTERM, 0.0), (signal.SIGTERM, 0.5)],
-    ids=["sigint", "sigterm", "sigterm-buffered"],
-)
-def test_signal_flushes_and_closes(tmp_path, signum, max_delay_s, flight1, read_rrd):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_signal_flushes_and_closes(tmp_path, signum, flight1, read_rrd):
     rrd = tmp_path / "flight.rrd"
     script = CHILD.format(tests=str(Path(__file__).parent))
     proc = subprocess.Popen(
-        [sys.executable, "-c", script, str(rrd), str(max_delay_s)],
+        [sys.executable, "-c", script, str(rrd)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

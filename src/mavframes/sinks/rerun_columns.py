@@ -251,7 +251,7 @@ def send_scene_rows(
 ) -> int:
     """Send the rows of one vehicle in chunks; returns how many (those with a log time).
 
-    The replay logger sends whole tables through here, the live logger its buffered rows.
+    The replay logger sends whole tables through here.
     """
     finite_log = np.isfinite(rows.t_unix_s)
     finite_boot = np.isfinite(rows.t_boot_s)

@@ -2,17 +2,11 @@
 
 Draws exactly the scene of :mod:`~mavframes.sinks.rerun_scene` with the row values of
 :func:`~mavframes.sinks.rerun_rows.scene_rows`, like the replay logger; only the transport
-differs. Two modes:
-
-* ``max_delay_s=0`` (default): every row is one ``rec.log`` family at the row's own times
-  (``boot_time``, ``log_time``; never the logger's clock): the six frames of the chain, the
-  trail segment, the wind triangle and the plots, about fifteen calls; the stability/wind triads
-  and the event log only when they change. Transforms and scalars go as prebuilt Arrow batches
-  (:mod:`~mavframes.sinks.rerun_arrow`), the rest through the archetypes.
-* ``max_delay_s > 0``: rows are buffered and sent with the replay logger's
-  :func:`~mavframes.sinks.rerun_columns.send_scene_rows` once the oldest has waited that long
-  (wall clock of arrival), or on :meth:`LiveLogger.flush`. The viewer shows them up to
-  ``max_delay_s`` later, for a fraction of the CPU (``bench/bench_rerun_sink.py``).
+differs: every row is one ``rec.log`` family at the row's own times (``boot_time``,
+``log_time``; never the logger's clock): the six frames of the chain, the trail segment, the wind
+triangle and the plots, about fifteen calls; the stability/wind triads and the event log only
+when they change. Transforms and scalars go as prebuilt Arrow batches
+(:mod:`~mavframes.sinks.rerun_arrow`), the rest through the archetypes.
 
 With ``pace_s > 0`` the per-sample rows are not logged at once but queued, each due at its own
 arrival time plus ``pace_s``, and logged by :meth:`LiveLogger.pump` (the caller's loop passes the
@@ -47,7 +41,6 @@ from mavframes.sinks.rerun_arrow import (
     text_array,
 )
 from mavframes.sinks.rerun_blueprint import Camera, default_blueprint
-from mavframes.sinks.rerun_columns import send_scene_rows
 from mavframes.sinks.rerun_rows import (
     ANGLE_PLOTS,
     ROTATING,
@@ -73,7 +66,7 @@ from mavframes.sinks.rerun_scene import (
     log_world,
     paths,
 )
-from mavframes.tables import Derived, concat_rows
+from mavframes.tables import Derived
 
 _NO_POINTS = np.empty((0, 3), dtype=np.float32)
 _STRIPS = rr.LineStrips3D.descriptor_strips()
@@ -116,7 +109,6 @@ class _Vehicle:
     paths: VehiclePaths
     colors: np.ndarray  # (3, 3) arrow colours
     carry: RowCarry = field(default_factory=RowCarry)
-    buffered: list[Derived] = field(default_factory=list)
     checks_logged_s: float = -np.inf  # log time of the last cross-check plot values
 
 
@@ -158,10 +150,9 @@ class LiveLogger:
         Sizes of the scene; :class:`~mavframes.sinks.rerun_scene.SceneStyle` defaults if None.
     send_blueprint
         Send the default layout whenever a vehicle appears.
-    max_delay_s
-        0: log every row at once with ``rr.log``. Above 0: buffer rows and send them as columns
-        when the oldest is this many seconds old (checked at each :meth:`log`) or on
-        :meth:`flush` (call it before closing the recording).
+    pace_s
+        0: log every row at once. Above 0: queue each row until ``pace_s`` after its arrival
+        (see :meth:`pump`); :meth:`flush` logs what is still queued (call it before closing).
     """
 
     def __init__(
@@ -170,24 +161,20 @@ class LiveLogger:
         style: SceneStyle | None = None,
         *,
         send_blueprint: bool = True,
-        max_delay_s: float = 0.0,
         pace_s: float = 0.0,
     ) -> None:
-        for name, value in (("max_delay_s", max_delay_s), ("pace_s", pace_s)):
-            if value < 0:
-                raise ValueError(f"{name} must be >= 0, got {value}")
+        if pace_s < 0:
+            raise ValueError(f"pace_s must be >= 0, got {pace_s}")
         self.pace_s = float(pace_s)
         self._due: deque[tuple[float, _Vehicle, SceneRows, _RowArrays, int]] = deque()
         self.rec = rec
         self.style = style or SceneStyle()
         self.send_blueprint = send_blueprint
-        self.max_delay_s = float(max_delay_s)
         self.rows_logged = 0
         #: Paced rows: how long after its arrival each was logged [s] (wall clock).
         self.latency = LatencyHistogram()
         self._vehicles: dict[str, _Vehicle] = {}
         self._camera: Camera | None = None
-        self._oldest_buffered: float | None = None  # time.monotonic() of the first buffered row
         self._air = {
             name: (
                 axis_length_m(name, self.style),
@@ -224,27 +211,19 @@ class LiveLogger:
         return v
 
     def log(self, derived: Derived) -> None:
-        """Log (or buffer) every row of ``derived``, usually one: the newest attitude sample."""
+        """Log (or, paced, queue) every row of ``derived``, usually one: the newest sample."""
         if len(derived) == 0:
             return
         v = self._vehicle(derived)
-        if self.max_delay_s == 0.0:
-            rows = scene_rows(derived, self.style, v.carry)
-            v.carry = rows.carry()
-            arrays = _RowArrays.of(rows)
-            if self.pace_s == 0.0:
-                for i in range(len(rows)):
-                    self._log_row(v, rows, arrays, i)
-                return
+        rows = scene_rows(derived, self.style, v.carry)
+        v.carry = rows.carry()
+        arrays = _RowArrays.of(rows)
+        if self.pace_s == 0.0:
             for i in range(len(rows)):
-                self._due.append((float(rows.t_unix_s[i]) + self.pace_s, v, rows, arrays, i))
+                self._log_row(v, rows, arrays, i)
             return
-        v.buffered.append(derived)
-        now = time.monotonic()
-        if self._oldest_buffered is None:
-            self._oldest_buffered = now
-        elif now - self._oldest_buffered >= self.max_delay_s:
-            self.flush()
+        for i in range(len(rows)):
+            self._due.append((float(rows.t_unix_s[i]) + self.pace_s, v, rows, arrays, i))
 
     def pump(self, now_unix_s: float) -> None:
         """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock)."""
@@ -256,16 +235,8 @@ class LiveLogger:
                 self.latency.add(time.time() - (t_due - self.pace_s))
 
     def flush(self) -> None:
-        """Log every queued row and send the buffered ones."""
+        """Log every queued row."""
         self.pump(np.inf)
-        for v in self._vehicles.values():
-            if v.buffered:
-                table = v.buffered[0] if len(v.buffered) == 1 else concat_rows(v.buffered)
-                rows = scene_rows(table, self.style, v.carry)
-                v.buffered = []
-                v.carry = rows.carry()
-                self.rows_logged += send_scene_rows(self.rec, v.paths, rows, self.style, v.colors)
-        self._oldest_buffered = None
 
     def _log_breaks(
         self, rows: SceneRows, i: int, t_unix: float, t_boot: float, checks: bool, p: VehiclePaths

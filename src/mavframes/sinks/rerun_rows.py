@@ -33,25 +33,6 @@ def ns_from_s(t_s: ArrayLike) -> NDArray[np.int64]:
         return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
 
 
-def quat_xyzw_parent_from_child(R_child_from_parent: F64) -> NDArray[np.float32]:
-    """Rerun quaternion ``(..., 4)`` (x, y, z, w) of a child entity, from a passive matrix.
-
-    Parameters
-    ----------
-    R_child_from_parent : (..., 3, 3)
-        Passive rotation ``p_child = R p_parent``.
-
-    Returns
-    -------
-    (..., 4) float32
-        The quaternion of the active rotation ``R^T`` (child axes expressed in the parent),
-        which Rerun's ``Transform3D`` expects; NaN rows stay NaN.
-        :func:`mavframes.frames.quat_from_rot_body_from_ned` gives, for any passive matrix, the
-        scalar-first quaternion of its transpose: only the component order changes here.
-    """
-    return _xyzw(frames.quat_from_rot_body_from_ned(R_child_from_parent))
-
-
 def _xyzw(q_wxyz: F64) -> NDArray[np.float32]:
     return q_wxyz[..., [1, 2, 3, 0]].astype(np.float32)
 

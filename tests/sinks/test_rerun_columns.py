@@ -42,7 +42,14 @@ def test_every_entity_of_the_scene_exists_for_both_vehicles(replay):
     _, rec = replay
     for key in ("sys1_comp1", "sys2_comp1"):
         p = paths(key)
-        expected = {*p.frames.values(), *p.axes.values(), p.aircraft, p.trail, p.triangle, p.events}
+        expected = {
+            *p.frame_paths.values(),
+            *p.axes.values(),
+            p.aircraft,
+            p.trail,
+            p.triangle,
+            p.events,
+        }
         expected |= {p.plots[s.key] for s in PLOT_SPECS if not s.by_wind_source}
         assert expected <= rec.entities, expected - rec.entities
     assert "/world" in rec.static
@@ -58,7 +65,7 @@ def test_both_timelines(replay, flight1, ns_of):
     _, rec = replay
     assert rec.timelines == {"boot_time", "log_time"}
     d, truth = flight1
-    body = rec.column(paths(d.vehicle).frames["body"], "Transform3D:quaternion")
+    body = rec.column(paths(d.vehicle).frame_paths["body"], "Transform3D:quaternion")
     np.testing.assert_array_equal(body.log_time_ns, ns_of(d.aligned.t_unix_s))
     boot = body.boot_time_ns
     assert (boot[truth.no_boot_rows] == -1).all()  # unknown boot clock: log_time only
@@ -72,7 +79,7 @@ def test_body_rotation_rows_and_values(replay, flight, request):
     _, rec = replay
     d, _ = request.getfixturevalue(flight)
     p = paths(d.vehicle)
-    cols = {f: rec.column(p.frames[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")}
+    cols = {f: rec.column(p.frame_paths[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")}
     assert all(len(c) == len(d) for c in cols.values())  # one row per attitude sample
     R_world_from_body = matrices(cols["v1"]) @ matrices(cols["v2"]) @ matrices(cols["body"])
     a = d.aligned
@@ -85,9 +92,10 @@ def test_a_point_on_the_body_x_axis_lands_where_the_book_says(replay, flight1):
     _, rec = replay
     d, _ = flight1
     p = paths(d.vehicle)
-    position = rec.column(p.frames["vehicle"], "Transform3D:translation").values()
+    position = rec.column(p.frame_paths["vehicle"], "Transform3D:translation").values()
     chain = [
-        matrices(rec.column(p.frames[f], "Transform3D:quaternion")) for f in ("v1", "v2", "body")
+        matrices(rec.column(p.frame_paths[f], "Transform3D:quaternion"))
+        for f in ("v1", "v2", "body")
     ]
     for i in (0, 123, 456, 599):
         world = position[i] + chain[0][i] @ chain[1][i] @ chain[2][i] @ np.array([1.0, 0.0, 0.0])
@@ -100,10 +108,11 @@ def test_wind_frame_x_axis_is_the_air_velocity(replay, flight1):
     d, _ = flight1
     p = paths(d.vehicle)
     chain = [
-        matrices(rec.column(p.frames[f], "Transform3D:quaternion")) for f in ("v1", "v2", "body")
+        matrices(rec.column(p.frame_paths[f], "Transform3D:quaternion"))
+        for f in ("v1", "v2", "body")
     ]
-    stab = rec.column(p.frames["stability"], "Transform3D:quaternion")
-    wind = rec.column(p.frames["wind"], "Transform3D:quaternion")
+    stab = rec.column(p.frame_paths["stability"], "Transform3D:quaternion")
+    wind = rec.column(p.frame_paths["wind"], "Transform3D:quaternion")
     defined = np.isfinite(d.alpha) & np.isfinite(d.beta)
     assert len(stab) == len(wind) == defined.sum()
     rows = np.flatnonzero(defined)

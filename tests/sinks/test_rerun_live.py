@@ -86,7 +86,7 @@ def test_live_draws_exactly_the_replay_scene(recordings, flight1, flight2):
 def test_live_rows_keep_their_own_clocks(recordings, flight1):
     live = recordings["live"]
     d, truth = flight1
-    body = live.column(paths(d.vehicle).frames["body"], "Transform3D:quaternion")
+    body = live.column(paths(d.vehicle).frame_paths["body"], "Transform3D:quaternion")
     assert len(body) == len(d)
     assert (body.boot_time_ns[truth.no_boot_rows] == -1).all()
     np.testing.assert_allclose(body.boot_time_ns[20:] / 1e9, d.aligned.t_boot_s[20:], atol=1e-6)

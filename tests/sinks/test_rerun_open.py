@@ -66,7 +66,7 @@ def _listen_addresses(pid: int) -> dict[int, str]:
 
 
 def _body_rows(rec, key: str = "sys1_comp1") -> int:
-    return len(rec.column(paths(key).frames["body"], "Transform3D:quaternion"))
+    return len(rec.column(paths(key).frame_paths["body"], "Transform3D:quaternion"))
 
 
 def test_no_sink_is_a_clear_error():
@@ -154,7 +154,7 @@ def test_serve_binds_loopback_and_a_real_viewer_receives(
             ],
             tmp_path / "client.log",
         )
-        body = paths("sys1_comp1").frames["body"]
+        body = paths("sys1_comp1").frame_paths["body"]
         wait_until(lambda: rows_saved(saved, body) >= len(flight1[0]), "the client's rows")
         _stop(client)
         assert _body_rows(read_rrd(saved, footer=False)) == len(flight1[0])
@@ -190,7 +190,7 @@ def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_
         ) as opened:
             assert opened.viewer_url == url
             log_columns(opened.rec, [flight1[0]])
-        body = paths("sys1_comp1").frames["body"]
+        body = paths("sys1_comp1").frame_paths["body"]
         wait_until(lambda: rows_saved(saved, body) >= len(flight1[0]), "the viewer's rows")
     finally:
         _stop(viewer)

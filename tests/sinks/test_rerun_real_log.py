@@ -33,7 +33,7 @@ def test_real_flight_scene(real):
     assert [d.vehicle.key for d in vehicles] == ["sys1_comp1"]
     d = vehicles[0]
     p = paths(d.vehicle)
-    cols = [rec.column(p.frames[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")]
+    cols = [rec.column(p.frame_paths[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")]
     defined = np.isfinite(d.R_body_from_ned).all(axis=(1, 2))
     assert [len(c) for c in cols] == [int(defined.sum())] * 3
     R = np.eye(3)

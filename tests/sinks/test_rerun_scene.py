@@ -44,15 +44,15 @@ def parent_from_child(q_xyzw: np.ndarray) -> np.ndarray:
 
 def test_entity_paths_mirror_the_frame_chain():
     p = paths("sys1_comp1")
-    assert p.frames["vehicle"] == "/world/sys1_comp1/vehicle"
-    assert p.frames["v1"] == "/world/sys1_comp1/vehicle/v1"
-    assert p.frames["v2"] == "/world/sys1_comp1/vehicle/v1/v2"
-    assert p.frames["body"] == "/world/sys1_comp1/vehicle/v1/v2/body"
-    assert p.frames["stability"] == "/world/sys1_comp1/vehicle/v1/v2/body/stability"
-    assert p.frames["wind"] == "/world/sys1_comp1/vehicle/v1/v2/body/stability/wind"
-    assert p.aircraft.startswith(p.frames["body"] + "/")
+    assert p.frame_paths["vehicle"] == "/world/sys1_comp1/vehicle"
+    assert p.frame_paths["v1"] == "/world/sys1_comp1/vehicle/v1"
+    assert p.frame_paths["v2"] == "/world/sys1_comp1/vehicle/v1/v2"
+    assert p.frame_paths["body"] == "/world/sys1_comp1/vehicle/v1/v2/body"
+    assert p.frame_paths["stability"] == "/world/sys1_comp1/vehicle/v1/v2/body/stability"
+    assert p.frame_paths["wind"] == "/world/sys1_comp1/vehicle/v1/v2/body/stability/wind"
+    assert p.aircraft.startswith(p.frame_paths["body"] + "/")
     # every triad is its own leaf entity: hiding one hides no other frame
-    assert all(p.axes[f] == p.frames[f] + "/axes" for f in p.frames)
+    assert all(p.axes[f] == p.frame_paths[f] + "/axes" for f in p.frame_paths)
     assert set(p.plots) == {s.key for s in PLOT_SPECS}
     assert p.events == "/events/sys1_comp1"
 

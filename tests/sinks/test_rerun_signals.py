@@ -96,7 +96,7 @@ def test_signal_flushes_and_closes(tmp_path, signum, flight1, read_rrd):
 
     rec = read_rrd(rrd)  # the footer is there: the file was closed properly
     p = paths(d.vehicle)
-    cols = [rec.column(p.frames[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")]
+    cols = [rec.column(p.frame_paths[f], "Transform3D:quaternion") for f in ("v1", "v2", "body")]
     assert [len(c) for c in cols] == [n, n, n]  # every row logged before the signal
     R = np.eye(3)
     for c in cols:
@@ -122,4 +122,4 @@ def test_second_signal_breaks_out_and_handlers_come_back(tmp_path, flight1, read
     assert closed_after == [False] and opened.closed  # flushed first, then closed
     assert signal.getsignal(signal.SIGTERM) is before
     rec = read_rrd(tmp_path / "f.rrd")
-    assert len(rec.column(paths("sys1_comp1").frames["body"], "Transform3D:quaternion")) == 600
+    assert len(rec.column(paths("sys1_comp1").frame_paths["body"], "Transform3D:quaternion")) == 600

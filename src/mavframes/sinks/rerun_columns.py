@@ -102,7 +102,7 @@ def _send_rows(
     m = rows.position_ok[idx]
     if m.any():
         rec.send_columns(
-            p.frames["vehicle"],
+            p.frame_paths["vehicle"],
             indexes=times.columns(m),
             columns=rr.Transform3D.columns(translation=rows.position_ned[idx][m]),
         )
@@ -110,7 +110,7 @@ def _send_rows(
         m = (rows.air_ok if name in AIR_FRAMES else rows.attitude_ok)[idx]
         if m.any():
             rec.send_columns(
-                p.frames[name],
+                p.frame_paths[name],
                 indexes=times.columns(m),
                 columns=rr.Transform3D.columns(quaternion=rows.quats[k][idx][m]),
             )

@@ -274,11 +274,11 @@ class LiveLogger:
             rec.disable_timeline(TIMELINE_BOOT)
 
         if rows.position_ok[i]:
-            rec.log(p.frames["vehicle"], [batch(TRANSLATION, arrays.translation.slice(i, 1))])
+            rec.log(p.frame_paths["vehicle"], [batch(TRANSLATION, arrays.translation.slice(i, 1))])
         attitude, air = bool(rows.attitude_ok[i]), bool(rows.air_ok[i])
         for k, name in enumerate(ROTATING):
             if air if name in AIR_FRAMES else attitude:
-                rec.log(p.frames[name], [batch(QUATERNION, arrays.quats[k].slice(i, 1))])
+                rec.log(p.frame_paths[name], [batch(QUATERNION, arrays.quats[k].slice(i, 1))])
         if rows.air_changed[i]:
             for name, (length, tip, label) in self._air.items():
                 rec.log(

@@ -173,7 +173,7 @@ class VehiclePaths:
     key: str
     root: str = field(init=False)
     trail: str = field(init=False)
-    frames: dict[str, str] = field(init=False)  # FrameSpec.name -> frame entity
+    frame_paths: dict[str, str] = field(init=False)  # FrameSpec.name -> its entity path
     axes: dict[str, str] = field(init=False)  # FrameSpec.name -> its triad entity
     aircraft: str = field(init=False)
     triangle: str = field(init=False)  # the wind triangle: three arrows and their labels
@@ -194,7 +194,7 @@ class VehiclePaths:
         for spec in FRAMES:
             parent = f"{parent}/{spec.name}"
             chain[spec.name] = parent
-        set_(self, "frames", chain)
+        set_(self, "frame_paths", chain)
         set_(self, "axes", {name: f"{path}/axes" for name, path in chain.items()})
         set_(self, "aircraft", f"{chain['body']}/aircraft")
         set_(self, "triangle", f"{chain['vehicle']}/wind_triangle")

@@ -1,8 +1,8 @@
 """Memory of a long live flight: RSS after hours of a 25 Hz stream, with and without --export.
 
-A one-minute flight of the built-in simulator (attitude at 25 Hz, ArduPlane's stream rates) is
-written to a .tlog and parsed once by pymavlink; its messages are then fed again and again,
-their boot and arrival clocks moved on by a minute each lap, straight into a
+A one-minute flight of the built-in simulator (ATTITUDE at 25 Hz, the others at ArduPlane's
+rates) is written to a .tlog and parsed once by pymavlink; its messages are then fed again and
+again, their boot and arrival clocks moved on by a minute each lap, straight into a
 :class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
 file, for ``--hours`` of flight. Each run is its own process; printed: rows, wall time, the RSS
 at the end (VmRSS, and the peak VmHWM), the export's size. Goal: RSS <= 500 MB after 10 hours.
@@ -37,7 +37,8 @@ def _lap(tmp: Path) -> list:
     from mavframes.sim import SimConfig, write_tlog
 
     path = tmp / "lap.tlog"
-    write_tlog(path, config=SimConfig(duration_s=LAP_S, plan="box", wind_speed_mps=8.0))
+    cfg = SimConfig(duration_s=LAP_S, plan="box", wind_speed_mps=8.0, rates_hz={"ATTITUDE": 25.0})
+    write_tlog(path, config=cfg)
     log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
     msgs = []
     while (msg := log.recv_match()) is not None:
@@ -53,7 +54,6 @@ def run(hours: float, export: bool) -> float:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         msgs = _lap(tmp)
-        t0_unix = msgs[0]._timestamp
         boot_ms0 = {id(m): getattr(m, "time_boot_ms", None) for m in msgs}
         unix0 = {id(m): m._timestamp for m in msgs}
         cfg = Config()
@@ -61,6 +61,7 @@ def run(hours: float, export: bool) -> float:
         out = tmp / "live.parquet"
         session = LiveSession(opened, cfg, export=out if export else None)
         laps = max(1, round(hours * 3600 / LAP_S))
+        base = _status_mb("VmRSS")
         start = time.perf_counter()
         for k in range(laps):
             for m in msgs:
@@ -80,8 +81,8 @@ def run(hours: float, export: bool) -> float:
         rss, hwm = _status_mb("VmRSS"), _status_mb("VmHWM")
         print(
             f"{hours:g} h{' --export' if export else ''}: {rows} rows in"
-            f" {time.perf_counter() - start:.0f} s; RSS {rss:.0f} MB (peak {hwm:.0f} MB){size};"
-            f" from {t0_unix:.0f}"
+            f" {time.perf_counter() - start:.0f} s; RSS {rss:.0f} MB (peak {hwm:.0f} MB;"
+            f" {base:.0f} MB before the first message, {len(msgs)} messages a lap){size}"
         )
         return hwm
 

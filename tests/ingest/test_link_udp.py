@@ -103,7 +103,9 @@ def test_messages_arrive_intact_in_order_with_receive_times(session):
     assert t_start <= times[0] and times[-1] <= t_end
     sent = {a.time_boot_ms: a for a in peer.sent_attitudes}
     atts = [y.msg for y in got if y.type == "ATTITUDE"]
-    assert len(atts) >= 0.9 * 20 * 2.6 - 3
+    # loopback loses nothing: every attitude the peer sent arrived, but for the few it may have
+    # sent after the link stopped reading (a count, whatever the machine's speed)
+    assert len(atts) >= 10 and len(atts) >= len(peer.sent_attitudes) - 3
     for m in atts:
         a = sent[m.time_boot_ms]
         assert (m.roll, m.pitch, m.yaw) == pytest.approx((a.roll, a.pitch, a.yaw), abs=1e-6)

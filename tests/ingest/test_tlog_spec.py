@@ -242,7 +242,7 @@ def test_fuzzed_logs_keep_at_least_what_pymavlink_keeps(tmp_path, seed, damage):
     try:
         ref = pymavlink_read(path, types)
     except AttributeError:  # pymavlink's own index crashes on some damaged files
-        pytest.skip("pymavlink cannot read this file")
+        pytest.fail(f"seed {seed}: pymavlink cannot read this file; choose another seed")
     assert_at_least_pymavlink(log, ref, types)
 
 
@@ -339,3 +339,8 @@ def test_paced_playback_gives_every_intact_frame_too(tmp_path):
     t = np.array([x for x, _ in few]) - b.sent[0].t_us * 1e-6
     assert t.min() == pytest.approx(5.0) and t.max() == pytest.approx(10.0)
     assert len(few) == 251
+
+
+def test_the_shared_logs_are_the_manifests(tlog_dir):
+    """The list the tests are parametrized over is the folder's content, log for log."""
+    assert sorted(p.name for p in tlog_dir.glob("*.tlog")) == sorted(SHARED)

@@ -14,11 +14,28 @@ SHARED_TLOGS = Path(
 )
 
 
+#: The shared telemetry logs, as ``../shared/data/tlogs/MANIFEST.md`` lists them: tests are
+#: parametrized over this list, not over what the folder holds, so a missing log fails in CI
+#: instead of leaving an empty (skipped) parameter set.
+SHARED_TLOG_NAMES = (
+    "ap_plane36_sitl_mavlink1.tlog",
+    "ap_plane45_sitl_arspd.tlog",
+    "ap_plane47_sitl_wind8_from270.tlog",
+    "ap_quadplane310_sitl_uavlogviewer.tlog",
+    "ap_tiltrotor46_sitl_ground.tlog",
+    "matrixpilot_udb_fw_crcerrs.tlog",
+    "real_copter_dronekit_flight.tlog",
+    "real_plane_bench_dronekit2014.tlog",
+    "real_plane_bench_rbunge.tlog",
+    "real_sub_badframes.tlog",
+    "real_sub_small.tlog",
+    "rover_sitl_wind3_speedup.tlog",
+)
+
+
 def shared_tlog_names() -> list[str]:
-    """Names of the shared logs (empty when the folder is missing)."""
-    if not SHARED_TLOGS.is_dir():
-        return []
-    return sorted(p.name for p in SHARED_TLOGS.glob("*.tlog"))
+    """Names of the shared logs (the manifest's list, whether or not the folder is there)."""
+    return list(SHARED_TLOG_NAMES)
 
 
 #: The real ArduPilot DataFlash logs (``../shared/data/dataflash``, see its MANIFEST.md).

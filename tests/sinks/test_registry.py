@@ -15,7 +15,17 @@ def test_the_export_is_the_registry_in_order(flight1):
     d = flight1[0]
     table = to_table([d])
     assert table.column_names == [c.name for c in registry.OUTPUT_COLUMNS]
-    assert tuple(table.column_names[: len(COLUMNS)]) == COLUMNS
+    # The documented columns (README, "Replay, export, info"), written out here: a public
+    # interface, so they come first, in this order, under these names.
+    documented = (
+        "time_unix_s time_boot_s sysid compid roll_deg pitch_deg yaw_deg vn_mps ve_mps vd_mps"
+        " groundspeed_mps wind_n_mps wind_e_mps wind_d_mps wind_speed_mps wind_from_deg"
+        " wind_source u_mps v_mps w_mps ur_mps vr_mps wr_mps airspeed_mps airspeed_reported_mps"
+        " alpha_deg beta_deg course_deg crab_deg flight_path_deg air_flight_path_deg"
+        " aoa_autopilot_deg ssa_autopilot_deg"
+    ).split()
+    assert table.column_names[: len(documented)] == documented
+    assert COLUMNS[: len(documented)] == tuple(documented)
     # Added columns agree with the ones they are computed beside (independent formula here).
     t = table.to_pydict()
     speed = np.hypot(t["wind_estimate_n_mps"], t["wind_estimate_e_mps"])

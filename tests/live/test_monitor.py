@@ -82,3 +82,51 @@ def test_a_ground_station_that_turns_out_to_be_a_vehicle_becomes_one():
         rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
     rows += rows_of(mon.flush())
     assert rows == 5 and list(mon.vehicles) == [(7, 1)]
+
+
+def _position(send: Sender, t_ms: int, vn_cms: int):
+    return send(
+        mavlink2.MAVLink_global_position_int_message(
+            t_ms, 473_977_420, 85_455_940, 600_000, 100_000, vn_cms, 0, 0, 9000
+        )
+    )
+
+
+def test_a_row_whose_velocity_is_late_is_emitted_at_its_deadline_holding_the_latest():
+    config = Config()
+    mon = LiveMonitor(config, config.derive, enum_names("ardupilotmega"), max_wait_s=0.25)
+    plane, t0 = Sender(1, 1), 1_700_000_000.0
+    mon.feed(t0, plane(heartbeat(FIXED_WING, ARDUPILOT)))
+    mon.feed(t0, _position(plane, 1000, 1500))
+    mon.feed(t0 + 0.1, _position(plane, 1100, 1500))
+    # an attitude sample after the newest velocity: not bracketed until the next one comes
+    att = mavlink2.MAVLink_attitude_message(1140, 0.1, 0.05, 1.0, 0, 0, 0)
+    assert mon.feed(t0 + 0.14, plane(att)) == []
+    assert mon.tick(t0 + 0.14 + 0.249) == []  # waiting: the velocity may still come
+    (row,) = mon.tick(t0 + 0.14 + 0.25)  # no message arrived: the timer emits it
+    assert len(row) == 1 and mon.unbracketed == 1
+    assert abs(mon.unbracketed_age_max_s - 0.04) < 1e-9  # the held sample is 40 ms older
+    assert abs(row.aligned.v_ground_ned[0, 0] - 15.0) < 1e-9  # the latest velocity, held
+    assert mon.tick(t0 + 10.0) == [] and rows_of(mon.flush()) == 0
+
+
+def test_rows_bracketed_in_time_wait_only_for_their_batch_and_are_not_counted():
+    config = Config()
+    mon = LiveMonitor(
+        config, config.derive, enum_names("ardupilotmega"), batch_s=0.2, max_wait_s=0.3
+    )
+    plane, t0 = Sender(1, 1), 1_700_000_000.0
+    mon.feed(t0, plane(heartbeat(FIXED_WING, ARDUPILOT)))
+    rows = 0
+    for t_ms, msg in flight(plane, 1000, 2):  # 10 Hz, each attitude bracketed at once
+        rows += rows_of(mon.feed(t0 + (t_ms - 1000) / 1000.0, msg))
+    assert rows == 0 and mon.tick(t0 + 0.199) == []
+    assert rows_of(mon.tick(t0 + 0.2)) == 2 and mon.unbracketed == 0
+
+
+def test_the_batch_never_outlasts_the_wait():
+    config = Config()
+    mon = LiveMonitor(
+        config, config.derive, enum_names("ardupilotmega"), batch_s=5.0, max_wait_s=0.1
+    )
+    assert mon.batch_s == 0.1

@@ -121,3 +121,27 @@ def test_paced_rows_are_logged_when_due_and_all_on_flush(flight1):
     assert logger.rows_logged == 3  # each row at its own arrival + pace_s, in order
     logger.flush()
     assert logger.rows_logged == 5
+
+
+def test_paced_rows_of_several_vehicles_are_logged_in_due_order(flight1, flight2):
+    """A vehicle's row is not held behind another vehicle's row queued before it but due later."""
+    import rerun as rr
+
+    import dataclasses
+
+    late = take_rows(flight1[0], slice(100, 105))  # queued first, arrived 0.1 s apart
+    t_a = late.aligned.t_unix_s
+    early = take_rows(flight2[0], slice(100, 104))  # queued next, arrived 0.25 s before to
+    t_b = t_a[0] + np.array([-0.25, -0.15, -0.05, 0.05])  # 0.05 s after a's first row
+    early = dataclasses.replace(early, aligned=dataclasses.replace(early.aligned, t_unix_s=t_b))
+    logger = LiveLogger(rr.RecordingStream("mavframes-test"), pace_s=0.35)
+    logger.log(late)
+    logger.log(early)
+    logger.pump(t_a[0] + 0.35 - 1e-6)
+    assert logger.rows_logged == 3  # b's rows due before a's first, logged without it
+    logger.pump(t_a[0] + 0.35)
+    assert logger.rows_logged == 4
+    logger.pump(t_a[1] + 0.35)
+    assert logger.rows_logged == 6  # b's last (between a's two rows), then a's second
+    logger.flush()
+    assert logger.rows_logged == 9

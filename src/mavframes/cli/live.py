@@ -144,12 +144,17 @@ def live(
         )
         for g in link.gaps:
             out.print(f"  gap ({g.kind}): {g.reason}")
-        lat = session.logger.latency
+        lat, mon = session.logger.latency, session.monitor
         if lat.n:
             out.print(
                 f"  rows logged after arrival: p50 {lat.quantile(0.5) * 1e3:.0f} ms,"
-                f" p99 {lat.quantile(0.99) * 1e3:.0f} ms ({lat.n} rows,"
-                f" live_delay_s {cfg.view.live_delay_s:g})"
+                f" p95 {lat.quantile(0.95) * 1e3:.0f} ms, p99 {lat.quantile(0.99) * 1e3:.0f} ms"
+                f" ({lat.n} rows, live_delay_s {cfg.view.live_delay_s:g})"
+            )
+        if mon.unbracketed:
+            out.print(
+                f"  {mon.unbracketed} rows not bracketed by their velocity in time: the latest"
+                f" held, up to {mon.unbracketed_age_max_s * 1e3:.0f} ms old"
             )
         if export is not None:
             finish_export(session, export, metadata=status.metadata())

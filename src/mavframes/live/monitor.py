@@ -4,7 +4,9 @@ Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and join
 short history. An attitude sample waits until the messages that bracket it have arrived: it is
 *ready* once every velocity source of the vehicle (:data:`COVERING`: LOCAL_POSITION_NED,
 GLOBAL_POSITION_INT, and ATTITUDE_QUATERNION when it comes) has sent a sample at or after its
-boot time, or once it has waited :data:`MAX_WAIT_S` (a source that went quiet). A ready row is
+boot time, or once it has waited ``max_wait_s`` (default :data:`MAX_WAIT_S`; a source that is
+late or went quiet): such a row is *unbracketed*, it holds the latest sample (counted in
+:attr:`LiveMonitor.unbracketed`, with the age of that sample at the row). A ready row is
 aligned exactly as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear
 between neighbours on the boot clock, else the one within the staleness limit). Only data
 already received is used, so the path is causal at the moment of emission; a source with
@@ -15,7 +17,9 @@ what is pending at the end, holding what it must.
 Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor lets
 ready rows gather until the oldest has waited that long (by the messages' arrival times, at
 most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
-row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
+row on its own. No row waits longer than ``max_wait_s`` after its arrival (``batch_s`` is at
+most that): the caller's loop calls :meth:`LiveMonitor.tick` on a timer, so a row is emitted in
+time even when no further message of its vehicle arrives.
 Rows are derived with the causal, online wind estimate (replay smooths it instead).
 """
 
@@ -96,6 +100,7 @@ class LiveMonitor:
         names: Callable[[int, int], tuple[str, str]],
         batch_s: float = BATCH_S,
         max_vehicles: int = MAX_VEHICLES,
+        max_wait_s: float = MAX_WAIT_S,
         vehicle_ttl_s: float = VEHICLE_TTL_S,
     ) -> None:
         self.config = config
@@ -109,7 +114,13 @@ class LiveMonitor:
         self._last_heard: dict[tuple[int, int], float] = {}
         self.dcfg = dataclasses.replace(derive_config, workers=1, estimate_centred=False)
         self.names = names
-        self.batch_s = float(batch_s)
+        #: the longest a row waits after its arrival [s], and the batch (never longer)
+        self.max_wait_s = max(float(max_wait_s), 0.0)
+        self.batch_s = min(float(batch_s), self.max_wait_s)
+        #: rows emitted at ``max_wait_s`` before every velocity source bracketed them (they hold
+        #: the latest sample), and the oldest such held sample at its row [s, boot clock]
+        self.unbracketed = 0
+        self.unbracketed_age_max_s = 0.0
         self.vehicles: dict[tuple[int, int], _VehicleState] = {}
         self.ground_stations: set[tuple[int, int]] = set()
         self.seq = 0
@@ -144,24 +155,45 @@ class LiveMonitor:
             state.history.setdefault(mtype, _History(mtype)).append(t_recv_unix_s, self.seq, msg)
             if mtype not in COVERING:
                 return out
-        if state.pending:
-            ready = self._ready(state, t_recv_unix_s)
-            waited = t_recv_unix_s - float(state.pending[0]["t_unix_s"][0])
-            if ready and (waited >= self.batch_s or ready >= BATCH_ROWS):
-                out += self._emit(state, ready)
+        return out + self._due(state, t_recv_unix_s)
+
+    def tick(self, now_unix_s: float) -> list[Derived]:
+        """The rows due by ``now_unix_s`` [s, on the clock of :meth:`feed`'s arrival times],
+        whether or not a message arrived: call it on a timer."""
+        out: list[Derived] = []
+        for state in list(self.vehicles.values()):
+            out += self._due(state, now_unix_s)
         return out
 
-    def _ready(self, state: _VehicleState, now_s: float) -> int:
-        """How many of the oldest pending attitude samples are ready (see the module doc)."""
+    def _due(self, state: _VehicleState, now_s: float) -> list[Derived]:
+        """Emit the ready rows of ``state`` if the batch is due (see the module doc)."""
+        if not state.pending:
+            return []
+        ready, ages = self._ready(state, now_s)
+        waited = now_s - float(state.pending[0]["t_unix_s"][0])
+        if not ready or (waited < self.batch_s and ready < BATCH_ROWS):
+            return []
+        if ages:
+            self.unbracketed += len(ages)
+            self.unbracketed_age_max_s = float(np.nanmax([self.unbracketed_age_max_s, *ages]))
+        return self._emit(state, ready)
+
+    def _ready(self, state: _VehicleState, now_s: float) -> tuple[int, list[float]]:
+        """How many of the oldest pending attitude samples are ready (see the module doc), and
+        for each unbracketed one the age of the oldest latest sample it holds [s]."""
         covers = [h.last_boot_s for name, h in state.history.items() if name in COVERING]
-        ready = 0
+        ready, ages = 0, []
         for row in state.pending:
             t_boot = float(row["t_boot_s"][0])
-            if all(c >= t_boot for c in covers) or now_s - float(row["t_unix_s"][0]) >= MAX_WAIT_S:
+            if all(c >= t_boot for c in covers):
                 ready += 1
+            elif now_s - float(row["t_unix_s"][0]) >= self.max_wait_s:
+                ready += 1
+                latest = [c for c in covers if np.isfinite(c)]
+                ages.append(t_boot - min(latest) if latest else np.nan)
             else:
                 break
-        return ready
+        return ready, ages
 
     def flush(self) -> list[Derived]:
         """Emit every pending attitude sample (at the end of a run)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -17,7 +18,7 @@ import numpy as np
 
 from mavframes.checks import Flag, check_vehicles
 from mavframes.config import Config
-from mavframes.live.monitor import MAX_VEHICLES, LiveMonitor
+from mavframes.live.monitor import MAX_VEHICLES, MAX_WAIT_S, LiveMonitor
 from mavframes.pipeline import enum_names
 from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
@@ -30,6 +31,21 @@ T = TypeVar("T")
 #: Rows of a vehicle gathered before they become one NumPy chunk (and one export row group):
 #: 30 s of a 25 Hz attitude stream.
 CHUNK_ROWS = 750
+
+#: Of ``live_delay_s``, what is kept for aligning, deriving and logging a batch and for the
+#: receive queue [s]; the rest is the most a row waits in the monitor (:func:`wait_budget_s`).
+PROCESSING_S = 0.05
+#: Period of the timer that emits and logs the rows due when no message arrives [s].
+TICK_S = 0.02
+
+
+def wait_budget_s(live_delay_s: float) -> float:
+    """The most a row waits in the monitor for its bracketing messages and its batch [s]:
+    ``live_delay_s`` less :data:`PROCESSING_S` (and :data:`~mavframes.live.monitor.MAX_WAIT_S`
+    at most, so the monitor's short history still brackets every row), so that a row is logged
+    ``live_delay_s`` after its arrival."""
+    return min(max(live_delay_s - PROCESSING_S, 0.0), MAX_WAIT_S)
+
 
 #: The columns the summary (:func:`mavframes.report.summary`, with the airspeed calibration)
 #: and the flags (:func:`mavframes.checks.check`) read: the only ones a live run keeps for the
@@ -68,6 +84,11 @@ class LiveSession:
     """Live rows from messages into the live logger, the export and the summary, in bounded
     memory.
 
+    A row waits in the monitor at most :func:`wait_budget_s` of ``live_delay_s`` (its batch
+    included), then in the live logger until ``live_delay_s`` after its arrival. :meth:`tick`
+    (on a timer: :func:`run_live`) emits and logs what is due when no message arrives; ``feed``,
+    ``tick`` and ``finish`` may be called from different threads.
+
     Each vehicle's rows are gathered until :data:`CHUNK_ROWS`, then stacked into one table:
     written to the ``export`` (an :class:`~mavframes.sinks.export.ExportStream`: Parquet row
     groups on disk) and kept only as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 240
@@ -86,10 +107,14 @@ class LiveSession:
         self.cfg = cfg
         self.say = say
         self._heard: set[str] = set()
+        wait_s = wait_budget_s(cfg.view.live_delay_s)
         self.monitor = LiveMonitor(
             cfg, cfg.derive, enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s,
-            max_vehicles=max_vehicles,
+            max_vehicles=max_vehicles, max_wait_s=wait_s,
         )  # fmt: skip
+        self._lock = threading.RLock()
+        #: the last message's arrival time [s, Unix] and when it was fed [s, monotonic]
+        self._clock: tuple[float, float] | None = None
         self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
         self.export = ExportStream(export) if export is not None else None
         self.chunk_rows = chunk_rows
@@ -124,18 +149,32 @@ class LiveSession:
 
     def feed(self, t: float, msg: Any) -> None:
         """Take one message received at ``t`` [s, Unix]; log the rows it completes."""
-        self._log(self.monitor.feed(t, msg))
-        self.logger.pump(t)
+        with self._lock:
+            self._clock = (t, time.monotonic())
+            self._log(self.monitor.feed(t, msg))
+            self.logger.pump(t)
+
+    def tick(self) -> None:
+        """Emit and log the rows due now, on the clock of the arrival times (the last
+        message's, moved on by the time since it was fed)."""
+        with self._lock:
+            if self._finished or self._clock is None:
+                return
+            t, fed = self._clock
+            now = t + (time.monotonic() - fed)
+            self._log(self.monitor.tick(now))
+            self.logger.pump(now)
 
     def finish(self) -> None:
         """Emit and log what is pending (idempotent)."""
-        if self._finished:
-            return
-        self._finished = True
-        self._log(self.monitor.flush())
-        for key in list(self.pending):
-            self._stack(key)
-        self.logger.flush()
+        with self._lock:
+            if self._finished:
+                return
+            self._finished = True
+            self._log(self.monitor.flush())
+            for key in list(self.pending):
+                self._stack(key)
+            self.logger.flush()
 
     def tables(self) -> list[Derived]:
         """The run's rows as one table per vehicle (the :data:`SUMMARY_COLUMNS`; the others
@@ -185,11 +224,41 @@ def run_live(
             threading.Thread(target=lambda: (guard.stop.wait(), on_stop()), daemon=True).start()
         if ready is not None:
             say(ready)
-        for t, msg in messages(guard.stop):
-            session.feed(t, msg)
-            if guard.stop.is_set():
-                break
-        session.finish()
+        with Ticker(session.tick, TICK_S):
+            for t, msg in messages(guard.stop):
+                session.feed(t, msg)
+                if guard.stop.is_set():
+                    break
+            session.finish()
         if keep_serving:
             serve_until_stopped(guard.stop, say)
     return session
+
+
+class Ticker:
+    """``with Ticker(fn, period_s):`` calls ``fn()`` every ``period_s`` in a thread until the
+    block ends; an exception ``fn`` raised stops the calls and is raised again at the end."""
+
+    def __init__(self, fn: Callable[[], None], period_s: float) -> None:
+        self.fn, self.period_s = fn, float(period_s)
+        self._done = threading.Event()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="mavframes-tick", daemon=True)
+
+    def _run(self) -> None:
+        while not self._done.wait(self.period_s):
+            try:
+                self.fn()
+            except BaseException as e:  # raised again by the thread that owns the block
+                self._error = e
+                return
+
+    def __enter__(self) -> Ticker:
+        self._thread.start()
+        return self
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        self._done.set()
+        self._thread.join()
+        if self._error is not None and exc_type is None:
+            raise self._error

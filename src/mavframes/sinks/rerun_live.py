@@ -11,7 +11,9 @@ when they change. Transforms and scalars go as prebuilt Arrow batches
 With ``pace_s > 0`` the per-sample rows are not logged at once but queued, each due at its own
 arrival time plus ``pace_s``, and logged by :meth:`LiveLogger.pump` (the caller's loop passes the
 receive clock): the live monitor hands over its rows in small batches, and this keeps the viewer
-moving one sample at a time, smoothly, a constant ``pace_s`` behind the link.
+moving one sample at a time, smoothly, a constant ``pace_s`` behind the link. The queue is
+ordered by due time across vehicles (a heap), so a row is never held behind another vehicle's
+later one.
 
 A vehicle seen for the first time gets its static styling and, unless disabled, a new default
 blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
@@ -19,8 +21,9 @@ blueprint that includes it (its trail needs an entity-specific time range, the c
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -166,7 +169,9 @@ class LiveLogger:
         if pace_s < 0:
             raise ValueError(f"pace_s must be >= 0, got {pace_s}")
         self.pace_s = float(pace_s)
-        self._due: deque[tuple[float, _Vehicle, SceneRows, _RowArrays, int]] = deque()
+        #: queued rows, a heap of (due [s, Unix], order queued, vehicle, rows, arrays, row)
+        self._due: list[tuple[float, int, _Vehicle, SceneRows, _RowArrays, int]] = []
+        self._order = itertools.count()
         self.rec = rec
         self.style = style or SceneStyle()
         self.send_blueprint = send_blueprint
@@ -223,13 +228,16 @@ class LiveLogger:
                 self._log_row(v, rows, arrays, i)
             return
         for i in range(len(rows)):
-            self._due.append((float(rows.t_unix_s[i]) + self.pace_s, v, rows, arrays, i))
+            due = float(rows.t_unix_s[i]) + self.pace_s
+            if due != due:  # no arrival time: never logged (as unpaced), and no heap order
+                continue
+            heapq.heappush(self._due, (due, next(self._order), v, rows, arrays, i))
 
     def pump(self, now_unix_s: float) -> None:
         """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock)."""
         due = self._due
         while due and due[0][0] <= now_unix_s:
-            t_due, v, rows, arrays, i = due.popleft()
+            t_due, _, v, rows, arrays, i = heapq.heappop(due)
             self._log_row(v, rows, arrays, i)
             if np.isfinite(now_unix_s):
                 self.latency.add(time.time() - (t_due - self.pace_s))

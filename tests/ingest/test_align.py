@@ -146,6 +146,22 @@ def test_vehicles_split_and_ground_stations_ignored():
     assert len(groups[(1, 1)]["ATTITUDE"]["t_unix_s"]) == 2
 
 
+def test_senders_told_apart_by_sysid_and_compid():
+    # (1, 1), (1, 255) and (2, 1): every pair its own vehicle, with exactly its own rows; a
+    # message only one sender sent is that sender's whole column.
+    t = np.arange(6.0)
+    att = _attitude(t, 100.0 + t, np.arange(6))
+    att["sysid"] = np.array([1, 1, 2, 1, 2, 1], np.uint8)
+    att["compid"] = np.array([1, 255, 1, 1, 1, 255], np.uint8)
+    hud = _cols(2, sysid=2, compid=1, t_unix_s=np.array([100.5, 101.5]))
+    groups = split_vehicles({"ATTITUDE": att, "VFR_HUD": hud})
+    assert list(groups) == [(1, 1), (1, 255), (2, 1)]
+    for (sysid, compid), rows in (((1, 1), [0, 3]), ((1, 255), [1, 5]), ((2, 1), [2, 4])):
+        np.testing.assert_array_equal(groups[(sysid, compid)]["ATTITUDE"]["t_boot_s"], t[rows])
+    assert "VFR_HUD" in groups[(2, 1)] and "VFR_HUD" not in groups[(1, 1)]
+    np.testing.assert_array_equal(groups[(2, 1)]["VFR_HUD"]["t_unix_s"], [100.5, 101.5])
+
+
 def test_wind_sources_and_flags():
     att = _attitude([0.0, 1.0, 2.0, 3.0], [10.0, 11.0, 12.0, 13.0], [0, 100, 200, 300])
     wind = _cols(

@@ -90,6 +90,26 @@ def test_hand_worked_quaternions():
     np.testing.assert_allclose(parent_from_child(q[2, 0]) @ [0, 1, 0], [0, 0, 1], atol=1e-6)
 
 
+def test_chain_quaternions_are_canonical_elementary_rotations():
+    # Angles past +-180 deg and NaN: each frame's quaternion is scipy's rotation about its one
+    # axis with w >= 0 (the sign quat_from_euler gives), and NaN where its angle is NaN.
+    rng = np.random.default_rng(5)
+    angles = rng.uniform(-7.0, 7.0, (5, 200))
+    angles[:, ::17] = np.nan
+    phi, theta, psi, alpha, beta = angles
+    q = chain_quats_xyzw(phi, theta, psi, alpha, beta)
+    assert q.shape == (5, 200, 4) and q.dtype == np.float32
+    for k, (axis, a) in enumerate(
+        (("z", psi), ("y", theta), ("x", phi), ("y", -alpha), ("z", beta))
+    ):
+        bad = np.isnan(a)
+        assert np.isnan(q[k, bad]).all()
+        want = Rotation.from_euler(axis, a[~bad, None]).as_quat()  # x, y, z, w
+        want = np.where(want[:, 3:] < 0, -want, want)
+        np.testing.assert_allclose(q[k, ~bad], want, atol=1e-7)
+        assert (q[k, ~bad, 3] >= 0).all()
+
+
 def test_stability_and_wind_transforms_follow_the_book():
     rng = np.random.default_rng(2)
     alpha, beta = rng.uniform(-0.4, 0.4, 20), rng.uniform(-0.3, 0.3, 20)

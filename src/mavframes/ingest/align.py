@@ -469,13 +469,16 @@ def split_vehicles(messages: Mapping[str, Columns]) -> dict[tuple[int, int], dic
     att = messages.get("ATTITUDE")
     if att is None or len(att["t_unix_s"]) == 0:
         return {}
-    keys = np.unique(np.stack([att["sysid"], att["compid"]], axis=-1), axis=0)
+    # One integer per sender (compid < 256): unique on it, not on (N, 2) rows, which is slow.
+    senders = np.unique(np.asarray(att["sysid"], np.int64) * 256 + np.asarray(att["compid"]))
     out: dict[tuple[int, int], dict[str, Columns]] = {}
-    for sysid, compid in keys.tolist():
+    for sysid, compid in (divmod(k, 256) for k in senders.tolist()):
         per: dict[str, Columns] = {}
         for name, cols in messages.items():
             mask = (cols["sysid"] == sysid) & (cols["compid"] == compid)
-            if mask.any():
+            if mask.all():
+                per[name] = cols  # every row is this sender's: no copy
+            elif mask.any():
                 per[name] = _take(cols, mask)
         beat = per.get("HEARTBEAT")
         if beat is not None and np.all(beat["type"] == MAV_TYPE_GCS):

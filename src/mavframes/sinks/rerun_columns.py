@@ -30,6 +30,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
+from mavframes.sinks.rerun_arrow import geo_strips_array, strips_array, text_array
 from mavframes.sinks.rerun_blueprint import default_blueprint
 from mavframes.sinks.rerun_rows import (
     ROTATING,
@@ -93,7 +94,7 @@ def _send_rows(
     rec: rr.RecordingStream,
     p: VehiclePaths,
     rows: SceneRows,
-    idx: NDArray[np.intp],
+    idx: NDArray[np.intp] | slice,
     times: _Times,
     style: SceneStyle,
     colors: NDArray[np.uint8],
@@ -137,7 +138,7 @@ def _send_rows(
     rec.send_columns(
         p.trail,
         indexes=times.columns(),
-        columns=rr.LineStrips3D.columns(strips=rows.trail_segment[idx][m]).partition(
+        columns=rr.LineStrips3D.columns(strips=strips_array(rows.trail_segment[idx][m])).partition(
             m.astype(np.int32)
         ),
     )
@@ -156,7 +157,9 @@ def _send_rows(
         rec.send_columns(
             path,
             indexes=times.columns(),
-            columns=rr.GeoLineStrings.columns(line_strings=strips[m]).partition(m.astype(np.int32)),
+            columns=rr.GeoLineStrings.columns(line_strings=geo_strips_array(strips[m])).partition(
+                m.astype(np.int32)
+            ),
         )
 
     ok = rows.tri_ok[idx]
@@ -173,7 +176,7 @@ def _send_rows(
             ).partition(per_row),
             *rr.Points3D.columns(
                 positions=rows.tri_label_at[idx][ok],
-                labels=arrow_labels(rows.tri_speed[idx], ok),
+                labels=text_array(arrow_labels(rows.tri_speed[idx], ok)),
                 colors=tri_colors,
             ).partition(per_row),
         ],
@@ -241,6 +244,13 @@ def _send_breaks(
     )
 
 
+def _as_slice(sel: NDArray[np.intp]) -> NDArray[np.intp] | slice:
+    """Increasing row numbers ``sel`` as a slice when they are consecutive (the usual case:
+    indexing by a slice takes views, where an index array copies every column)."""
+    first, last = int(sel[0]), int(sel[-1])
+    return slice(first, last + 1) if last - first + 1 == sel.size else sel
+
+
 def send_scene_rows(
     rec: rr.RecordingStream,
     p: VehiclePaths,
@@ -261,8 +271,9 @@ def send_scene_rows(
         for boot in (True, False):
             sel = chunk[finite_log[chunk] & (finite_boot[chunk] == boot)]
             if sel.size:
-                times = _Times(rows.t_boot_s[sel], rows.t_unix_s[sel], boot)
-                _send_rows(rec, p, rows, sel, times, style, colors)
+                idx = _as_slice(sel)
+                times = _Times(rows.t_boot_s[idx], rows.t_unix_s[idx], boot)
+                _send_rows(rec, p, rows, idx, times, style, colors)
                 sent += int(sel.size)
     return sent
 

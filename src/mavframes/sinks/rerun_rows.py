@@ -33,32 +33,42 @@ def ns_from_s(t_s: ArrayLike) -> NDArray[np.int64]:
         return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
 
 
-def _xyzw(q_wxyz: F64) -> NDArray[np.float32]:
-    return q_wxyz[..., [1, 2, 3, 0]].astype(np.float32)
-
-
 def chain_quats_xyzw(phi: F64, theta: F64, psi: F64, alpha: F64, beta: F64) -> NDArray[np.float32]:
     """Rerun quaternions ``(5, N, 4)`` (x, y, z, w) of v1, v2, body, stability, wind.
 
-    Each frame's parent-from-child rotation is elementary, so
+    Each frame's parent-from-child rotation is elementary: what
     :func:`mavframes.frames.quat_from_euler` (the quaternion of ``rot_body_from_ned(phi, theta,
-    psi)^T``) gives it with the other two angles zero:
+    psi)^T``) gives with the other two angles zero, i.e. ``(cos(a/2), sin(a/2) e_axis)`` with
+    ``w >= 0`` (its canonical sign), computed here directly:
 
-    * v1 from vehicle: ``R_v1_from_ned(psi)^T`` -> Euler (0, 0, psi);
-    * v2 from v1: ``R_v2_from_v1(theta)^T`` -> (0, theta, 0);
-    * body from v2: ``R_body_from_v2(phi)^T`` -> (phi, 0, 0);
+    * v1 from vehicle: ``R_v1_from_ned(psi)^T`` -> Euler (0, 0, psi): ``k`` axis;
+    * v2 from v1: ``R_v2_from_v1(theta)^T`` -> (0, theta, 0): ``j`` axis;
+    * body from v2: ``R_body_from_v2(phi)^T`` -> (phi, 0, 0): ``i`` axis;
     * stability from body: ``R_body_from_stab(alpha)``, which is the elementary ``j`` rotation
       ``R_v2_from_v1(alpha) = R_v2_from_v1(-alpha)^T`` -> (0, -alpha, 0);
     * wind from stability: ``R_wind_from_stab(beta)^T``, an elementary ``k`` rotation like
       ``R_v1_from_ned`` -> (0, 0, beta).
+
+    A NaN angle gives a NaN quaternion.
     """
-    z = np.zeros_like(np.asarray(phi, dtype=np.float64))
-    q = frames.quat_from_euler(
-        np.stack([z, z, phi, z, z]),
-        np.stack([z, theta, z, -np.asarray(alpha), z]),
-        np.stack([psi, z, z, z, beta]),
+    psi, theta, phi, alpha, beta = (
+        np.asarray(a, dtype=np.float64) for a in (psi, theta, phi, alpha, beta)
     )
-    return _xyzw(q)
+    angle = np.stack(np.broadcast_arrays(psi, theta, phi, -alpha, beta))
+    half = 0.5 * angle
+    w, s = np.cos(half), np.sin(half)
+    with np.errstate(invalid="ignore"):
+        sign = np.where(w < 0, -1.0, 1.0)
+    q = np.zeros(angle.shape + (4,), dtype=np.float32)
+    q[..., 3] = sign * w
+    for k, axis in enumerate(_CHAIN_AXES):
+        q[k, :, axis] = sign[k] * s[k]
+    q[np.isnan(angle)] = np.nan
+    return q
+
+
+#: The rotation axis (0 x, 1 y, 2 z) of each of :data:`ROTATING`'s elementary rotations.
+_CHAIN_AXES = (2, 1, 0, 1, 2)
 
 
 def euler_for_drawing(R_body_from_ned: F64) -> tuple[F64, F64, F64]:

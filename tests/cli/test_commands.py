@@ -33,10 +33,14 @@ def _one_line_error(r) -> str:
     return lines[0]
 
 
-@pytest.mark.parametrize("command", ["live", "replay", "export", "info", "simulate", "demo"])
+@pytest.mark.parametrize(
+    "command", ["live", "replay", "export", "info", "batch", "simulate", "demo"]
+)
 def test_every_command_has_help_with_an_example(command):
+    """Each command's own help (its module is loaded only when it is asked for)."""
     r = mavframes(command, "--help")
     assert r.returncode == 0
+    assert f"Usage: mavframes {command} [OPTIONS]" in r.stdout
     assert "Example" in r.stdout and f"mavframes {command}" in r.stdout
 
 

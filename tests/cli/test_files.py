@@ -182,19 +182,42 @@ def test_info_of_several_logs_and_formats(tmp_path, sim_log, shared_tlog):
     assert text.index("flight.tlog") < text.index("real_sub_small.tlog")
 
 
-def test_info_does_not_import_rerun(sim_log):
+def test_info_imports_none_of_the_heavy_modules(sim_log):
+    """``info`` loads neither Rerun, pyarrow, typer's pydantic path, pyulog, the simulator, the
+    live loop nor the fleet batches (``INFO_DOES_NOT_IMPORT``): counted in a fresh interpreter,
+    not timed. The same run's output is a real report."""
+    from mavframes.cli import INFO_DOES_NOT_IMPORT
+
+    assert {"rerun", "pyarrow", "pydantic", "mavframes.sim"} <= set(INFO_DOES_NOT_IMPORT)
     path, _ = sim_log
     code = (
-        "import sys\n"
-        "from mavframes.cli import main\n"
+        "import json, sys\n"
+        "from mavframes.cli import INFO_DOES_NOT_IMPORT, main\n"
         "try:\n"
         f"    main(['info', {str(path)!r}])\n"
         "except SystemExit as e:\n"
         "    assert e.code in (0, None), e.code\n"
-        "print('RERUN', sorted(m for m in sys.modules if m.split('.')[0] == 'rerun'))\n"
+        "heavy = sorted(m for m in sys.modules if any(m == h or m.startswith(h + '.')"
+        " for h in INFO_DOES_NOT_IMPORT))\n"
+        "print(json.dumps(heavy), file=sys.stderr)\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert r.stdout.strip().splitlines()[-1] == "RERUN []"
+    heavy = json.loads(r.stderr.strip().splitlines()[-1])
+    import typer
+
+    assert heavy == [], f"info imported {heavy} (typer {typer.__version__})"
+    assert "Senders (HEARTBEAT)" in r.stdout and "flight.tlog" in r.stdout
+
+
+def test_help_lists_every_command_though_they_are_loaded_on_demand():
+    from mavframes.cli import COMMANDS
+
+    assert set(COMMANDS) == {"replay", "live", "export", "info", "batch", "simulate", "demo"}
+    listed = mavframes("--help", env={"COLUMNS": "200"}).stdout
+    rows = [line.split()[0] for line in listed.split("Commands:")[1].splitlines() if line.strip()]
+    assert rows == list(COMMANDS)
+    typo = mavframes("inf")
+    assert typo.returncode == 2 and "No such command 'inf'. Did you mean 'info'?" in typo.stderr
 
 
 def test_out_of_range_timestamps_through_the_commands(tmp_path):

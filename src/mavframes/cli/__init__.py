@@ -4,25 +4,91 @@ The work is elsewhere: :mod:`mavframes.pipeline` (replay), :mod:`mavframes.live`
 loop), :mod:`mavframes.sinks.record` (recording a flight), :mod:`mavframes.report` (the
 summary and ``info``). :mod:`mavframes.cli.common` holds the shared options and the one-line
 errors (exit status 2).
+
+A command's module is imported only when that command runs (or when help lists them all):
+``mavframes info`` loads neither the simulator nor the live link, nor Rerun.
 """
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Iterator, Mapping
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
 
-from mavframes.cli import batch, demo, export, info, live, replay, simulate
+#: The commands, in the order help lists them; each is the function of the same name in the
+#: module of the same name under :mod:`mavframes.cli`, with that module's ``EPILOG``.
+COMMANDS = ("replay", "live", "export", "info", "batch", "simulate", "demo")
+
+#: What ``mavframes info`` on a ``.tlog`` never imports (top-level packages and modules, with
+#: everything under them): its start-up on a small log stays close to Python's own with numpy
+#: and pymavlink. Held by a test and by ``bench/bench_info_startup.py``.
+INFO_DOES_NOT_IMPORT = (
+    "rerun",  # the viewer's SDK: info draws nothing
+    "pyarrow",  # tables are written by export, not info
+    "pydantic",  # typer >= 0.29 coerces every parameter through it
+    "pyulog",  # .ulg only
+    "mavframes.sim",  # the simulator (simulate, demo)
+    "mavframes.live",  # the live loop
+    "mavframes.fleet",  # batch
+)
+
+#: Help is plain text: "[s]", "[m/s]" and "[link]" in option help are units and config
+#: sections, not markup (rich's markup mode would eat them).
+_MARKUP = None
+
+
+def _load_command(name: str):
+    """The click command of ``mavframes NAME``, built by typer from its module's function."""
+    module = importlib.import_module(f"mavframes.cli.{name}")
+    one = typer.Typer(add_completion=False, rich_markup_mode=_MARKUP)
+    one.command(name, epilog=module.EPILOG)(getattr(module, name))
+    return typer.main.get_command(one)
+
+
+class _LazyCommands(Mapping):
+    """The group's commands by name, each built (its module imported) on first use."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self._names = names
+        self._built: dict = {}
+
+    def __getitem__(self, name: str):
+        if name not in self._names:
+            raise KeyError(name)
+        if name not in self._built:
+            self._built[name] = _load_command(name)
+        return self._built[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+class _LazyGroup(TyperGroup):
+    """typer's group with :data:`COMMANDS` loaded on demand (click's lazy-group pattern:
+    ``list_commands`` names them all, ``get_command`` builds only the one asked for)."""
+
+    def __init__(self, **attrs) -> None:
+        super().__init__(**attrs)
+        self.commands = _LazyCommands(COMMANDS)
+
+    def list_commands(self, ctx) -> list[str]:
+        return list(COMMANDS)
+
 
 app = typer.Typer(
+    cls=_LazyGroup,
     name="mavframes",
     help="Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),"
     " in the Rerun viewer.",
     no_args_is_help=True,
     add_completion=False,
-    # Help is plain text: "[s]", "[m/s]" and "[link]" in option help are units and config
-    # sections, not markup (rich's markup mode would eat them).
-    rich_markup_mode=None,
+    rich_markup_mode=_MARKUP,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
@@ -46,11 +112,6 @@ def _options(
 ) -> None:
     """Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),
     in the Rerun viewer."""
-
-
-for _module in (replay, live, export, info, batch, simulate, demo):
-    _name = _module.__name__.rsplit(".", 1)[1]
-    app.command(_name, epilog=_module.EPILOG)(getattr(_module, _name))
 
 
 def main(argv: list[str] | None = None) -> None:

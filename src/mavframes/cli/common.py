@@ -50,25 +50,33 @@ def fail(message: str) -> NoReturn:
     raise typer.Exit(2)
 
 
+#: The project's input errors outside this module, by the module that defines them. Each is
+#: caught only once its module is loaded, which is the only way it can have been raised: so
+#: ``info`` needs neither the live link's modules nor pyarrow (the export) nor Rerun (the sinks).
+_INPUT_ERRORS = (
+    ("mavframes.ingest.sources", "SourceError"),
+    ("mavframes.ingest.link_connection", "ConnectionStringError"),
+    ("mavframes.ingest.link_signing", "SigningKeyError"),
+    ("mavframes.ingest.link_transport", "LinkOpenError"),
+    ("mavframes.sinks.export", "ExportError"),
+    ("mavframes.sinks.rerun_open", "SinkError"),
+)
+
+
+def _is_input_error(e: Exception) -> bool:
+    for module, name in _INPUT_ERRORS:
+        loaded = sys.modules.get(module)
+        if loaded is not None and isinstance(e, getattr(loaded, name)):
+            return True
+    return False
+
+
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the project's known input errors into one line and exit status 2.
-
-    Rerun is not imported here (``info`` runs without it): the sinks' error type is caught only
-    when its module has been loaded, which is the only way it can have been raised.
-    """
-    from mavframes.ingest.link_connection import ConnectionStringError
-    from mavframes.ingest.link_signing import SigningKeyError
-    from mavframes.ingest.link_transport import LinkOpenError
-    from mavframes.ingest.sources import SourceError
-    from mavframes.sinks.export import ExportError
-
+    """Turn the project's known input errors into one line and exit status 2."""
     try:
         yield
-    except (
-        BadInput, ConfigError, SourceError, ConnectionStringError, ExportError, LinkOpenError,
-        SigningKeyError,
-    ) as e:  # fmt: skip
+    except (BadInput, ConfigError) as e:
         fail(str(e))
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
@@ -77,8 +85,7 @@ def user_errors() -> Iterator[None]:
     except PermissionError as e:
         fail(f"permission denied: {e.filename}")
     except Exception as e:
-        sinks = sys.modules.get("mavframes.sinks.rerun_open")
-        if sinks is not None and isinstance(e, sinks.SinkError):
+        if _is_input_error(e):
             fail(str(e))
         raise
 

@@ -205,7 +205,10 @@ def test_info_imports_none_of_the_heavy_modules(sim_log):
     heavy = json.loads(r.stderr.strip().splitlines()[-1])
     import typer
 
-    assert heavy == [], f"info imported {heavy} (typer {typer.__version__})"
+    assert heavy == [], (
+        f"info imported {heavy} with typer {typer.__version__} (pyproject.toml pins typer <0.29,"
+        " whose parameters need no pydantic: reinstall with pip install -e .)"
+    )
     assert "Senders (HEARTBEAT)" in r.stdout and "flight.tlog" in r.stdout
 
 

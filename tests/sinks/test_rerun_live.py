@@ -125,9 +125,9 @@ def test_paced_rows_are_logged_when_due_and_all_on_flush(flight1):
 
 def test_paced_rows_of_several_vehicles_are_logged_in_due_order(flight1, flight2):
     """A vehicle's row is not held behind another vehicle's row queued before it but due later."""
-    import rerun as rr
-
     import dataclasses
+
+    import rerun as rr
 
     late = take_rows(flight1[0], slice(100, 105))  # queued first, arrived 0.1 s apart
     t_a = late.aligned.t_unix_s

@@ -25,8 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.ingest.columns import Columns, local_ned_from_geodetic
-from mavframes.ingest.inputs import INPUTS
+from mavframes.ingest.columns import Columns
+from mavframes.ingest.input_formulas import NULL_ISLAND_DEG as NULL_ISLAND_DEG  # re-exported
+from mavframes.ingest.input_formulas import FeedContext
+from mavframes.ingest.input_formulas import has_fix as has_fix  # re-exported
+from mavframes.ingest.input_formulas import local_origin as local_origin  # re-exported (live)
+from mavframes.ingest.inputs import INPUTS, Input, input_of
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
 
@@ -34,9 +38,6 @@ from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle,
 STALE_S = 1.0
 #: A wall clock running backwards by more than this [s] starts a new segment.
 WALL_CLOCK_JUMP_S = 1.0
-#: Latitude and longitude both closer to 0 than this [deg] (about 1 km) mean no GPS fix.
-NULL_ISLAND_DEG = 0.01
-
 MAV_TYPE_GCS = 6
 #: MAV_TYPE values of vehicles that do not fly, so air data is not derived for them.
 NON_FLYING_TYPES = frozenset(
@@ -59,10 +60,10 @@ NON_FLYING_TYPES = frozenset(
     }
 )
 
-#: Wind sources in the order ``auto`` prefers them.
-AUTOPILOT_WIND_MESSAGES = ("WIND", "WIND_COV")
+#: The autopilot's wind messages in the order ``auto`` prefers them (the input registry's).
+AUTOPILOT_WIND_MESSAGES = tuple(c.message for c in input_of("wind_autopilot_ned").candidates)
 #: What ``[align] wind_source`` / ``--wind-source`` may be.
-WIND_SOURCE_CHOICES = ("auto", "WIND", "WIND_COV", "estimate", "none")
+WIND_SOURCE_CHOICES = ("auto", *AUTOPILOT_WIND_MESSAGES, "estimate", "none")
 
 
 @dataclass(frozen=True)
@@ -81,9 +82,6 @@ class AlignConfig:
     def __post_init__(self) -> None:
         validate(self)
 
-
-#: Ground-velocity sources in order of preference (row by row, the first that is fresh).
-VELOCITY_MESSAGES = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")
 
 #: Airspeed kinds an autopilot may report in VFR_HUD.airspeed, by MAV_AUTOPILOT value.
 #: ArduPilot reports EAS (its airspeed library works in EAS and scales by EAS2TAS); PX4 reports
@@ -215,34 +213,11 @@ def airspeed_kind_of(vehicle: Vehicle, configured: str = "auto") -> str:
     return AIRSPEED_KIND_BY_AUTOPILOT.get(vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
 
 
-def has_fix(gpi: Columns) -> np.ndarray:
-    """Rows of GLOBAL_POSITION_INT SI columns with a position fix.
-
-    Without one autopilots send (0, 0), or a few hundred degE7 from it (ArduPilot SITL before
-    its EKF has an origin): within :data:`NULL_ISLAND_DEG` of (0, 0) is no fix.
-    """
-    return (np.abs(gpi["lat_deg"]) > NULL_ISLAND_DEG) | (np.abs(gpi["lon_deg"]) > NULL_ISLAND_DEG)
-
-
-def local_origin(gpi: Columns | None) -> tuple[float, float, float] | None:
-    """The local NED frame's origin from GLOBAL_POSITION_INT: (lat, lon, alt) of the first fix.
-
-    The one place the origin is chosen (replay and live); None before any fix.
-    """
-    if gpi is None or len(gpi["t_unix_s"]) == 0:
-        return None
-    fixed = has_fix(gpi)
-    if not fixed.any():
-        return None
-    k = int(np.argmax(fixed))
-    return (float(gpi["lat_deg"][k]), float(gpi["lon_deg"][k]), float(gpi["alt_amsl_m"][k]))
-
-
 class _Resampler:
     """Resamples one vehicle's source columns at its attitude rows, segment by segment.
 
-    The plan of each source (clock, sort order, neighbours, weights) is made once and reused for
-    all of its columns.
+    The plan of each source and staleness limit (clock, sort order, neighbours, weights) is made
+    once and reused for all of its columns.
     """
 
     def __init__(self, att: Columns, segment: np.ndarray, stale_s: float):
@@ -252,11 +227,11 @@ class _Resampler:
         self.segments = [slice(None)] if self.n == 0 or segment[0] == segment[-1] else [
             segment == seg for seg in np.unique(segment)
         ]  # fmt: skip
-        self._plans: dict[int, list] = {}
+        self._plans: dict[tuple[int, float], tuple[Columns, list]] = {}
 
-    def _plans_of(self, src: Columns) -> list:
+    def _plans_of(self, src: Columns, stale_s: float) -> list:
         """Per segment: (attitude rows, source rows in time order, plan)."""
-        key = id(src)
+        key = (id(src), stale_s)
         if key not in self._plans:
             plans = []
             if len(self.segments) > 1:
@@ -275,20 +250,23 @@ class _Resampler:
                 if np.any(np.diff(t_src) < 0):
                     o = np.argsort(t_src, kind="stable")
                     t_src, src_rows = t_src[o], src_rows[o]
-                plans.append((rows, src_rows, InterpPlan.make(t_src, t_dst, self.stale_s)))
+                plans.append((rows, src_rows, InterpPlan.make(t_src, t_dst, stale_s)))
             self._plans[key] = (src, plans)  # keep src alive: its id stays unique
         return self._plans[key][1]
 
-    def __call__(self, src: Columns | None, key: str, angle: bool = False) -> np.ndarray | None:
-        """``src[key]`` at every attitude row; None when the source has no rows at all.
+    def __call__(
+        self, src: Columns, values: np.ndarray, angle: bool = False, stale_s: float | None = None
+    ) -> np.ndarray:
+        """``values`` (one per row of ``src``, which has rows) at every attitude row.
 
         ``angle``: the values are angles [rad], resampled continuously across +-pi.
+        ``stale_s``: the staleness limit [s], by default the vehicle's.
         """
-        if src is None or len(src["t_unix_s"]) == 0 or key not in src:
-            return None
-        values = np.asarray(src[key], dtype=np.float64)
+        values = np.asarray(values, dtype=np.float64)
         out = np.full((self.n,) + values.shape[1:], np.nan)
-        for rows, src_rows, plan in self._plans_of(src):
+        for rows, src_rows, plan in self._plans_of(
+            src, self.stale_s if stale_s is None else stale_s
+        ):
             v = values[src_rows]
             if angle:
                 out[rows] = frames.wrap_pi(plan.apply(np.unwrap(v)))
@@ -297,22 +275,71 @@ class _Resampler:
         return out
 
 
-def _nan(n: int, *shape: int) -> np.ndarray:
-    return np.full((n,) + shape, np.nan)
+def _finite_rows(a: np.ndarray) -> np.ndarray:
+    return np.isfinite(a).all(axis=-1) if a.ndim > 1 else np.isfinite(a)
 
 
-def _first(*candidates: np.ndarray | None) -> np.ndarray | None:
-    """Row by row, the first candidate that is finite (candidates may be None)."""
-    out = None
-    for c in candidates:
-        if c is None:
-            continue
-        if out is None:
-            out = c.copy()
-            continue
-        missing = ~np.isfinite(out).all(axis=-1) if out.ndim > 1 else ~np.isfinite(out)
-        out[missing] = c[missing]
-    return out
+@dataclass
+class _Fed:
+    """What one input entry gave: the column (None: no candidate sent), where it came from."""
+
+    value: np.ndarray | None
+    used: tuple[str, ...]  # the candidates' messages that fed it
+    code: np.ndarray | None = None  # (N,) int8, row by row the feeding message (WIND_SOURCES)
+
+
+def _feed(
+    entry: Input,
+    msgs: Mapping[str, Columns],
+    rs: _Resampler,
+    ctx: FeedContext,
+    undefined: np.ndarray,
+    choices: Mapping[str, str],
+) -> _Fed:
+    """Fill one :class:`~mavframes.ingest.inputs.Input` of one vehicle, flagging ``undefined``."""
+    candidates, in_use = entry.candidates, True
+    chosen = choices.get(entry.choice, "auto") if entry.choice is not None else "auto"
+    if chosen != "auto":
+        named = tuple(c for c in candidates if c.message == chosen)
+        candidates, in_use = (named, True) if named else (candidates, False)
+
+    def resampled(c) -> np.ndarray | None:
+        cols = msgs.get(c.message)
+        if cols is None or len(cols["t_unix_s"]) == 0:
+            return None
+        values = c.formula(cols, ctx) if c.formula is not None else cols.get(c.field)
+        if values is None:
+            return None
+        return rs(cols, values, angle=entry.kind == "angle", stale_s=entry.max_gap_s)
+
+    fed = _Fed(None, ())
+    if entry.pick == "message":
+        for c in candidates:
+            value = resampled(c)
+            if value is not None:
+                fed = _Fed(value, (c.message,))
+                break
+    else:
+        code = np.zeros(rs.n, dtype=np.int8) if entry.code is not None else None
+        taken = np.zeros(rs.n, bool)
+        for c in candidates:
+            value = resampled(c)
+            if value is None:
+                continue
+            if fed.value is None:
+                fed = _Fed(np.full_like(value, np.nan), (), code)
+            take = ~taken & _finite_rows(value)
+            fed.value[take] = value[take]
+            taken |= take
+            fed.used += (c.message,)
+            if code is not None:
+                code[take] = WIND_SOURCES.index(c.message)
+    if fed.value is None or not in_use:
+        if entry.absent is not None:
+            undefined[:] |= np.uint32(entry.absent)
+    elif entry.stale is not None:
+        undefined[~_finite_rows(fed.value)] |= np.uint32(entry.stale)
+    return fed
 
 
 def align_vehicle(
@@ -324,12 +351,16 @@ def align_vehicle(
     *,
     airspeed_kind: str = "auto",
     segment_offset: int = 0,
+    inputs: tuple[Input, ...] = INPUTS,
 ) -> Aligned:
     """Align one vehicle's SI message columns (already restricted to that vehicle).
 
+    Every column but the attitude's own is filled by its entry of the input registry
+    (``inputs``, :data:`mavframes.ingest.inputs.INPUTS`): candidates in order of preference,
+    how they are picked, interpolation, staleness and the Undefined flags.
     ``wind_source`` is ``auto`` (WIND, else WIND_COV, row by row), ``WIND``, ``WIND_COV``,
     ``estimate`` or ``none``: the autopilot's wind (``wind_autopilot_ned``) comes from the one
-    message named, else from both in ``auto`` order; for ``estimate`` and ``none`` the rows are
+    message named, else from all in ``auto`` order; for ``estimate`` and ``none`` the rows are
     flagged ``NO_WIND`` (derive fills in the estimate). ``origin`` (lat, lon, alt) fixes the
     local frame when LOCAL_POSITION_NED is absent; by default :func:`local_origin`.
     ``airspeed_kind`` is ``[derive] airspeed_kind`` (see :func:`airspeed_kind_of`);
@@ -341,95 +372,30 @@ def align_vehicle(
     segment = attitude_segments(att["t_boot_s"], att["t_unix_s"]) + np.int32(segment_offset)
     rs = _Resampler(att, segment, stale_s)
     undefined = np.zeros(n, dtype=np.uint32)
-
-    def flag(value: np.ndarray | None, absent: Undefined, stale: Undefined) -> None:
-        if value is None:
-            undefined[:] |= np.uint32(absent)
-            return
-        bad = ~np.isfinite(value).all(axis=-1) if value.ndim > 1 else ~np.isfinite(value)
-        undefined[bad] |= np.uint32(stale)
-
-    def sent(name: str) -> Columns | None:
-        cols = msgs.get(name)
-        return cols if cols is not None and len(cols["t_unix_s"]) else None
-
-    velocity = [(m, rs(sent(m), "v_ground_ned")) for m in VELOCITY_MESSAGES]
-    velocity = [(m, v) for m, v in velocity if v is not None]
-    v_ground = _first(*(v for _, v in velocity))
-    flag(v_ground, Undefined.NO_VELOCITY, Undefined.STALE_VELOCITY)
-
-    lpn, gpi = sent("LOCAL_POSITION_NED"), sent("GLOBAL_POSITION_INT")
-    position = rs(lpn, "position_ned")
-    position_source = "LOCAL_POSITION_NED" if position is not None else "none"
-    used_origin = None
-    if position is None and gpi is not None:
-        used_origin = origin or local_origin(gpi)
-    if used_origin is not None:
-        fixed = has_fix(gpi)
-        lat, lon, alt = gpi["lat_deg"], gpi["lon_deg"], gpi["alt_amsl_m"]
-        ned = local_ned_from_geodetic(lat, lon, alt, used_origin)
-        ned[~fixed] = np.nan
-        position = rs({**gpi, "position_ned": ned}, "position_ned")
-        position_source = "GLOBAL_POSITION_INT"
-    flag(position, Undefined.NO_POSITION, Undefined.NO_POSITION)
-    lat_lon: dict[str, np.ndarray | None] = {"lat_deg": None, "lon_deg": None}
-    if gpi is not None:  # for maps: NaN without a fix
-        fix = has_fix(gpi)
-        for k in lat_lon:
-            lat_lon[k] = rs({**gpi, k: np.where(fix, gpi[k], np.nan)}, k)
-
-    # The autopilot's wind, row by row from the preferred message that is fresh (auto order
-    # unless one message is asked for): recorded whether or not it is used, for the cross-check.
-    ap_wind = _nan(n, 3)
-    ap_source = np.zeros(n, dtype=np.int8)
-    wanted = (wind_source,) if wind_source in AUTOPILOT_WIND_MESSAGES else AUTOPILOT_WIND_MESSAGES
-    wind_messages = []
-    for name in wanted:
-        w = rs(sent(name), "wind_ned")
-        if w is None:
-            continue
-        wind_messages.append(name)
-        take = (ap_source == 0) & np.isfinite(w).all(axis=-1)
-        ap_wind[take] = w[take]
-        ap_source[take] = WIND_SOURCES.index(name)
-    use_messages = wind_source == "auto" or wind_source in AUTOPILOT_WIND_MESSAGES
-    no_wind = (ap_source == 0) if use_messages else np.ones(n, bool)
-    stale = Undefined.STALE_WIND if wind_messages and use_messages else Undefined.NO_WIND
-    undefined[no_wind] |= np.uint32(stale)
-
-    # The inputs resampled as they are (the input registry), each flagged where it is missing.
-    simple: dict[str, np.ndarray | None] = {}
-    for i in INPUTS:
-        simple[i.column] = rs(sent(i.message), i.field, angle=i.angle)
-        if i.undefined is not None:
-            flag(simple[i.column], i.undefined, i.undefined)
-    press, temp = simple["press_abs_pa"], simple["temperature_k"]
+    ctx = FeedContext(origin=origin)
+    columns: dict[str, np.ndarray] = {}
+    provenance: dict[str, object] = {}
+    for entry in inputs:
+        fed = _feed(entry, msgs, rs, ctx, undefined, {"wind_source": wind_source})
+        value = fed.value if fed.value is not None else np.full((n, *entry.shape), np.nan)
+        columns[entry.column] = entry.finish(value) if entry.finish is not None else value
+        if entry.code is not None:
+            columns[entry.code] = fed.code if fed.code is not None else np.zeros(n, np.int8)
+        if entry.provenance is not None:
+            provenance[entry.provenance] = (
+                fed.used if entry.pick == "row" else (fed.used or (entry.otherwise,))[0]
+            )
     if not vehicle.flies:
         undefined |= np.uint32(Undefined.NOT_AIRCRAFT)
 
-    q = rs(sent("ATTITUDE_QUATERNION"), "q_wxyz")
-    imu_name = next((m for m in ("SCALED_IMU", "RAW_IMU") if sent(m) is not None), "none")
-    imu = rs(sent(imu_name), "accel_body_mps2") if imu_name != "none" else None
-
-    def or_nan(a: np.ndarray | None, *shape: int) -> np.ndarray:
-        return a if a is not None else _nan(n, *shape)
-
-    measured = press is not None and temp is not None
-    measured = measured and bool((np.isfinite(press) & np.isfinite(temp)).any())
+    press, temp = columns["press_abs_pa"], columns["temperature_k"]
+    measured = bool((np.isfinite(press) & np.isfinite(temp)).any())
     sources = Sources(
-        attitude="ATTITUDE_QUATERNION" if q is not None else "ATTITUDE",
-        velocity=tuple(m for m, _ in velocity),
-        position=position_source,
-        origin=used_origin,
-        airspeed="VFR_HUD" if simple["airspeed_reported"] is not None else "none",
+        **provenance,
+        origin=ctx.origin_used if provenance.get("position") == "GLOBAL_POSITION_INT" else None,
         airspeed_kind=airspeed_kind_of(vehicle, airspeed_kind),
         density="SCALED_PRESSURE" if measured else "ISA",
         wind_choice=wind_source,
-        wind=tuple(wind_messages),
-        aoa_ssa="AOA_SSA" if simple["aoa_autopilot"] is not None else "none",
-        gps="GPS_RAW_INT" if simple["gps_course_rad"] is not None else "none",
-        truth="SIMSTATE" if simple["sim_roll"] is not None else "none",
-        imu=imu_name,
     )
     return read_only(
         Aligned(
@@ -442,23 +408,10 @@ def align_vehicle(
             pitch=np.asarray(att["pitch"], dtype=np.float64),
             yaw=np.asarray(att["yaw"], dtype=np.float64),
             omega_body=np.asarray(att["omega_body"], dtype=np.float64),
-            q_wxyz=_normalised_quat(or_nan(q, 4)),
-            position_ned=or_nan(position, 3),
-            v_ground_ned=or_nan(v_ground, 3),
-            wind_autopilot_ned=ap_wind,
-            wind_autopilot_source=ap_source,
-            lat_deg=or_nan(lat_lon["lat_deg"]),
-            lon_deg=or_nan(lat_lon["lon_deg"]),
-            **{column: or_nan(value) for column, value in simple.items()},
-            lateral_accel_mps2=or_nan(imu, 3)[:, 1].copy(),
+            **columns,
             undefined=undefined,
         )
     )
-
-
-def _normalised_quat(q: np.ndarray) -> np.ndarray:
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def split_vehicles(messages: Mapping[str, Columns]) -> dict[tuple[int, int], dict[str, Columns]]:

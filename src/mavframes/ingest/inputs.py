@@ -3,25 +3,36 @@
 :data:`MESSAGES` is every message type read, with the rate ``live`` asks for by default and its
 ArduPilot stream group: decoding (``dialect.WANTED``), the stream requests
 (``link_requests.DEFAULT_STREAM_RATES_HZ`` and the group of each) and the default settings
-come from it. :data:`INPUTS` is every quantity ``align`` resamples as it is: message and SI
-field (as :func:`mavframes.ingest.columns.to_si` names it) -> :class:`~mavframes.tables.Aligned`
-column, with the :class:`~mavframes.tables.Undefined` flag of rows without it. The inputs with
-a rule of their own (ground velocity and position by preference, the autopilot's wind, the
-attitude, the map position, the IMU) are listed in :data:`MESSAGES` and aligned by name in
-:func:`mavframes.ingest.align.align_vehicle`.
+come from it. :data:`INPUTS` is every :class:`~mavframes.tables.Aligned` column ``align``
+resamples at the attitude rows: its candidate sources in order of preference (message and SI
+field, as :func:`mavframes.ingest.columns.to_si` names it, or a formula of
+:mod:`mavframes.ingest.input_formulas`), how the preference is applied (the first message sent,
+or row by row the first that is fresh), the interpolation, the staleness limit, the
+:class:`~mavframes.tables.Undefined` flags of rows without it, and the
+:class:`~mavframes.tables.Sources` field that records which messages fed it.
+:func:`mavframes.ingest.align.align_vehicle` runs these entries and knows no message by name
+but ATTITUDE (the rows).
 
-Adding a message that feeds a new aligned column: its converter in ``ingest/columns.py`` (the
-units boundary), one :class:`Message` and one :class:`Input` entry here, and the column in
-:class:`~mavframes.tables.Aligned`.
+Adding a message that feeds an aligned column: its converter in ``ingest/columns.py`` (the
+units boundary), one :class:`Message` here, and one :class:`Candidate` in the :class:`Input` it
+feeds (a new column: a new :class:`Input` and its field in :class:`~mavframes.tables.Aligned`).
+A new velocity or wind source is one ``Candidate`` in :data:`INPUTS` (a wind message also gets
+its code in :data:`mavframes.tables.WIND_SOURCES`).
 
 Pure data: no pymavlink import (the dialect, the link and the config read it).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
-from mavframes.tables import Undefined
+import numpy as np
+
+from mavframes.ingest.input_formulas import Formula, position_ned_from_fix, where_fixed
+from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined
 
 
 @dataclass(frozen=True)
@@ -41,14 +52,76 @@ class Message:
 
 
 @dataclass(frozen=True)
-class Input:
-    """A quantity resampled at the attitude rows as it is: ``message.field`` -> ``column``."""
+class Candidate:
+    """One source of an :class:`Input`: ``message.field``, or ``formula(message's columns)``.
 
-    column: str  # the Aligned field
+    ``formula`` (see :mod:`mavframes.ingest.input_formulas`) computes the quantity from the
+    message's SI columns, in the column's frame and unit; ``field`` then only names it.
+    """
+
     message: str
-    field: str  # the SI column of to_si(message)
-    undefined: Undefined | None = None  # the flag of rows where it is absent or stale
-    angle: bool = False  # radians, resampled continuously across +-pi
+    field: str
+    formula: Formula | None = None
+
+
+@dataclass(frozen=True)
+class Input:
+    """An :class:`~mavframes.tables.Aligned` column and how ``align`` fills it.
+
+    ``pick``: ``"message"`` takes the first candidate that was sent (all its rows, fresh or
+    not); ``"row"`` takes, row by row, the first candidate whose value there is finite.
+    ``kind``: ``"linear"`` interpolates between fresh neighbours (else holds the one fresh
+    neighbour); ``"angle"`` does so continuously across +-pi and wraps to (-pi, pi].
+    ``max_gap_s``: a source sample older than this [s] is stale there (None: ``[align]
+    stale_s``). ``absent``: the flag of every row when no candidate was sent; ``stale``: of the
+    rows where the value is not finite. ``shape``: per-row shape (NaN-filled when absent).
+    ``provenance``: the :class:`~mavframes.tables.Sources` field recording the message used
+    (``pick="message"``: its name, else ``otherwise``) or the messages that fed it (``"row"``: a
+    tuple). ``code``: an Aligned field set row by row to the feeding message's index in
+    :data:`~mavframes.tables.WIND_SOURCES` (0: none). ``choice``: the align option
+    (``wind_source``) that may name one candidate (only that one is used), ``auto`` (all), or
+    anything else (the column is still filled, for the cross-checks, but every row is flagged
+    ``absent``). ``finish``: applied to the aligned column (after NaN-filling).
+    """
+
+    column: str
+    candidates: tuple[Candidate, ...]
+    pick: Literal["message", "row"] = "message"
+    kind: Literal["linear", "angle"] = "linear"
+    max_gap_s: float | None = None
+    absent: Undefined | None = None
+    stale: Undefined | None = None
+    shape: tuple[int, ...] = ()
+    provenance: str | None = None
+    otherwise: str = "none"
+    code: str | None = None
+    choice: str | None = None
+    finish: Callable[[np.ndarray], np.ndarray] | None = None
+
+
+def _as_is(
+    column: str,
+    message: str,
+    field: str,
+    undefined: Undefined | None = None,
+    *,
+    kind: Literal["linear", "angle"] = "linear",
+    provenance: str | None = None,
+) -> Input:
+    """An input resampled as it is from one message, ``undefined`` where absent or stale."""
+    return Input(
+        column, (Candidate(message, field),), kind=kind, absent=undefined, stale=undefined,
+        provenance=provenance,
+    )  # fmt: skip
+
+
+def _unit_quaternion(q: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _body_y(a: np.ndarray) -> np.ndarray:
+    return a[:, 1].copy()
 
 
 #: Groups from ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
@@ -73,21 +146,62 @@ MESSAGES: tuple[Message, ...] = (
     Message("RAW_IMU", None, "RAW_SENSORS", "lateral specific force (else)"),
 )
 
-#: The inputs resampled as they are, in Aligned's order.
+#: Every aligned input but the attitude rows themselves, in Aligned's order.
 INPUTS: tuple[Input, ...] = (
-    Input("airspeed_reported", "VFR_HUD", "airspeed_mps", Undefined.NO_AIRSPEED_REPORT),
-    Input("groundspeed_reported", "VFR_HUD", "groundspeed_mps"),
-    Input("aoa_autopilot", "AOA_SSA", "aoa", Undefined.NO_AOA_SSA),
-    Input("ssa_autopilot", "AOA_SSA", "ssa"),
-    Input("press_abs_pa", "SCALED_PRESSURE", "press_abs_pa"),
-    Input("temperature_k", "SCALED_PRESSURE", "temperature_k"),
-    Input("alt_amsl_m", "GLOBAL_POSITION_INT", "alt_amsl_m"),
-    Input("gps_groundspeed_mps", "GPS_RAW_INT", "groundspeed_mps"),
-    Input("gps_course_rad", "GPS_RAW_INT", "course", angle=True),
-    Input("sim_roll", "SIMSTATE", "roll", angle=True),
-    Input("sim_pitch", "SIMSTATE", "pitch", angle=True),
-    Input("sim_yaw", "SIMSTATE", "yaw", angle=True),
-)
+    Input(
+        "q_wxyz", (Candidate("ATTITUDE_QUATERNION", "q_wxyz"),), shape=(4,),
+        provenance="attitude", otherwise="ATTITUDE", finish=_unit_quaternion,
+    ),
+    # The local frame: LOCAL_POSITION_NED's own, else GLOBAL_POSITION_INT from the origin.
+    Input(
+        "position_ned",
+        (
+            Candidate("LOCAL_POSITION_NED", "position_ned"),
+            Candidate("GLOBAL_POSITION_INT", "position_ned", position_ned_from_fix),
+        ),
+        absent=Undefined.NO_POSITION, stale=Undefined.NO_POSITION, shape=(3,),
+        provenance="position",
+    ),
+    # Row by row the first fresh ground velocity.
+    Input(
+        "v_ground_ned",
+        (
+            Candidate("LOCAL_POSITION_NED", "v_ground_ned"),
+            Candidate("GLOBAL_POSITION_INT", "v_ground_ned"),
+        ),
+        pick="row", absent=Undefined.NO_VELOCITY, stale=Undefined.STALE_VELOCITY, shape=(3,),
+        provenance="velocity",
+    ),
+    # The autopilot's wind (NED, toward), row by row the first fresh; recorded whether or not
+    # it is used (``[align] wind_source``), for the cross-check.
+    Input(
+        "wind_autopilot_ned",
+        (Candidate("WIND", "wind_ned"), Candidate("WIND_COV", "wind_ned")),
+        pick="row", absent=Undefined.NO_WIND, stale=Undefined.STALE_WIND, shape=(3,),
+        provenance="wind", code="wind_autopilot_source", choice="wind_source",
+    ),
+    _as_is("airspeed_reported", "VFR_HUD", "airspeed_mps", Undefined.NO_AIRSPEED_REPORT,
+           provenance="airspeed"),
+    _as_is("groundspeed_reported", "VFR_HUD", "groundspeed_mps"),
+    _as_is("aoa_autopilot", "AOA_SSA", "aoa", Undefined.NO_AOA_SSA, provenance="aoa_ssa"),
+    _as_is("ssa_autopilot", "AOA_SSA", "ssa"),
+    _as_is("press_abs_pa", "SCALED_PRESSURE", "press_abs_pa"),
+    _as_is("temperature_k", "SCALED_PRESSURE", "temperature_k"),
+    _as_is("alt_amsl_m", "GLOBAL_POSITION_INT", "alt_amsl_m"),
+    # For maps: NaN without a fix.
+    Input("lat_deg", (Candidate("GLOBAL_POSITION_INT", "lat_deg", where_fixed("lat_deg")),)),
+    Input("lon_deg", (Candidate("GLOBAL_POSITION_INT", "lon_deg", where_fixed("lon_deg")),)),
+    _as_is("gps_groundspeed_mps", "GPS_RAW_INT", "groundspeed_mps"),
+    _as_is("gps_course_rad", "GPS_RAW_INT", "course", kind="angle", provenance="gps"),
+    _as_is("sim_roll", "SIMSTATE", "roll", kind="angle", provenance="truth"),
+    _as_is("sim_pitch", "SIMSTATE", "pitch", kind="angle"),
+    _as_is("sim_yaw", "SIMSTATE", "yaw", kind="angle"),
+    Input(
+        "lateral_accel_mps2",
+        (Candidate("SCALED_IMU", "accel_body_mps2"), Candidate("RAW_IMU", "accel_body_mps2")),
+        shape=(3,), provenance="imu", finish=_body_y,
+    ),
+)  # fmt: skip
 
 #: The message types read, in order.
 WANTED: tuple[str, ...] = tuple(m.name for m in MESSAGES)
@@ -97,13 +211,32 @@ DEFAULT_RATES_HZ: dict[str, float] = {m.name: m.rate_hz for m in MESSAGES if m.r
 STREAM_GROUP: dict[str, str] = {m.name: m.group for m in MESSAGES if m.group is not None}
 
 
-def _check() -> None:
-    names = {m.name for m in MESSAGES}
-    if len(names) != len(MESSAGES):
+def input_of(column: str, inputs: tuple[Input, ...] = INPUTS) -> Input:
+    """The entry of one aligned column."""
+    return next(i for i in inputs if i.column == column)
+
+
+def check(inputs: tuple[Input, ...], messages: tuple[Message, ...] = MESSAGES) -> None:
+    """Raise ValueError where the entries do not fit together (run at import on the defaults)."""
+    names = {m.name for m in messages}
+    if len(names) != len(messages):
         raise ValueError("a message is listed twice")
-    for i in INPUTS:
-        if i.message not in names:
-            raise ValueError(f"input {i.column}: {i.message} is not in MESSAGES")
+    aligned = {f.name for f in dataclasses.fields(Aligned)}
+    sources = {f.name for f in dataclasses.fields(Sources)}
+    if len({i.column for i in inputs}) != len(inputs):
+        raise ValueError("an aligned column is listed twice")
+    for i in inputs:
+        if i.column not in aligned or (i.code is not None and i.code not in aligned):
+            raise ValueError(f"input {i.column}: not a field of Aligned")
+        if i.provenance is not None and i.provenance not in sources:
+            raise ValueError(f"input {i.column}: {i.provenance} is not a field of Sources")
+        if not i.candidates:
+            raise ValueError(f"input {i.column}: no candidate")
+        for c in i.candidates:
+            if c.message not in names:
+                raise ValueError(f"input {i.column}: {c.message} is not in MESSAGES")
+            if i.code is not None and c.message not in WIND_SOURCES:
+                raise ValueError(f"input {i.column}: {c.message} has no code in WIND_SOURCES")
 
 
-_check()
+check(INPUTS)

@@ -17,7 +17,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 from mavframes.ingest.columns import to_si
 from mavframes.ingest.dialect import wanted_types
 from mavframes.ingest.story import (
+    CHUNK_CHARS,
     NOTICE,
+    OPEN_MESSAGES,
+    StoryTracker,
     armed_at,
     boot_clock,
     flight_events,
@@ -159,6 +162,40 @@ def test_chunked_statustext_is_joined(tmp_path):
     assert ev.text.tolist() == ["single line", long_a, long_b, "reused id"]
     assert ev.severity.tolist() == [6, 4, 2, 3]
     assert ev.level() == ["INFO", "WARNING", "CRITICAL", "ERROR"]
+
+
+def test_a_short_chunk_ends_a_message_and_open_ones_are_bounded():
+    """MAVLink's STATUSTEXT chunking, one message at a time (the rules replay and live share):
+    a chunk shorter than the field held its NUL and ends the message; a sender keeps at most
+    OPEN_MESSAGES messages open, the oldest closed as it stands when one more begins."""
+    assert CHUNK_CHARS == 50
+    tr = StoryTracker()
+    full = "x" * CHUNK_CHARS
+    assert tr.statustext("a0", 1, 1, full, 6, 5, 0) == []
+    assert tr.has_open(1, 1)
+    assert tr.statustext("a1", 1, 1, "end", 6, 5, 1) == [("a0", "text", full + "end", 6)]
+    # counting on after the end: a new message, not a continuation
+    assert tr.statustext("b", 1, 1, "later", 3, 5, 2) == [("b", "text", "later", 3)]
+    assert not tr.has_open(1, 1)
+    # a hostile sender opening ever new ids never holds more than OPEN_MESSAGES of them
+    closed = []
+    for i in range(1, 2001):
+        closed += tr.statustext(i, 2, 1, full, 6, i, 0)
+    closed += tr.flush(2, 1)
+    assert [c[0] for c in closed] == list(range(1, 2001))
+    assert all(c[2] == full for c in closed)
+    tr2 = StoryTracker()
+    for i in range(1, OPEN_MESSAGES + 1):
+        assert tr2.statustext(i, 2, 1, full, 6, i, 0) == []
+    assert tr2.statustext(99, 2, 1, full, 6, 99, 0) == [(1, "text", full, 6)]
+    # a non-autopilot's heartbeats make no events; an autopilot's first, armed: mode and arm
+    assert tr.heartbeat(0, 9, 1, INVALID, FIXED_WING, CUSTOM | ARMED, 10) == []
+    assert tr.heartbeat(0, 9, 2, ARDUPILOT, GCS, CUSTOM | ARMED, 10) == []
+    assert tr.heartbeat(0, 9, 3, ARDUPILOT, FIXED_WING, CUSTOM | ARMED, 10) == [
+        (0, "mode", "AUTO", NOTICE),
+        (0, "arm", "ARMED", NOTICE),
+    ]
+    assert tr.heartbeat(1, 9, 3, ARDUPILOT, FIXED_WING, CUSTOM | ARMED, 10) == []
 
 
 def test_boot_clock_never_runs_past_the_next_message():

@@ -9,7 +9,13 @@ has them:
 * ``mode``: the flight mode of an autopilot changed (or was first seen); ``text`` is its name;
 * ``arm`` / ``disarm``: ``MAV_MODE_FLAG_SAFETY_ARMED`` of ``base_mode`` changed (an autopilot
   already armed at its first heartbeat gives an ``arm`` there);
-* ``text``: a STATUSTEXT, its chunks (``id`` != 0) joined into one line.
+* ``text``: a STATUSTEXT, its chunks (``id`` != 0) joined into one line: chunks of one sender
+  and ``id`` join while ``chunk_seq`` counts up by one, until a chunk shorter than the 50-char
+  field (it held a NUL: MAVLink's last chunk); the line has its first chunk's time.
+
+The rules live in one place, :class:`StoryTracker`, which takes one message at a time:
+:func:`flight_events` runs a whole log through it (the heartbeats that change something and
+every STATUSTEXT, in log order), and the live monitor feeds it as messages arrive.
 
 Mode names come from pymavlink's mode tables (``mavutil``), never from a table of our own:
 for ArduPilot (``MAV_AUTOPILOT_ARDUPILOTMEGA``) the vehicle's map by ``MAV_TYPE`` (plane,
@@ -24,7 +30,9 @@ Both clocks: ``t_unix_s`` is the log's (receive) wall clock. HEARTBEAT and STATU
 boot clock, so ``t_boot_s`` is read off the same sender's messages that do (its ATTITUDE, else
 any): the boot time of the message before it in the log plus the wall time since, never beyond
 the boot time of the message after it; NaN where the sender has no boot
-clock within :data:`BOOT_CLOCK_REACH_S` of the event. A format whose events carry a boot
+clock within :data:`BOOT_CLOCK_REACH_S` of the event (the rule is
+:func:`boot_from_references`, which the live path applies to the ATTITUDE samples around an
+event as they arrive). A format whose events carry a boot
 clock (e.g. DataFlash's ``TimeUS``) keeps its own.
 
 Mode, arm and disarm rows have severity :data:`NOTICE` (5, "normal but significant"); text rows
@@ -35,7 +43,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -90,6 +98,35 @@ class Events:
         return [SEVERITY_NAMES[s] if s < len(SEVERITY_NAMES) else "DEBUG" for s in self.severity]
 
 
+def events_of_rows(
+    rows: list[tuple[int, int, float, float, str, str, int]],
+) -> Events:
+    """An events table from rows ``(sysid, compid, t_unix_s, t_boot_s, kind, text, severity)``."""
+    if not rows:
+        return empty_events()
+    sysid, compid, t_unix, t_boot, kind, text, severity = zip(*rows, strict=True)
+    return Events(
+        t_unix_s=np.array(t_unix, dtype=np.float64),
+        t_boot_s=np.array(t_boot, dtype=np.float64),
+        sysid=np.array(sysid, dtype=np.uint8),
+        compid=np.array(compid, dtype=np.uint8),
+        kind=np.array(kind, dtype="<U6"),
+        text=np.array(text, dtype=str),
+        severity=np.array(severity, dtype=np.uint8),
+    )
+
+
+def concat_events(tables: list[Events]) -> Events:
+    """Several events tables as one, in the order given."""
+    if not tables:
+        return empty_events()
+    if len(tables) == 1:
+        return tables[0]
+    return Events(
+        **{f.name: np.concatenate([getattr(t, f.name) for t in tables]) for f in fields(Events)}
+    )
+
+
 def empty_events() -> Events:
     """An events table without rows."""
     return Events(
@@ -136,26 +173,11 @@ def mode_name(autopilot: int, mav_type: int, base_mode: int, custom_mode: int) -
     return table.get(custom_mode, f"Mode({custom_mode})")
 
 
-def mode_names(heartbeat: Columns) -> NDArray[np.str_]:
-    """The mode name of every row of HEARTBEAT SI columns (one lookup per distinct mode)."""
-    keys = np.stack(
-        [np.asarray(heartbeat[k], dtype=np.int64) for k in ("autopilot", "type", "base_mode")]
-        + [np.asarray(heartbeat["custom_mode"], dtype=np.int64)],
-        axis=-1,
-    )
-    if len(keys) == 0:
-        return np.empty(0, "<U1")
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-    names = np.array([mode_name(*(int(v) for v in row)) for row in unique])
-    return names[inverse.reshape(-1)]
-
-
-def is_autopilot(heartbeat: Columns) -> NDArray[np.bool_]:
-    """Rows of HEARTBEAT SI columns sent by an autopilot: not ``MAV_AUTOPILOT_INVALID`` and not
-    ``MAV_TYPE_GCS`` (some ground stations say ``ARDUPILOTMEGA``)."""
-    return (np.asarray(heartbeat["autopilot"]) != mavlink.MAV_AUTOPILOT_INVALID) & (
-        np.asarray(heartbeat["type"]) != mavlink.MAV_TYPE_GCS
-    )
+def is_autopilot(autopilot: int, mav_type: int) -> bool:
+    """Whether a HEARTBEAT's sender makes mode and arming events: not ``MAV_AUTOPILOT_INVALID``
+    (cameras, gimbals, companions) and not ``MAV_TYPE_GCS`` (some ground stations say
+    ``ARDUPILOTMEGA``)."""
+    return autopilot != mavlink.MAV_AUTOPILOT_INVALID and mav_type != mavlink.MAV_TYPE_GCS
 
 
 # --------------------------------------------------------------------------------------------
@@ -203,9 +225,40 @@ def boot_clock(
         return out
     r_order = np.concatenate(ref_order)
     sort = np.argsort(r_order, kind="stable")
-    r_order = r_order[sort]
-    r_unix, r_boot = np.concatenate(ref_unix)[sort], np.concatenate(ref_boot)[sort]
+    return boot_from_references(
+        r_order[sort],
+        np.concatenate(ref_unix)[sort],
+        np.concatenate(ref_boot)[sort],
+        t_unix_s,
+        np.asarray(order, dtype=np.float64),
+    )
+
+
+def boot_from_references(
+    ref_order: F64, ref_unix_s: F64, ref_boot_s: F64, t_unix_s: F64, order: F64
+) -> F64:
+    """The boot-clock rule of events (module docstring), from a sender's reference messages.
+
+    Parameters
+    ----------
+    ref_order, ref_unix_s, ref_boot_s
+        ``(M,)`` the references (messages with a boot clock), sorted by ``ref_order``: their
+        position in the log (or arrival count, live), wall clock [s since 1970], boot clock [s].
+    t_unix_s, order
+        ``(N,)`` wall clock [s] and position of the moments.
+
+    Returns
+    -------
+    ndarray
+        ``(N,)`` boot clock [s]: the last reference before plus the wall time since (at least
+        0), at most the next reference's if that is of the same boot; from the next one alone
+        when none before is within :data:`BOOT_CLOCK_REACH_S`; NaN when neither is.
+    """
+    r_order, r_unix, r_boot = ref_order, ref_unix_s, ref_boot_s
+    t_unix_s = np.asarray(t_unix_s, dtype=np.float64)
     n = len(r_order)
+    if n == 0:
+        return np.full(t_unix_s.shape, np.nan)
     after = np.searchsorted(r_order, order, side="right")  # first reference after the moment
     before = after - 1
     has_before, has_after = before >= 0, after < n
@@ -225,91 +278,159 @@ def boot_clock(
 # Events
 
 
+#: Characters in one STATUSTEXT chunk (``text`` is ``char[50]``, from the dialect): a chunk
+#: shorter than that held a NUL, which ends a chunked message (MAVLink's STATUSTEXT ``chunk_seq``).
+CHUNK_CHARS: int = mavlink.MAVLink_statustext_message.array_lengths[
+    mavlink.MAVLink_statustext_message.ordered_fieldnames.index("text")
+]
+#: Chunked STATUSTEXT messages one sender may have open at once (distinct ``id``); one more
+#: closes its oldest as it stands.
+OPEN_MESSAGES = 4
+
+#: One event as :class:`StoryTracker` gives it: ``(when, kind, text, severity)``; ``when`` is
+#: whatever the caller passed with the message that began it (a row, an arrival count).
+Event = tuple[object, str, str, int]
+
+
 @dataclass
-class _Rows:
-    t_unix_s: list[F64]
-    t_boot_s: list[F64]
-    order: list[F64]
-    sysid: list[np.ndarray]
-    compid: list[np.ndarray]
-    kind: list[np.ndarray]
-    text: list[np.ndarray]
-    severity: list[np.ndarray]
+class _Open:
+    """A chunked STATUSTEXT being joined: its first chunk's ``when`` and severity."""
 
-    def add(self, cols: Columns, rows: np.ndarray, kind, text, severity) -> None:
-        n = len(rows)
-        self.t_unix_s.append(np.asarray(cols["t_unix_s"], dtype=np.float64)[rows])
-        self.t_boot_s.append(np.asarray(cols["t_boot_s"], dtype=np.float64)[rows])
-        self.order.append(_order(cols)[rows])
-        self.sysid.append(np.asarray(cols["sysid"], dtype=np.uint8)[rows])
-        self.compid.append(np.asarray(cols["compid"], dtype=np.uint8)[rows])
-        self.kind.append(np.broadcast_to(np.asarray(kind, dtype="<U6"), (n,)))
-        self.text.append(np.asarray(text, dtype=str).reshape(-1))
-        self.severity.append(np.broadcast_to(np.asarray(severity, dtype=np.uint8), (n,)))
+    when: object
+    severity: int
+    parts: list[str]
+    next_seq: int
 
 
-def _sender_runs(cols: Columns, keep: NDArray[np.bool_]) -> tuple[NDArray[np.intp], np.ndarray]:
-    """Rows ``keep`` grouped by sender, each group in log order: (row index, sender key)."""
-    rows = np.flatnonzero(keep)
-    key = (
-        np.asarray(cols["sysid"], np.int64)[rows] * 256 + np.asarray(cols["compid"], np.int64)[rows]
+@dataclass
+class _Sender:
+    mode: str | None = None  # the last mode name (None before the first heartbeat)
+    armed: bool | None = None
+    open: dict[int, _Open] = field(default_factory=dict)  # by STATUSTEXT id, oldest first
+
+
+class StoryTracker:
+    """The rules of the story (module docstring), one message at a time, per sender.
+
+    :func:`flight_events` runs a whole log through it; the live monitor feeds it as messages
+    arrive: the same rules either way. State per sender: its last mode and armed flag, and at
+    most :data:`OPEN_MESSAGES` chunked messages of at most 256 chunks being joined.
+    """
+
+    def __init__(self) -> None:
+        self._senders: dict[tuple[int, int], _Sender] = {}
+
+    def _sender(self, sysid: int, compid: int) -> _Sender:
+        s = self._senders.get((sysid, compid))
+        if s is None:
+            s = self._senders[(sysid, compid)] = _Sender()
+        return s
+
+    def heartbeat(
+        self,
+        when: object,
+        sysid: int,
+        compid: int,
+        autopilot: int,
+        mav_type: int,
+        base_mode: int,
+        custom_mode: int,
+    ) -> list[Event]:
+        """The events of one HEARTBEAT: a mode change, then an arming or disarming (a sender
+        already armed at its first heartbeat: ``arm`` there); none from a non-autopilot."""
+        if not is_autopilot(autopilot, mav_type):
+            return []
+        s = self._sender(sysid, compid)
+        out: list[Event] = []
+        mode = mode_name(autopilot, mav_type, base_mode, custom_mode)
+        if mode != s.mode:
+            out.append((when, "mode", mode, NOTICE))
+            s.mode = mode
+        armed = bool(base_mode & _ARMED)
+        if armed != s.armed and (s.armed is not None or armed):
+            out.append(
+                (when, "arm", "ARMED", NOTICE) if armed else (when, "disarm", "DISARMED", NOTICE)
+            )
+        s.armed = armed
+        return out
+
+    def statustext(
+        self,
+        when: object,
+        sysid: int,
+        compid: int,
+        text: str,
+        severity: int,
+        id: int,
+        chunk_seq: int,
+    ) -> list[Event]:
+        """The messages one STATUSTEXT completes (MAVLink's chunking: ``id`` 0 is a whole
+        message; chunks of one ``id`` join while ``chunk_seq`` counts up by one, until a chunk
+        shorter than :data:`CHUNK_CHARS`; a break in the count starts a new message). A joined
+        message has its first chunk's ``when`` and severity."""
+        if id == 0:
+            return [(when, "text", text, int(severity))]
+        s = self._sender(sysid, compid)
+        out: list[Event] = []
+        m = s.open.get(id)
+        if m is not None and chunk_seq == m.next_seq:
+            m.parts.append(text)
+            m.next_seq += 1
+        else:
+            if m is not None:
+                out.append(self._close(s, id))
+            elif len(s.open) >= OPEN_MESSAGES:
+                out.append(self._close(s, next(iter(s.open))))
+            m = s.open[id] = _Open(when, int(severity), [text], chunk_seq + 1)
+        if len(text) < CHUNK_CHARS:
+            out.append(self._close(s, id))
+        return out
+
+    @staticmethod
+    def _close(s: _Sender, id: int) -> Event:
+        m = s.open.pop(id)
+        return (m.when, "text", "".join(m.parts), m.severity)
+
+    def flush(self, sysid: int | None = None, compid: int | None = None) -> list[Event]:
+        """Close the chunked messages still open (of one sender, or of all): the end of a log."""
+        out: list[Event] = []
+        for key, s in self._senders.items():
+            if sysid is None or key == (sysid, compid):
+                out += [self._close(s, id) for id in list(s.open)]
+        return out
+
+    def has_open(self, sysid: int, compid: int) -> bool:
+        """Whether a sender has a chunked message being joined."""
+        s = self._senders.get((sysid, compid))
+        return s is not None and bool(s.open)
+
+    def forget(self, sysid: int, compid: int) -> None:
+        """Drop a sender's state (a vehicle that went away)."""
+        self._senders.pop((sysid, compid), None)
+
+
+def _log_order(cols: Columns) -> NDArray[np.intp]:
+    return np.argsort(_order(cols), kind="stable")
+
+
+def _changed_rows(hb: Columns) -> NDArray[np.intp]:
+    """HEARTBEAT rows in log order that differ from their sender's previous one (a repeated
+    heartbeat changes nothing, so only these need the tracker)."""
+    rows = _log_order(hb)
+    keys = np.stack(
+        [np.asarray(hb[k], dtype=np.int64)[rows] for k in ("sysid", "compid")]
+        + [np.asarray(hb[k], dtype=np.int64)[rows] for k in _HEARTBEAT_FIELDS],
+        axis=-1,
     )
-    sort = np.lexsort((_order(cols)[rows], key))
-    return rows[sort], key[sort]
+    sender = keys[:, 0] * 256 + keys[:, 1]
+    by_sender = np.argsort(sender, kind="stable")
+    k = keys[by_sender]
+    change = np.ones(len(k), bool)
+    change[1:] = (k[1:] != k[:-1]).any(axis=1)
+    return np.sort(rows[by_sender[change]])
 
 
-def _changes(values: np.ndarray, key: np.ndarray) -> NDArray[np.bool_]:
-    """Rows whose value differs from the previous row of the same sender (or that start one)."""
-    first = np.ones(len(values), bool)
-    if len(values) > 1:
-        first[1:] = (key[1:] != key[:-1]) | (values[1:] != values[:-1])
-    return first
-
-
-def _heartbeat_events(hb: Columns, out: _Rows) -> None:
-    rows, key = _sender_runs(hb, is_autopilot(hb))
-    if rows.size == 0:
-        return
-    names = mode_names(
-        {k: np.asarray(hb[k])[rows] for k in ("autopilot", "type", "base_mode", "custom_mode")}
-    )
-    changed = _changes(names, key)
-    out.add(hb, rows[changed], "mode", names[changed], NOTICE)
-    armed = (np.asarray(hb["base_mode"])[rows] & _ARMED) != 0
-    toggled = _changes(armed, key)
-    starts = np.ones(len(key), bool)
-    starts[1:] = key[1:] != key[:-1]
-    toggled &= ~starts | armed  # at a sender's first heartbeat only "arm", and only if armed
-    arm = toggled & armed
-    disarm = toggled & ~armed
-    out.add(hb, rows[arm], "arm", np.full(int(arm.sum()), "ARMED"), NOTICE)
-    out.add(hb, rows[disarm], "disarm", np.full(int(disarm.sum()), "DISARMED"), NOTICE)
-
-
-def _statustext_events(st: Columns, out: _Rows) -> None:
-    """One row per STATUSTEXT; chunks (``id`` != 0) joined, at the first chunk's time."""
-    n = len(st["t_unix_s"])
-    text = np.asarray(st["text"], dtype=str)
-    severity = np.asarray(st["severity"], dtype=np.uint8)
-    ids = np.asarray(st["id"], dtype=np.int64) if "id" in st else np.zeros(n, np.int64)
-    seq = (
-        np.asarray(st["chunk_seq"], dtype=np.int64) if "chunk_seq" in st else np.zeros(n, np.int64)
-    )
-    single = ids == 0
-    out.add(st, np.flatnonzero(single), "text", text[single], severity[single])
-    if single.all():
-        return
-    rows, key = _sender_runs(st, ~single)
-    key = key * 65536 + ids[rows]
-    # Rows sharing (sender, id) are one message while chunk_seq counts up from 0 in log order.
-    order = np.lexsort((_order(st)[rows], key))
-    rows, key = rows[order], key[order]
-    s = seq[rows]
-    start = np.ones(len(rows), bool)
-    start[1:] = (key[1:] != key[:-1]) | (s[1:] != s[:-1] + 1)
-    joined = ["".join(parts) for parts in np.split(text[rows], np.flatnonzero(start)[1:])]
-    first = rows[start]
-    out.add(st, first, "text", np.array(joined, dtype=str), severity[first])
+_HEARTBEAT_FIELDS = ("autopilot", "type", "base_mode", "custom_mode")
 
 
 def flight_events(si: Mapping[str, Columns]) -> Events:
@@ -326,23 +447,42 @@ def flight_events(si: Mapping[str, Columns]) -> Events:
     Events
         Every sender's events, ordered as in the log (``file_order``, else wall clock).
     """
-    out = _Rows([], [], [], [], [], [], [], [])
-    if "HEARTBEAT" in si and len(si["HEARTBEAT"]["t_unix_s"]):
-        _heartbeat_events(si["HEARTBEAT"], out)
-    if "STATUSTEXT" in si and len(si["STATUSTEXT"]["t_unix_s"]):
-        _statustext_events(si["STATUSTEXT"], out)
-    if not out.t_unix_s:
+    tracker = StoryTracker()
+    found: list[Event] = []  # when = (message name, row)
+    hb = _lists(si, "HEARTBEAT", ("sysid", "compid", *_HEARTBEAT_FIELDS))
+    st = _lists(si, "STATUSTEXT", ("sysid", "compid", "text", "severity", "id", "chunk_seq"))
+    # In log order: the heartbeats that change something and every STATUSTEXT.
+    queue: list[tuple[float, str, int]] = []
+    if hb:
+        order = _order(si["HEARTBEAT"])
+        queue += [(float(order[r]), "HEARTBEAT", int(r)) for r in _changed_rows(si["HEARTBEAT"])]
+    if st:
+        order = _order(si["STATUSTEXT"])
+        queue += [(float(order[r]), "STATUSTEXT", int(r)) for r in _log_order(si["STATUSTEXT"])]
+    queue.sort(key=lambda q: q[0])
+    for _, name, r in queue:
+        if name == "HEARTBEAT":
+            found += tracker.heartbeat((name, r), *(hb[k][r] for k in hb))
+        else:
+            found += tracker.statustext((name, r), *(st[k][r] for k in st))
+    found += tracker.flush()
+    if not found:
         return empty_events()
-    order = np.concatenate(out.order)
+    where = [w for w, *_ in found]
+    order = np.array([_order(si[n])[r] for n, r in where], dtype=np.float64)
     sort = np.argsort(order, kind="stable")
+
+    def col(key: str, dtype) -> np.ndarray:
+        return np.array([si[n][key][r] for n, r in where], dtype=dtype)[sort]
+
     ev = Events(
-        t_unix_s=np.concatenate(out.t_unix_s)[sort],
-        t_boot_s=np.concatenate(out.t_boot_s)[sort],
-        sysid=np.concatenate(out.sysid)[sort],
-        compid=np.concatenate(out.compid)[sort],
-        kind=np.concatenate(out.kind)[sort],
-        text=np.concatenate(out.text)[sort],
-        severity=np.concatenate(out.severity)[sort],
+        t_unix_s=col("t_unix_s", np.float64),
+        t_boot_s=col("t_boot_s", np.float64),
+        sysid=col("sysid", np.uint8),
+        compid=col("compid", np.uint8),
+        kind=np.array([e[1] for e in found], dtype="<U6")[sort],
+        text=np.array([e[2] for e in found], dtype=str)[sort],
+        severity=np.array([e[3] for e in found], dtype=np.uint8)[sort],
     )
     order = order[sort]
     t_boot = ev.t_boot_s.copy()
@@ -352,6 +492,16 @@ def flight_events(si: Mapping[str, Columns]) -> Events:
         m = missing & (ev.sysid == sysid) & (ev.compid == compid)
         t_boot[m] = boot_clock(si, sysid, compid, ev.t_unix_s[m], order[m])
     return Events(**{**{f.name: getattr(ev, f.name) for f in fields(ev)}, "t_boot_s": t_boot})
+
+
+def _lists(si: Mapping[str, Columns], name: str, keys: tuple[str, ...]) -> dict[str, list]:
+    """Columns ``keys`` of message ``name`` as Python lists (``id`` and ``chunk_seq`` 0 when
+    the log lacks them); empty when the log has no such message."""
+    if name not in si or len(si[name]["t_unix_s"]) == 0:
+        return {}
+    cols = si[name]
+    n = len(cols["t_unix_s"])
+    return {k: np.asarray(cols[k] if k in cols else np.zeros(n, np.int64)).tolist() for k in keys}
 
 
 # --------------------------------------------------------------------------------------------

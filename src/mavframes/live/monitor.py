@@ -17,6 +17,16 @@ ready rows gather until the oldest has waited that long (by the messages' arriva
 most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
 row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
 Rows are derived with the causal, online wind estimate (replay smooths it instead).
+
+The flight's story comes out beside the rows (:meth:`LiveMonitor.take_events`): each
+vehicle's HEARTBEATs and STATUSTEXTs go through :class:`~mavframes.ingest.story.StoryTracker`,
+the rules replay's :func:`~mavframes.ingest.story.flight_events` runs, and an event gets its
+boot time by the same rule (:func:`~mavframes.ingest.story.boot_from_references`) from the
+vehicle's ATTITUDE samples around it, in order of arrival: it waits for the next one (at most
+:data:`~mavframes.ingest.story.BOOT_CLOCK_REACH_S` of receive time). A vehicle's events are
+limited to :data:`EVENT_BURST` at once and :data:`EVENT_RATE_HZ` after that (a flooding
+sender); the others are counted (:attr:`LiveMonitor.events_not_shown`), and a warning in the
+story says how many, at most once every :data:`FLOOD_NOTE_S` and at the end.
 """
 
 from __future__ import annotations
@@ -36,6 +46,13 @@ from mavframes.frames import wind_filter as wf
 from mavframes.frames.wind_filter import WindFilterEstimate
 from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
+from mavframes.ingest.story import (
+    BOOT_CLOCK_REACH_S,
+    Events,
+    StoryTracker,
+    boot_from_references,
+    events_of_rows,
+)
 from mavframes.tables import Derived, Vehicle, concat_rows
 
 #: Samples of each source kept per vehicle: enough to bracket every pending attitude sample.
@@ -51,6 +68,18 @@ MAX_WAIT_S = 0.3
 #: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
 MAX_VEHICLES = 8
 VEHICLE_TTL_S = 30.0
+#: Events of one vehicle: at most this many at once, then this many a second (the rest are
+#: counted, not shown); ATTITUDE samples kept to give events their boot time.
+EVENT_BURST = 100
+EVENT_RATE_HZ = 10.0
+EVENT_REFERENCES = 32
+#: A chunked STATUSTEXT whose last chunk has not come this long after its first [s] is shown
+#: as it stands.
+CHUNKS_WAIT_S = 2.0
+#: The line that says how many of a flood's events were not shown: MAV_SEVERITY (WARNING),
+#: and at most one per this many seconds [s, receive clock].
+FLOOD_SEVERITY = 4
+FLOOD_NOTE_S = 1.0
 
 
 class _History:
@@ -84,6 +113,17 @@ class _VehicleState:
     segment: int = 0
     origin: tuple[float, float, float] | None = None
     estimator: we.OnlineWindEstimator | wf.OnlineWindFilter | None = None
+    #: (arrival, t_recv_unix_s, t_boot_s) of the latest ATTITUDE samples: the events' clock
+    references: deque[tuple[float, float, float]] = field(
+        default_factory=lambda: deque(maxlen=EVENT_REFERENCES)
+    )
+    #: events waiting for the next ATTITUDE: (arrival, t_recv_unix_s, kind, text, severity)
+    events: list[tuple[float, float, str, str, int]] = field(default_factory=list)
+    tokens: float = EVENT_BURST  # the event budget (see EVENT_BURST)
+    tokens_s: float = -np.inf  # receive time the budget was last topped up
+    not_shown: int = 0  # events over the budget since the last line that said so
+    noted_s: float = -np.inf  # receive time of that line
+    chunks_since_s: float = np.inf  # receive time of the oldest open STATUSTEXT chunk
 
 
 class LiveMonitor:
@@ -114,6 +154,10 @@ class LiveMonitor:
         self.ground_stations: set[tuple[int, int]] = set()
         self.seq = 0
         self.received = 0
+        self.story = StoryTracker()
+        #: events of flooding vehicles over their budget (see EVENT_BURST), in all
+        self.events_not_shown = 0
+        self._events_out: list[tuple[int, int, float, float, str, str, int]] = []
 
     def feed(self, t_recv_unix_s: float, msg: Any) -> list[Derived]:
         """Take one message; the rows it completes (often none, one table when a batch is due)."""
@@ -140,9 +184,14 @@ class LiveMonitor:
                 state.segment += 1
                 state.origin = None
             state.pending.append(row)
+            state.references.append((self.seq, t_recv_unix_s, float(row["t_boot_s"][0])))
+            if state.events:
+                self._place_events(state)
         else:
             state.history.setdefault(mtype, _History(mtype)).append(t_recv_unix_s, self.seq, msg)
             if mtype not in COVERING:
+                if mtype == "STATUSTEXT":
+                    self._statustext(state, msg, t_recv_unix_s)
                 return out
         if state.pending:
             ready = self._ready(state, t_recv_unix_s)
@@ -169,7 +218,16 @@ class LiveMonitor:
         for state in self.vehicles.values():
             if state.pending:
                 out += self._emit(state, len(state.pending))
+            self._add_events(state, self.story.flush(state.vehicle.sysid, state.vehicle.compid))
+            self._end_flood(state)
+            self._place_events(state, final=True)
         return out
+
+    def _end_flood(self, state: _VehicleState) -> None:
+        """At the end: the line that says how many events were not shown, if any were not."""
+        if state.not_shown:
+            t = state.tokens_s
+            state.events.append((self.seq + 0.5, t, "text", *self._flood_note(state)))
 
     def _state(self, key: tuple[int, int]) -> _VehicleState:
         state = _VehicleState(Vehicle(*key), estimator=online_estimator(self.dcfg))
@@ -199,6 +257,14 @@ class LiveMonitor:
         self._last_heard[key] = t_recv_unix_s
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
             state.vehicle = identify(key[0], key[1], msg.type, msg.autopilot, self.names)
+        when = (self.seq + 0.5, t_recv_unix_s)  # after the message before it, before the next
+        self._add_events(
+            state,
+            self.story.heartbeat(
+                when, key[0], key[1], msg.autopilot, msg.type, msg.base_mode, msg.custom_mode
+            ),
+        )
+        self._age_events(state, t_recv_unix_s)
         return out
 
     def _expire(self, now_unix_s: float) -> list[Derived]:
@@ -211,8 +277,89 @@ class LiveMonitor:
             if state is not None:
                 if state.pending:
                     out += self._emit(state, len(state.pending))
+                self._add_events(state, self.story.flush(*key))
+                self._end_flood(state)
+                self._place_events(state, final=True)
+                self.story.forget(*key)
                 self.expired_vehicles += 1
         return out
+
+    # -- the flight's story ----------------------------------------------------------------
+
+    def _statustext(self, state: _VehicleState, msg: Any, t_recv_unix_s: float) -> None:
+        v, chunked = state.vehicle, getattr(msg, "id", 0)
+        found = self.story.statustext(
+            (self.seq, t_recv_unix_s), v.sysid, v.compid, msg.text, msg.severity,
+            chunked, getattr(msg, "chunk_seq", 0),
+        )  # fmt: skip
+        if chunked:  # when the sender's open chunked messages began, if it has any
+            is_open = self.story.has_open(v.sysid, v.compid)
+            if not is_open:
+                state.chunks_since_s = np.inf
+            elif state.chunks_since_s == np.inf:
+                state.chunks_since_s = t_recv_unix_s
+        self._add_events(state, found)
+        self._age_events(state, t_recv_unix_s)
+
+    def _add_events(self, state: _VehicleState, found: list) -> None:
+        """Queue the tracker's events, within the vehicle's budget, for their boot time."""
+        for (arrival, t_unix), kind, text, severity in found:
+            if t_unix > state.tokens_s:
+                gained = (t_unix - state.tokens_s) * EVENT_RATE_HZ
+                state.tokens, state.tokens_s = min(EVENT_BURST, state.tokens + gained), t_unix
+            if state.not_shown and t_unix - state.noted_s >= FLOOD_NOTE_S:
+                state.events.append((arrival - 0.25, t_unix, "text", *self._flood_note(state)))
+            if state.tokens < 1.0:
+                state.not_shown += 1
+                self.events_not_shown += 1
+                continue
+            state.tokens -= 1.0
+            state.events.append((arrival, t_unix, kind, text, severity))
+
+    @staticmethod
+    def _flood_note(state: _VehicleState) -> tuple[str, int]:
+        """The line that says how many events were not shown since the last such line."""
+        n, state.not_shown, state.noted_s = state.not_shown, 0, state.tokens_s
+        text = f"{n} events not shown (more than {EVENT_BURST} at once, {EVENT_RATE_HZ:g} a second)"
+        return text, FLOOD_SEVERITY
+
+    def _age_events(self, state: _VehicleState, now_s: float) -> None:
+        """Close chunked messages left open too long; place events whose next ATTITUDE did
+        not come within reach."""
+        if now_s - state.chunks_since_s > CHUNKS_WAIT_S:
+            state.chunks_since_s = np.inf
+            self._add_events(state, self.story.flush(state.vehicle.sysid, state.vehicle.compid))
+        if state.events and now_s - state.events[0][1] > BOOT_CLOCK_REACH_S:
+            self._place_events(state, final=True)
+
+    def _place_events(self, state: _VehicleState, final: bool = False) -> None:
+        """Give the waiting events after the latest ATTITUDE (all, when ``final``) their boot
+        time and hand them out."""
+        refs = state.references
+        last = refs[-1][0] if refs else -np.inf
+        ready = [e for e in state.events if final or e[0] < last]
+        if not ready:
+            return
+        state.events = [e for e in state.events if not (final or e[0] < last)]
+        r = np.asarray(refs, dtype=np.float64).reshape(-1, 3)
+        t_boot = boot_from_references(
+            r[:, 0], r[:, 1], r[:, 2],
+            np.array([e[1] for e in ready]), np.array([e[0] for e in ready]),
+        )  # fmt: skip
+        v = state.vehicle
+        for (_, t_unix, kind, text, severity), boot in zip(ready, t_boot.tolist(), strict=True):
+            self._events_out.append((v.sysid, v.compid, t_unix, boot, kind, text, severity))
+
+    @property
+    def has_events(self) -> bool:
+        """Whether :meth:`take_events` has events to give."""
+        return bool(self._events_out)
+
+    def take_events(self) -> Events:
+        """The events placed since the last call (modes, arming, STATUSTEXT; see the module
+        docstring), in the order they were placed."""
+        out, self._events_out = self._events_out, []
+        return events_of_rows(out)
 
     def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
         """Align and derive the ``n`` oldest pending attitude samples as one table."""

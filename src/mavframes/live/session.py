@@ -1,5 +1,8 @@
 """One live run: messages -> :class:`~mavframes.live.monitor.LiveMonitor` -> the live logger.
 
+The monitor's rows and its events (modes, arming, STATUSTEXT) go to the live logger as they
+come.
+
 :func:`run_live` is the live loop, shared by ``live`` (a link), ``replay --speed`` (a paced
 log) and the live ``demo`` (the simulator over UDP): it stops on SIGINT/SIGTERM or when the
 messages end, flushes what is pending and closes the recording with its footer.
@@ -125,6 +128,8 @@ class LiveSession:
     def feed(self, t: float, msg: Any) -> None:
         """Take one message received at ``t`` [s, Unix]; log the rows it completes."""
         self._log(self.monitor.feed(t, msg))
+        if self.monitor.has_events:  # modes, arming, STATUSTEXT
+            self.logger.log_events(self.monitor.take_events())
         self.logger.pump(t)
 
     def finish(self) -> None:
@@ -133,6 +138,7 @@ class LiveSession:
             return
         self._finished = True
         self._log(self.monitor.flush())
+        self.logger.log_events(self.monitor.take_events())
         for key in list(self.pending):
             self._stack(key)
         self.logger.flush()

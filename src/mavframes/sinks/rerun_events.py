@@ -22,7 +22,7 @@ import numpy as np
 import rerun as rr
 
 from mavframes.ingest.story import Events
-from mavframes.sinks.rerun_rows import ns_from_s, scene_rows
+from mavframes.sinks.rerun_rows import SceneRows, ns_from_s, scene_rows
 from mavframes.sinks.rerun_scene import (
     PLOT_SPECS,
     PLOTS,
@@ -68,20 +68,83 @@ def _times(t_boot_s: np.ndarray, t_unix_s: np.ndarray, boot: bool) -> list[rr.Ti
     return cols
 
 
-def _panel_values(d: Derived, rows: np.ndarray, style: SceneStyle) -> dict[str, np.ndarray]:
-    """Per panel, the value (plot units) of its first defined series at ``rows``; NaN if none."""
-    sub = scene_rows(take_rows(d, rows), style)
+def panel_values(rows: SceneRows, index: np.ndarray | slice = slice(None)) -> dict[str, np.ndarray]:
+    """Per panel, the value (plot units) of its first defined series at rows ``index`` of
+    ``rows``; NaN where it has none: where an event's marker sits."""
     out: dict[str, np.ndarray] = {}
     for key in PANELS:
         # The panel's own series (by wind source or not), then those drawn in it.
-        own = sub.scalars[key] if key in sub.scalars else sub.source_scalars[key]
-        drawn_in = [v for k, v in sub.scalars.items() if k.split("/")[0] == key and k != key]
-        v = np.concatenate([own, *drawn_in], axis=1)
+        own = rows.scalars[key] if key in rows.scalars else rows.source_scalars[key]
+        drawn_in = [v for k, v in rows.scalars.items() if k.split("/")[0] == key and k != key]
+        v = np.concatenate([own[index], *(d[index] for d in drawn_in)], axis=1)
         finite = np.isfinite(v)
         first = np.argmax(finite, axis=1)
-        y = v[np.arange(len(rows)), first]
+        y = v[np.arange(len(v)), first]
         out[key] = np.where(finite.any(axis=1), y, np.nan)
     return out
+
+
+def log_marker_styles(rec: rr.RecordingStream, vehicle_key: str, index: int) -> None:
+    """The static look of one vehicle's event markers (``index``: its rank, for the shade)."""
+    for group, (_, marker, size, rgb) in GROUPS.items():
+        for plot in PANELS:
+            rec.log(
+                marker_path(plot, vehicle_key, group),
+                rr.SeriesPoints(
+                    colors=[vehicle_rgb(rgb, index)],
+                    names=[f"{vehicle_key} {group}"],
+                    markers=[marker],
+                    marker_sizes=[size],
+                ),
+                static=True,
+            )
+
+
+def send_events(
+    rec: rr.RecordingStream,
+    vehicle_key: str,
+    events: Events,
+    values: dict[str, np.ndarray] | None,
+) -> None:
+    """One vehicle's ``events`` as event-log entries and, where ``values`` (per panel, one
+    per event, :func:`panel_values`; None: no samples) is defined, as markers; on both
+    timelines where the event has a boot time, else on ``log_time``."""
+    boot = np.isfinite(events.t_boot_s)
+    for has_boot in (True, False):
+        sel = np.flatnonzero(boot == has_boot)
+        if sel.size == 0:
+            continue
+        part = events.take(sel)
+        lines = [event_line(vehicle_key, k, t) for k, t in zip(part.kind, part.text, strict=True)]
+        levels = [LEVELS[min(int(s), 7)] for s in part.severity]
+        rec.send_columns(
+            paths(vehicle_key).events,
+            indexes=_times(part.t_boot_s, part.t_unix_s, has_boot),
+            columns=rr.TextLog.columns(text=lines, level=levels),
+        )
+        if values is None:
+            continue
+        for group, (kinds, *_rest) in GROUPS.items():
+            m = np.isin(part.kind, kinds)
+            for plot in PANELS:
+                y = values[plot][sel]
+                ok = m & np.isfinite(y)
+                if not ok.any():
+                    continue
+                rec.send_columns(
+                    marker_path(plot, vehicle_key, group),
+                    indexes=_times(part.t_boot_s[ok], part.t_unix_s[ok], has_boot),
+                    columns=rr.Scalars.columns(scalars=y[ok]),
+                )
+
+
+def nearest_row(t_row_s: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """Index of the row nearest each time ``t_s`` on the wall clock [s] (``t_row_s`` sorted):
+    the first row at or after it unless the one before is strictly closer."""
+    after = np.clip(np.searchsorted(t_row_s, t_s), 0, len(t_row_s) - 1)
+    before = np.clip(after - 1, 0, len(t_row_s) - 1)
+    closer = np.abs(t_row_s[before] - t_s) < np.abs(t_row_s[after] - t_s)
+    return np.where(closer, before, after)
 
 
 def log_events(
@@ -99,58 +162,16 @@ def log_events(
         if len(ev) == 0:
             continue
         key = v.key
-        for group, (_, marker, size, rgb) in GROUPS.items():
-            for plot in PANELS:
-                rec.log(
-                    marker_path(plot, key, group),
-                    rr.SeriesPoints(
-                        colors=[vehicle_rgb(rgb, index)],
-                        names=[f"{key} {group}"],
-                        markers=[marker],
-                        marker_sizes=[size],
-                    ),
-                    static=True,
-                )
+        log_marker_styles(rec, key, index)
         # The attitude sample nearest each event (on the wall clock, which every row has).
         tables = [t for t in derived if t.vehicle.key == key]
         table = tables[0] if len(tables) == 1 else concat_rows(tables)
-        t = table.aligned.t_unix_s
-        by_time = np.argsort(t, kind="stable")
-        t_sorted = t[by_time]
-        boot = np.isfinite(ev.t_boot_s)
-        for has_boot in (True, False):
-            sel = np.flatnonzero(boot == has_boot)
-            if sel.size == 0:
-                continue
-            part = ev.take(sel)
-            times = _times(part.t_boot_s, part.t_unix_s, has_boot)
-            lines = [event_line(key, k, t) for k, t in zip(part.kind, part.text, strict=True)]
-            levels = [LEVELS[min(int(s), 7)] for s in part.severity]
-            rec.send_columns(
-                paths(v).events,
-                indexes=times,
-                columns=rr.TextLog.columns(text=lines, level=levels),
-            )
-            logged += len(part)
-            if len(table) == 0:
-                continue
-            after = np.clip(np.searchsorted(t_sorted, part.t_unix_s), 0, len(t) - 1)
-            before = np.clip(after - 1, 0, len(t) - 1)
-            closer = np.abs(t_sorted[before] - part.t_unix_s) < np.abs(
-                t_sorted[after] - part.t_unix_s
-            )
-            near = by_time[np.where(closer, before, after)]
-            values = _panel_values(table, near, style)
-            for group, (kinds, *_rest) in GROUPS.items():
-                m = np.isin(part.kind, kinds)
-                for plot in PANELS:
-                    y = values[plot]
-                    ok = m & np.isfinite(y)
-                    if not ok.any():
-                        continue
-                    rec.send_columns(
-                        marker_path(plot, key, group),
-                        indexes=_times(part.t_boot_s[ok], part.t_unix_s[ok], has_boot),
-                        columns=rr.Scalars.columns(scalars=y[ok]),
-                    )
+        values = None
+        if len(table):
+            t = table.aligned.t_unix_s
+            by_time = np.argsort(t, kind="stable")
+            near = by_time[nearest_row(t[by_time], ev.t_unix_s)]
+            values = panel_values(scene_rows(take_rows(table, near), style))
+        send_events(rec, key, ev, values)
+        logged += len(ev)
     return logged

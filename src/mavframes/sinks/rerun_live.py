@@ -13,6 +13,13 @@ arrival time plus ``pace_s``, and logged by :meth:`LiveLogger.pump` (the caller'
 receive clock): the live monitor hands over its rows in small batches, and this keeps the viewer
 moving one sample at a time, smoothly, a constant ``pace_s`` behind the link.
 
+The flight's story (:meth:`LiveLogger.log_events`: modes, arming, STATUSTEXT, from the live
+monitor) is drawn as replay draws it (:mod:`~mavframes.sinks.rerun_events`: the same entries,
+markers, entity paths and look): each event waits until the vehicle's row after it is logged,
+then goes to the event log and, on the value of the row nearest it (that one or the row
+before), onto every plot; a vehicle whose rows stopped gets it :data:`EVENT_WAIT_S` later, on
+its last row.
+
 A vehicle seen for the first time gets its static styling and, unless disabled, a new default
 blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
 """
@@ -27,6 +34,7 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
+from mavframes.ingest.story import BOOT_CLOCK_REACH_S, Events, concat_events
 from mavframes.sinks.rerun_arrow import (
     QUATERNION,
     SCALARS,
@@ -41,6 +49,7 @@ from mavframes.sinks.rerun_arrow import (
     text_array,
 )
 from mavframes.sinks.rerun_blueprint import Camera, default_blueprint
+from mavframes.sinks.rerun_events import log_marker_styles, panel_values, send_events
 from mavframes.sinks.rerun_rows import (
     ANGLE_PLOTS,
     ROTATING,
@@ -110,6 +119,17 @@ class _Vehicle:
     colors: np.ndarray  # (3, 3) arrow colours
     carry: RowCarry = field(default_factory=RowCarry)
     checks_logged_s: float = -np.inf  # log time of the last cross-check plot values
+    last: tuple[SceneRows, int] | None = None  # the row logged last, and the one before
+    prev: tuple[SceneRows, int] | None = None
+    waiting: Events | None = None  # events waiting for the row after them
+    markers_styled: bool = False
+
+
+#: How long [s, receive clock, beyond ``pace_s``] an event waits for its vehicle's next row
+#: (the monitor may hold a row until the messages around it come: a quiet link holds it
+#: longer); and how many events of vehicles without rows yet are kept (the oldest go first).
+EVENT_WAIT_S = BOOT_CLOCK_REACH_S
+EARLY_EVENTS = 1000
 
 
 #: Live, the cross-check plots (slow quantities: 60 s estimate windows) are logged at most at
@@ -175,6 +195,12 @@ class LiveLogger:
         self.latency = LatencyHistogram()
         self._vehicles: dict[str, _Vehicle] = {}
         self._camera: Camera | None = None
+        #: events of vehicles without rows yet; keys of vehicles with events waiting
+        self._early: dict[str, Events] = {}
+        self._waiting: set[str] = set()
+        self.events_logged = 0
+        #: events of vehicles that never had a row (not drawn, as in replay)
+        self.events_unplaced = 0
         self._air = {
             name: (
                 axis_length_m(name, self.style),
@@ -199,6 +225,10 @@ class LiveLogger:
             index = len(self._vehicles)
             v = _Vehicle(index=index, paths=paths(key), colors=arrow_colors(index, self.style))
             self._vehicles[key] = v
+            early = self._early.pop(key, None)
+            if early is not None:
+                v.waiting = early
+                self._waiting.add(key)
             log_vehicle_static(self.rec, derived.vehicle, index, self.style)
             if self.send_blueprint:
                 if self._camera is None:
@@ -233,10 +263,73 @@ class LiveLogger:
             self._log_row(v, rows, arrays, i)
             if np.isfinite(now_unix_s):
                 self.latency.add(time.time() - (t_due - self.pace_s))
+        if self._waiting:
+            late = now_unix_s - self.pace_s - EVENT_WAIT_S
+            for key in list(self._waiting):
+                v = self._vehicles[key]
+                if v.waiting is not None and v.waiting.t_unix_s[0] < late:
+                    self._place_events(v, None)
 
     def flush(self) -> None:
-        """Log every queued row."""
+        """Log every queued row, then every event still waiting (on its vehicle's last row)."""
         self.pump(np.inf)
+        for key in list(self._waiting):
+            self._place_events(self._vehicles[key], None)
+        for key in list(self._waiting):  # vehicles whose rows are all still to come: none
+            self.events_unplaced += len(self._vehicles[key].waiting or ())
+            self._vehicles[key].waiting = None
+        self._waiting.clear()
+        self.events_unplaced += sum(len(e) for e in self._early.values())
+        self._early.clear()
+
+    def log_events(self, events: Events) -> None:
+        """Draw the flight's ``events`` (modes, arming, STATUSTEXT; see the module docstring)."""
+        senders = zip(events.sysid.tolist(), events.compid.tolist(), strict=True)
+        for sysid, compid in dict.fromkeys(senders):
+            ev = events.of(sysid, compid)
+            key = f"sys{sysid}_comp{compid}"
+            v = self._vehicles.get(key)
+            if v is None:
+                early = concat_events([e for e in (self._early.pop(key, None), ev) if e])
+                self._early[key] = early.take(slice(-EARLY_EVENTS, None))
+                self.events_unplaced += len(early) - len(self._early[key])
+                while sum(len(e) for e in self._early.values()) > EARLY_EVENTS:
+                    oldest = next(iter(self._early))
+                    self.events_unplaced += len(self._early.pop(oldest))
+                continue
+            v.waiting = concat_events([e for e in (v.waiting, ev) if e is not None])
+            self._waiting.add(key)
+            if v.last is not None:  # rows after some of them may be logged already
+                self._place_events(v, float(v.last[0].t_unix_s[v.last[1]]))
+
+    def _place_events(self, v: _Vehicle, upto_unix_s: float | None) -> None:
+        """Log the waiting events of ``v`` at or before ``upto_unix_s`` (all, if None), each
+        marked on the value of the nearer of the last two rows logged (the later one unless the
+        earlier is strictly closer, as replay's nearest sample)."""
+        w = v.waiting
+        if w is None or v.last is None:
+            return
+        due = np.ones(len(w), bool) if upto_unix_s is None else w.t_unix_s <= upto_unix_s
+        if not due.any():
+            return
+        part, rest = w.take(due), w.take(~due)
+        v.waiting = rest if len(rest) else None
+        if v.waiting is None:
+            self._waiting.discard(v.paths.key)
+        rows, i = v.last
+        values = panel_values(rows, np.full(len(part), i))
+        if v.prev is not None:
+            rows_b, i_b = v.prev
+            t_b, t_a = float(rows_b.t_unix_s[i_b]), float(rows.t_unix_s[i])
+            closer = np.abs(t_b - part.t_unix_s) < np.abs(t_a - part.t_unix_s)
+            if closer.any():
+                at_b = panel_values(rows_b, np.full(len(part), i_b))
+                values = {k: np.where(closer, at_b[k], y) for k, y in values.items()}
+        if not v.markers_styled:
+            log_marker_styles(self.rec, v.paths.key, v.index)
+            v.markers_styled = True
+        send_events(self.rec, v.paths.key, part, values)
+        self.events_logged += len(part)
 
     def _log_breaks(
         self, rows: SceneRows, i: int, t_unix: float, t_boot: float, checks: bool, p: VehiclePaths
@@ -331,3 +424,6 @@ class LiveLogger:
             text = event_text(p.key, int(rows.undefined[i]), int(rows.wind_source[i]))
             rec.log(p.events, rr.TextLog(text, level="INFO"))
         self.rows_logged += 1
+        v.prev, v.last = v.last, (rows, i)
+        if v.waiting is not None:
+            self._place_events(v, t_unix)

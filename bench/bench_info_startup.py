@@ -60,9 +60,15 @@ def _info_command(log: Path) -> list[str]:
     return [sys.executable, "-m", "mavframes", "info", str(log)]
 
 
+#: The children's environment: Python's bytecode cache on, as in a user's installation (with
+#: ``PYTHONDONTWRITEBYTECODE`` set, mavframes' own modules are compiled from source at every
+#: start, ~40 ms; the baseline's numpy and pymavlink were compiled when pip installed them).
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _wall_s(cmd: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=ENV)
     return time.perf_counter() - t0
 
 
@@ -71,7 +77,11 @@ def _imported(log: Path) -> dict[str, int]:
     import json
 
     r = subprocess.run(
-        [sys.executable, "-c", IMPORTED, str(log)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", IMPORTED, str(log)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=ENV,
     )
     return json.loads(r.stderr.strip().splitlines()[-1])
 
@@ -84,6 +94,7 @@ def _slowest_imports(log: Path, n: int = 15) -> list[tuple[int, int, str]]:
         capture_output=True,
         text=True,
         check=True,
+        env=ENV,
     )
     rows = []
     for line in r.stderr.splitlines():

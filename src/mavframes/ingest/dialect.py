@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import functools
 import importlib
-import inspect
 import re
 import types
 from dataclasses import dataclass, field
@@ -131,9 +130,9 @@ def load_dialect(name: str = DEFAULT_DIALECT) -> types.ModuleType:
 
 
 def _extension_count(cls: type) -> int:
-    """Number of extension fields: the generated constructor gives exactly those a default."""
-    params = list(inspect.signature(cls.__init__).parameters.values())[1:]
-    return sum(1 for p in params if p.default is not inspect.Parameter.empty)
+    """Number of extension fields: the generated constructor gives exactly those a default
+    (its ``__defaults__``; ``inspect.signature`` of every message took 20 ms of start-up)."""
+    return len(cls.__init__.__defaults__ or ())
 
 
 def _chars_as_str(cls: type, fields: list[Field]) -> bool:

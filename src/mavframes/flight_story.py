@@ -8,9 +8,11 @@ start (:attr:`~mavframes.ingest.sources.SourceLog.t_first_s`).
 
 * Start date and time: the log's first record, in UTC (``"2015-07-05 00:26:43 UTC"``; ``None``
   when the log has no wall clock: its times are then seconds since boot).
-* Firmware: the first autopilot message naming a firmware and version
-  (:data:`FIRMWARE_PATTERN`: ``ArduPlane V4.5.7 (1b2c3d4e)``, ``PX4 v1.14.0``, ...), else the
-  ``firmware`` column of an AUTOPILOT_VERSION entry (a PX4 ULog's version info).
+* Firmware: the vehicle's AUTOPILOT_VERSION, decoded to the specification
+  (:mod:`mavframes.ingest.firmware`: ``ArduSub 4.1.1-beta (66c674c1)``; a PX4 ULog's version
+  info comes as one), else the first message naming a firmware and version
+  (:data:`FIRMWARE_PATTERN`: ``ArduPlane V4.5.7 (1b2c3d4e)``, ``PX4 v1.14.0``, ...);
+  ``firmware_source`` says which (``"AUTOPILOT_VERSION of 1:1"``, ``"STATUSTEXT of 1:1"``).
 * Airborne: GLOBAL_POSITION_INT's height above home (``relative_alt``) above
   :data:`AIRBORNE_HEIGHT_M`, between consecutive fixes of one vehicle no more than
   :data:`MAX_FIX_GAP_S` apart; the airborne time is the sum of those intervals and the distance
@@ -26,6 +28,7 @@ from datetime import UTC, datetime
 
 import numpy as np
 
+from mavframes.ingest import firmware as fw
 from mavframes.ingest.columns import EARTH_RADIUS_M
 from mavframes.ingest.sources import PLAUSIBLE_UNIX_S, SourceLog
 from mavframes.ingest.story import SEVERITY_NAMES, Events, flight_events
@@ -71,6 +74,7 @@ class FlightStory:
     start_utc: str | None
     duration_s: float
     firmware: str | None
+    firmware_source: str | None = None  # the message (and sender) the firmware was read from
     modes: list[Event] = field(default_factory=list)
     arming: list[Event] = field(default_factory=list)
     messages: list[Event] = field(default_factory=list)
@@ -96,22 +100,29 @@ def _rows(ev: Events, kinds: tuple[str, ...], t0: float) -> list[Event]:
     ]
 
 
-def firmware(messages: list[Event]) -> str | None:
-    """The first message's firmware and version (``"ArduPlane 4.5.7 (1b2c3d4e)"``), or None."""
+def firmware(messages: list[Event]) -> tuple[str, str] | None:
+    """The first message's firmware and version (``"ArduPlane 4.5.7 (1b2c3d4e)"``) and where it
+    was read (``"STATUSTEXT of 1:1"``), or None."""
     for m in messages:
         hit = FIRMWARE_PATTERN.search(m.text)
         if hit:
             name, version, git = hit.groups()
-            return f"{name} {version}" + (f" ({git})" if git else "")
+            text = f"{name} {version}" + (f" ({git})" if git else "")
+            return text, f"STATUSTEXT of {m.sysid}:{m.compid}"
     return None
 
 
-def _reported_firmware(source: SourceLog) -> str | None:
-    """The ``firmware`` column of an AUTOPILOT_VERSION entry (a ULog's info), if any."""
+def _reported_firmware(
+    source: SourceLog, vehicles: list[tuple[int, int]]
+) -> tuple[str, str] | None:
+    """The firmware in the log's AUTOPILOT_VERSION (decoded to the specification), if any."""
     av = source.messages.get("AUTOPILOT_VERSION")
-    if av is None or "firmware" not in av or not len(av["firmware"]):
+    if av is None or not len(av["t_unix_s"]):
         return None
-    return str(av["firmware"][0])
+    found = fw.from_autopilot_version(av, source.messages.get("HEARTBEAT"), vehicles)
+    if found is None:
+        return None
+    return found.text, f"{found.source} of {found.sysid}:{found.compid}"
 
 
 def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:
@@ -154,10 +165,12 @@ def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightSt
     per = []
     if gpi is not None and len(gpi["t_unix_s"]):
         per = [airborne(gpi, s, c) for s, c in vehicles]
+    text, where = _reported_firmware(source, vehicles) or firmware(messages) or (None, None)
     return FlightStory(
         start_utc=start,
         duration_s=float(source.duration_s),
-        firmware=firmware(messages) or _reported_firmware(source),
+        firmware=text,
+        firmware_source=where,
         modes=_rows(ev, ("mode",), t0),
         arming=_rows(ev, ("arm", "disarm"), t0),
         messages=messages,

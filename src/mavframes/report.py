@@ -164,8 +164,11 @@ MAX_MESSAGES_SHOWN = 20
 
 
 def _print_story(console: Console, st: FlightStory) -> None:
+    read = f", read from {st.firmware_source}" if st.firmware_source else ""
     console.print(
-        f"start {st.start_utc or 'unknown (no wall clock)'}, firmware {st.firmware or 'unknown'}"
+        f"start {st.start_utc or 'unknown (no wall clock)'},"
+        f" firmware {st.firmware or 'unknown'}{read}",
+        markup=False,
     )
     for v in st.vehicles:
         console.print(

@@ -62,14 +62,14 @@ def test_same_keys_as_the_tlog_path(bench):
 
     from mavframes.ingest.columns import CONVERTERS
 
-    assert set(bench.messages) - set(CONVERTERS) == {"AUTOPILOT_VERSION"}  # no SI conversion
+    assert set(bench.messages) <= set(CONVERTERS)
     for name, cols in bench.messages.items():
         if name not in CONVERTERS:
             continue
         cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
         raw = {f: np.zeros(2) for f in cls.fieldnames}
         raw.update({"t_unix_s": np.zeros(2), "sysid": np.ones(2), "compid": np.ones(2)})
-        for f, n in zip(cls.fieldnames, cls.array_lengths, strict=True):
+        for f, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):  # wire order
             if n:
                 raw[f] = np.zeros((2, n))
         assert set(to_si(name, raw)) <= set(cols), name
@@ -278,11 +278,16 @@ def test_firmware_from_the_version_info(bench, bench_path):
     from mavframes.ingest.sources import read_source
 
     av = bench.messages["AUTOPILOT_VERSION"]
-    # ver_sw_release 0x010B0200: v1.11.2 (the log's branch is "v1.11.2_w_rc_sysid")
-    assert list(av["firmware"]) == ["PX4 1.11.2 (8583f1da)"]
+    # ver_sw_release 0x010B0200: v1.11.2, release type 0 (dev: the log's branch is
+    # "v1.11.2_w_rc_sysid", not the release tag); ver_sw 8583f1da... sent as PX4 does over
+    # MAVLink, the first 16 hex digits as a little-endian number.
+    assert av["flight_sw_version"].tolist() == [0x010B0200]
+    assert bytes(av["flight_custom_version"][0])[::-1].hex() == bench.info["ver_sw"][:16]
+    assert bench.info["ver_sw"].startswith("8583f1da")
     assert bench.info["ver_sw_branch"].startswith("v1.11.2")
     story = flight_story(read_source(bench_path), [(1, 1)])
-    assert story.firmware == "PX4 1.11.2 (8583f1da)"
+    assert story.firmware == "PX4 1.11.2-dev (8583f1da)"
+    assert story.firmware_source == "AUTOPILOT_VERSION of 1:1"
     assert story.start_utc == "2021-04-21 06:30:58 UTC"
 
 

@@ -82,6 +82,17 @@ def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"param_id": pid.astype(str), "param_value": _f(raw["param_value"])}
 
 
+def _autopilot_version(raw: Mapping[str, np.ndarray]) -> Columns:
+    """AUTOPILOT_VERSION: ``flight_sw_version`` (packed major.minor.patch.type) and the 8 bytes
+    of ``flight_custom_version`` ``(N, 8)``, as sent (decoded by :mod:`~mavframes.ingest.firmware`).
+    """
+    custom = np.asarray(raw["flight_custom_version"], dtype=np.uint8)
+    return {
+        "flight_sw_version": np.asarray(raw["flight_sw_version"], dtype=np.uint32),
+        "flight_custom_version": custom.reshape(len(custom), 8),
+    }
+
+
 def _imu(raw: Mapping[str, np.ndarray]) -> Columns:
     """SCALED_IMU / RAW_IMU: ``accel_body_mps2`` (N, 3), the specific force in body axes from
     ``xacc, yacc, zacc`` [mG] (ArduPilot sends RAW_IMU in mG too). All three 0 (an IMU that is
@@ -221,6 +232,7 @@ CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
     "SIMSTATE": _simstate,
     "STATUSTEXT": _statustext,
     "PARAM_VALUE": _param_value,
+    "AUTOPILOT_VERSION": _autopilot_version,
     "SCALED_IMU": _imu,
     "RAW_IMU": _imu,
 }

@@ -69,6 +69,7 @@ MESSAGES: tuple[Message, ...] = (
     Message("SIMSTATE", None, "EXTRA1", "a simulator's true attitude"),
     Message("STATUSTEXT", why="the flight's events"),
     Message("PARAM_VALUE", why="airspeed calibration parameters"),
+    Message("AUTOPILOT_VERSION", why="the firmware and its version"),
     Message("SCALED_IMU", why="lateral specific force for the wind filter"),
     Message("RAW_IMU", None, "RAW_SENSORS", "lateral specific force (else)"),
 )

@@ -29,9 +29,10 @@ estimator and sensor selection.
 * ``vehicle_gps_position`` (or ``sensor_gps``) -> GPS_RAW_INT: ground speed, course, fix type.
 * ``vehicle_attitude_groundtruth`` (and ``vehicle_global_position_groundtruth``) -> SIMSTATE:
   the simulator's true attitude (and position), in SITL logs.
-* the info messages ``ver_sw_release`` / ``ver_sw`` / ``sys_name`` -> AUTOPILOT_VERSION (one row
-  at the log's start): ``flight_sw_version``, ``flight_custom_version`` (the git hash) and
-  ``firmware`` (``"PX4 1.11.2 (8583f1da)"``).
+* the info messages ``ver_sw_release`` / ``ver_sw`` -> AUTOPILOT_VERSION (one row at the log's
+  start), as PX4 sends it over MAVLink: ``flight_sw_version`` (the same packing) and
+  ``flight_custom_version`` (the git hash's first 16 hex digits as a little-endian number),
+  decoded like a tlog's by :mod:`mavframes.ingest.firmware` (``"PX4 1.11.2-dev (8583f1da)"``).
 * PX4's logged strings -> STATUSTEXT: ``severity`` (MAV_SEVERITY: PX4's log levels are the same
   syslog numbers, written as ASCII digits), ``text``, and ``id`` / ``chunk_seq`` 0 (a ULog string
   is whole, never chunked).
@@ -559,32 +560,36 @@ def _statustext(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
     read["STATUSTEXT"] = "logged messages"
 
 
-def firmware_of(info: Mapping[str, Any]) -> str | None:
-    """``"PX4 1.11.2 (8583f1da)"`` from the ULog info messages, or None without a version.
+def autopilot_version_of(info: Mapping[str, Any]) -> tuple[int, bytes] | None:
+    """``flight_sw_version`` and ``flight_custom_version`` as PX4's AUTOPILOT_VERSION carries
+    them, from the ULog info messages; None without a version.
 
-    ``ver_sw_release`` packs the version as MAVLink's AUTOPILOT_VERSION.flight_sw_version does
-    (major, minor, patch, release type, one byte each from the top); ``ver_sw`` is the git hash.
+    ``ver_sw_release`` packs the version as ``flight_sw_version`` does (major, minor, patch,
+    release type, one byte each from the top); ``ver_sw`` is the git hash in hex, of which PX4
+    sends the first 16 digits as a little-endian 64-bit number.
     """
     release = info.get("ver_sw_release")
     if not isinstance(release, int) or release <= 0:
         return None
-    release &= 0xFFFFFFFF
-    version = f"{release >> 24}.{(release >> 16) & 0xFF}.{(release >> 8) & 0xFF}"
-    git = str(info.get("ver_sw", ""))[:8]
-    return f"{info.get('sys_name', 'PX4')} {version}" + (f" ({git})" if git else "")
+    digits = str(info.get("ver_sw", ""))[:16]
+    try:
+        custom = int(digits.ljust(16, "0"), 16).to_bytes(8, "little") if digits else bytes(8)
+    except ValueError:  # not a hex hash
+        custom = bytes(8)
+    return release & 0xFFFFFFFF, custom
 
 
 def _autopilot_version(ulog: Any, build: _Builder, out: dict, read: dict) -> None:
-    firmware = firmware_of(ulog.msg_info_dict)
-    if firmware is None:
+    found = autopilot_version_of(ulog.msg_info_dict)
+    if found is None:
         return
+    release, custom = found
     t = np.array([ulog.start_timestamp / US_PER_S])
     out["AUTOPILOT_VERSION"] = build(
         t,
         {
-            "flight_sw_version": np.array([ulog.msg_info_dict["ver_sw_release"]], np.uint32),
-            "flight_custom_version": np.array([str(ulog.msg_info_dict.get("ver_sw", ""))[:8]]),
-            "firmware": np.array([firmware]),
+            "flight_sw_version": np.array([release], np.uint32),
+            "flight_custom_version": np.frombuffer(custom, np.uint8).reshape(1, 8).copy(),
         },
     )
     read["AUTOPILOT_VERSION"] = "info ver_sw_release, ver_sw"

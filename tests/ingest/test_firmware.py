@@ -103,6 +103,8 @@ def test_a_built_plane_log_names_its_firmware_from_autopilot_version(tmp_path):
     story = flight_story(source, [(1, 1)])
     assert story.firmware == "ArduPlane 4.5.7 (1b2c3d4e)"
     assert story.firmware_source == "AUTOPILOT_VERSION of 1:1"
+    # without a vehicle given: the senders whose HEARTBEAT says autopilot, still not the camera
+    assert flight_story(source, []).firmware == story.firmware
     r = mavframes("info", path, env={"COLUMNS": "200"})
     assert r.returncode == 0, r.stderr
     assert "firmware ArduPlane 4.5.7 (1b2c3d4e), read from AUTOPILOT_VERSION of 1:1" in r.stdout

@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # the decoder's; common's superset
 
 #: FIRMWARE_VERSION_TYPE values (pymavlink's enum) -> the suffix of the version ("" official).
 RELEASE_TYPES: dict[int, str] = {
@@ -124,25 +124,28 @@ def from_autopilot_version(
     from mavframes.ingest.align import vehicle_of
     from mavframes.ingest.story import is_autopilot
 
-    def beats(s: int, c: int) -> dict[str, np.ndarray] | None:
-        if heartbeat is None:
-            return None
-        mine = (np.asarray(heartbeat["sysid"]) == s) & (np.asarray(heartbeat["compid"]) == c)
-        return {k: np.asarray(v)[mine] for k, v in heartbeat.items()} if mine.any() else None
+    def identity(s: int, c: int):
+        beats = None
+        if heartbeat is not None:
+            mine = (np.asarray(heartbeat["sysid"]) == s) & (np.asarray(heartbeat["compid"]) == c)
+            beats = {k: np.asarray(v)[mine] for k, v in heartbeat.items()}
+        return vehicle_of(s, c, beats, lambda mav_type, autopilot: ("", ""))
 
     sysid, compid = np.asarray(av["sysid"]), np.asarray(av["compid"])
     listed = list(vehicles)
     others = [
         (s, c)
         for s, c in dict.fromkeys(zip(sysid.tolist(), compid.tolist(), strict=True))
-        if (s, c) not in listed and (hb := beats(s, c)) is not None and is_autopilot(hb).any()
+        if (s, c) not in listed
+        and (who := identity(s, c)).autopilot is not None
+        and is_autopilot(who.autopilot, who.mav_type or 0)
     ]
     for s, c in listed + others:
         for i in np.flatnonzero((sysid == s) & (compid == c)).tolist():
             version = sw_version(int(av["flight_sw_version"][i]))
             if version is None:
                 continue
-            who = vehicle_of(s, c, beats(s, c), lambda mav_type, autopilot: ("", ""))
+            who = identity(s, c)
             name = (
                 "unknown autopilot"
                 if who.autopilot is None

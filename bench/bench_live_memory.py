@@ -4,10 +4,18 @@ A one-minute flight of the built-in simulator (ATTITUDE at 25 Hz, the others at 
 rates) is written to a .tlog and parsed once by pymavlink; its messages are then fed again and
 again, their boot and arrival clocks moved on by a minute each lap, straight into a
 :class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
-file, for ``--hours`` of flight. Each run is its own process; printed: rows, wall time, the RSS
-at the end (VmRSS, and the peak VmHWM), the export's size. Goal: RSS <= 500 MB after 10 hours.
+file, for ``--hours`` of flight. Each run is its own process; printed: the RSS every simulated
+hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the export's size.
+Goal: RSS <= 500 MB after 10 hours.
 
-Usage: python bench/bench_live_memory.py [--hours 10] [--export]   (one run)
+rerun-sdk cuts what was logged into chunks at each tick of its batcher, a wall-clock period;
+fed faster than real time the recording would get far fewer (and larger) chunks than a real
+flight, and rerun's file sink keeps an index entry per chunk in memory. So the bench flushes the
+recording every ``--tick`` seconds of *simulated* time: the chunks a real-time flight makes
+(default: the tick mavframes gives a recording written only to a file,
+``mavframes.sinks.rerun_batching.FILE_FLUSH_TICK_S``; ``--tick 0.2`` is rerun's default).
+
+Usage: python bench/bench_live_memory.py [--hours 10] [--export] [--tick S]   (one run)
        python bench/bench_live_memory.py --both [--hours 10]       (without, then with export)
 """
 
@@ -46,10 +54,13 @@ def _lap(tmp: Path) -> list:
     return msgs
 
 
-def run(hours: float, export: bool) -> float:
+def run(hours: float, export: bool, tick_s: float | None = None) -> float:
     from mavframes.config import Config
     from mavframes.live import LiveSession
+    from mavframes.sinks.rerun_batching import FILE_FLUSH_TICK_S
     from mavframes.sinks.rerun_open import open_recording
+
+    tick_s = FILE_FLUSH_TICK_S if tick_s is None else tick_s
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -63,6 +74,7 @@ def run(hours: float, export: bool) -> float:
         laps = max(1, round(hours * 3600 / LAP_S))
         base = _status_mb("VmRSS")
         start = time.perf_counter()
+        t_flush = unix0[id(msgs[0])] + tick_s
         for k in range(laps):
             for m in msgs:
                 b = boot_ms0[id(m)]
@@ -71,6 +83,16 @@ def run(hours: float, export: bool) -> float:
                 t = unix0[id(m)] + k * LAP_S
                 m._timestamp = t
                 session.feed(t, m)
+                if t >= t_flush:  # the batcher's tick, on the simulated clock
+                    opened.rec.flush()
+                    t_flush += tick_s
+            if (k + 1) % round(3600 / LAP_S) == 0:
+                print(
+                    f"  {(k + 1) * LAP_S / 3600:g} h: RSS {_status_mb('VmRSS'):.0f} MB,"
+                    f" .rrd {(tmp / 'live.rrd').stat().st_size / 1e6:.0f} MB,"
+                    f" {time.perf_counter() - start:.0f} s",
+                    flush=True,
+                )
         session.finish()
         opened.close()
         rows = sum(len(d) for d in session.tables())
@@ -82,7 +104,8 @@ def run(hours: float, export: bool) -> float:
         print(
             f"{hours:g} h{' --export' if export else ''}: {rows} rows in"
             f" {time.perf_counter() - start:.0f} s; RSS {rss:.0f} MB (peak {hwm:.0f} MB;"
-            f" {base:.0f} MB before the first message, {len(msgs)} messages a lap){size}"
+            f" {base:.0f} MB before the first message, {len(msgs)} messages a lap){size};"
+            f" batcher tick {tick_s:g} s simulated"
         )
         return hwm
 
@@ -91,15 +114,17 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--hours", type=float, default=10.0)
     p.add_argument("--export", action="store_true")
+    p.add_argument("--tick", type=float, default=None, help="batcher tick [s], simulated")
     p.add_argument("--both", action="store_true", help="one process without, one with export")
     a = p.parse_args()
     if a.both:
         worst = 0
         for flag in ([], ["--export"]):
-            r = subprocess.run([sys.executable, __file__, "--hours", str(a.hours), *flag])
+            tick = [] if a.tick is None else ["--tick", str(a.tick)]
+            r = subprocess.run([sys.executable, __file__, "--hours", str(a.hours), *flag, *tick])
             worst = max(worst, r.returncode)
         return worst
-    hwm = run(a.hours, a.export)
+    hwm = run(a.hours, a.export, a.tick)
     print(f"goal: peak RSS <= {GOAL_MB:.0f} MB: {'met' if hwm <= GOAL_MB else 'NOT met'}")
     return 0 if hwm <= GOAL_MB else 1
 

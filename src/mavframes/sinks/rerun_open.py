@@ -41,6 +41,7 @@ from urllib.parse import quote, urlparse
 import rerun as rr
 
 from mavframes.sinks import GRPC_PORT, WEB_PORT
+from mavframes.sinks.rerun_batching import batcher_config
 from mavframes.sinks.rerun_blueprint import default_blueprint
 
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
@@ -214,7 +215,10 @@ def open_recording(
     err = sys.stderr if stderr is None else stderr
     if not (rrd_path or spawn or serve or connect_url):
         raise SinkError("no Rerun sink: give an .rrd path, spawn, serve or a connect URL")
-    rec = rr.RecordingStream(app_id, recording_id=recording_id)
+    viewer = bool((spawn and has_display()) or serve or connect_url)  # else files only
+    rec = rr.RecordingStream(
+        app_id, recording_id=recording_id, batcher_config=batcher_config(viewer)
+    )
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
     opened = OpenRecording(rec=rec, rrd_path=Path(rrd_path) if rrd_path else None)

@@ -1,0 +1,41 @@
+"""How often the recording cuts what was logged into chunks (rerun-sdk's micro-batching).
+
+rerun-sdk gathers logged rows and cuts them into one chunk per entity path at each tick of its
+batcher (``flush_tick``; 0.2 s by default) or when 2 MiB have gathered. The live logger logs
+about twenty entity paths per attitude sample, so at rerun's default a live vehicle makes about
+100 chunks a second whatever its rate. Each chunk costs about 1.3 kB of the ``.rrd`` file beside
+its data, and rerun-sdk's file sink keeps an index entry of every chunk written (about 2.5 kB in
+a live recording) in memory until the file is closed, to write it as the file's footer: at the
+default tick ten hours of one vehicle are about 3.9 million chunks, about 10 GB of memory and
+6 GB of file.
+
+A recording written only to a file (no viewer watching it live) is therefore cut every
+:data:`FILE_FLUSH_TICK_S`: a few chunks per entity path a minute. A viewer (``--spawn``,
+``--serve``, ``--connect``) keeps rerun's default tick, so that it follows the flight smoothly;
+an ``.rrd`` written beside it grows its index at that rate (see bench/README.md). The
+``RERUN_FLUSH_TICK_SECS`` environment variable, when set, is left to rerun.
+"""
+
+from __future__ import annotations
+
+import os
+from datetime import timedelta
+
+import rerun as rr
+
+#: The batcher's tick of a recording written only to files [s]: what a sudden end of the
+#: process (SIGKILL, power loss) can lose at most; the rest of the recording stays readable.
+FILE_FLUSH_TICK_S = 10.0
+
+
+def batcher_config(viewer: bool) -> rr.ChunkBatcherConfig | None:
+    """The batcher configuration of a new recording (None: rerun's own, or the environment's).
+
+    Parameters
+    ----------
+    viewer
+        Whether a viewer receives the recording live.
+    """
+    if viewer or "RERUN_FLUSH_TICK_SECS" in os.environ:
+        return None
+    return rr.ChunkBatcherConfig(flush_tick=timedelta(seconds=FILE_FLUSH_TICK_S))

@@ -13,7 +13,7 @@ fed faster than real time the recording would get far fewer (and larger) chunks 
 flight, and rerun's file sink keeps an index entry per chunk in memory. So the bench flushes the
 recording every ``--tick`` seconds of *simulated* time: the chunks a real-time flight makes
 (default: the tick mavframes gives a recording written only to a file,
-``mavframes.sinks.rerun_batching.FILE_FLUSH_TICK_S``; ``--tick 0.2`` is rerun's default).
+``mavframes.sinks.rerun_memory.FILE_FLUSH_TICK_S``; ``--tick 0.2`` is rerun's default).
 
 Usage: python bench/bench_live_memory.py [--hours 10] [--export] [--tick S]   (one run)
        python bench/bench_live_memory.py --both [--hours 10]       (without, then with export)
@@ -57,7 +57,7 @@ def _lap(tmp: Path) -> list:
 def run(hours: float, export: bool, tick_s: float | None = None) -> float:
     from mavframes.config import Config
     from mavframes.live import LiveSession
-    from mavframes.sinks.rerun_batching import FILE_FLUSH_TICK_S
+    from mavframes.sinks.rerun_memory import FILE_FLUSH_TICK_S
     from mavframes.sinks.rerun_open import open_recording
 
     tick_s = FILE_FLUSH_TICK_S if tick_s is None else tick_s

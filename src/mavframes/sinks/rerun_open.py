@@ -41,8 +41,8 @@ from urllib.parse import quote, urlparse
 import rerun as rr
 
 from mavframes.sinks import GRPC_PORT, WEB_PORT
-from mavframes.sinks.rerun_batching import batcher_config
 from mavframes.sinks.rerun_blueprint import default_blueprint
+from mavframes.sinks.rerun_memory import SERVER_MEMORY_LIMIT, batcher_config
 
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
 FLUSH_TIMEOUT_S = 60.0
@@ -256,7 +256,9 @@ def open_recording(
             if web_port is not None:
                 _check_free(bind, web_port, "web viewer")
             try:
-                server = rr.GrpcServerSink(bind_ip=bind, port=grpc_port)
+                server = rr.GrpcServerSink(
+                    bind_ip=bind, port=grpc_port, server_memory_limit=SERVER_MEMORY_LIMIT
+                )
             except Exception as e:
                 raise SinkError(f"cannot serve gRPC on {bind}:{grpc_port}: {e}") from e
             sinks.append(server)

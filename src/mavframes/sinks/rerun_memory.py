@@ -1,4 +1,5 @@
-"""How often the recording cuts what was logged into chunks (rerun-sdk's micro-batching).
+"""What a recording's sinks hold in memory: how often it cuts what was logged into chunks
+(rerun-sdk's micro-batching), and what ``--serve``'s server keeps for viewers yet to connect.
 
 rerun-sdk gathers logged rows and cuts them into one chunk per entity path at each tick of its
 batcher (``flush_tick``; 0.2 s by default) or when 2 MiB have gathered. The live logger logs
@@ -14,6 +15,12 @@ A recording written only to a file (no viewer watching it live) is therefore cut
 ``--serve``, ``--connect``) keeps rerun's default tick, so that it follows the flight smoothly;
 an ``.rrd`` written beside it grows its index at that rate (see bench/README.md). The
 ``RERUN_FLUSH_TICK_SECS`` environment variable, when set, is left to rerun.
+
+The gRPC server of ``--serve`` runs in this process and keeps what was logged for the viewers
+that connect later, up to a limit (rerun's default: 1 GiB), then drops the oldest: here
+:data:`SERVER_MEMORY_LIMIT`. A viewer that connects late sees the newest part of a long flight
+(the ``.rrd`` has all of it). A viewer that stops reading (``--connect``/``--spawn``) does not
+make this process hold more: rerun-sdk's gRPC client bounds what it keeps (bench/README.md).
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ import rerun as rr
 #: The batcher's tick of a recording written only to files [s]: what a sudden end of the
 #: process (SIGKILL, power loss) can lose at most; the rest of the recording stays readable.
 FILE_FLUSH_TICK_S = 10.0
+#: What ``--serve``'s gRPC server keeps for viewers yet to connect (rerun's size syntax).
+SERVER_MEMORY_LIMIT = "200MB"
 
 
 def batcher_config(viewer: bool) -> rr.ChunkBatcherConfig | None:

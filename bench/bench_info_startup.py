@@ -3,7 +3,8 @@
 ``info`` reads, aligns and derives the log and prints its report; on a small log almost all of
 its time is start-up, so it should take little more than ``python -c "import numpy,
 pymavlink.mavutil"`` (the two libraries it cannot do without). Measured, whole process, wall
-time, best of ``--repeats`` (the two interleaved, so that a busy moment of the machine hits both):
+time, best of ``--repeats`` (the two interleaved, so that a busy moment of the machine hits both;
+the CPU time of each child, user + system, is printed too: it depends less on the machine's load):
 
 * **baseline**: ``python -c "import numpy, pymavlink.mavutil"``;
 * **info**: the ``mavframes`` console script beside this Python (``python -m mavframes`` if
@@ -66,10 +67,16 @@ def _info_command(log: Path) -> list[str]:
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
-def _wall_s(cmd: list[str]) -> float:
+def _run(cmd: list[str]) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, from the child's rusage) of one run [s]."""
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=ENV)
-    return time.perf_counter() - t0
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    _, status, usage = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    if p.returncode != 0:
+        raise subprocess.CalledProcessError(p.returncode, cmd)
+    return wall, usage.ru_utime + usage.ru_stime
 
 
 def _imported(log: Path) -> dict[str, int]:
@@ -121,19 +128,26 @@ def main() -> int:
     info_cmd = _info_command(args.log)
     print(f"log: {args.log} ({args.log.stat().st_size} bytes); typer {typer.__version__}")
     print(f"load before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    _wall_s(BASELINE), _wall_s(info_cmd)  # warm the file cache and the bytecode
-    base, info = [], []
+    _run(BASELINE), _run(info_cmd)  # warm the file cache and the bytecode
+    runs: dict[str, list[tuple[float, float]]] = {"baseline": [], "info": []}
     for _ in range(args.repeats):
-        base.append(_wall_s(BASELINE))
-        info.append(_wall_s(info_cmd))
+        runs["baseline"].append(_run(BASELINE))
+        runs["info"].append(_run(info_cmd))
     print(f"load after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    for name, cmd, times in (("baseline", BASELINE, base), ("info", info_cmd, info)):
+    for name, cmd in (("baseline", BASELINE), ("info", info_cmd)):
+        wall = [w for w, _ in runs[name]]
+        cpu = [c for _, c in runs[name]]
+        what = " ".join(cmd[-2:]) if name == "info" else cmd[-1]
         print(
-            f"{name:9s} best {min(times):.3f} s, median {statistics.median(times):.3f} s"
-            f" ({len(times)} runs): {' '.join(cmd[-2:]) if name == 'info' else cmd[-1]}"
+            f"{name:9s} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s;"
+            f" cpu best {min(cpu):.3f} s ({len(wall)} runs): {what}"
         )
+    base = [w for w, _ in runs["baseline"]]
+    info = [w for w, _ in runs["info"]]
+    cpu_over = min(c for _, c in runs["info"]) - min(c for _, c in runs["baseline"])
+    print(f"info - baseline, cpu (best): {cpu_over:+.3f} s")
     over = min(info) - min(base)
-    print(f"info - baseline (best): {over:+.3f} s (goal <= {args.margin_s:.3f} s)")
+    print(f"info - baseline, wall (best): {over:+.3f} s (goal <= {args.margin_s:.3f} s)")
     hit = _imported(args.log)
     print(f"imported of INFO_DOES_NOT_IMPORT (modules under each): {hit or 'none'}")
     if args.importtime:

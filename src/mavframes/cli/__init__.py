@@ -119,8 +119,24 @@ def main(argv: list[str] | None = None) -> None:
 
     A usage error (unknown option, a value outside its choices or range) is one line on stderr
     and exit status 2, like every other bad input.
+
+    Run as the program (``argv`` None), the objects left when the command is done are frozen
+    out of the garbage collector (:func:`gc.freeze`): Python's last collection at exit would
+    walk every one of them (numpy's, pymavlink's dialect, the tables), ~80 ms of a short
+    ``info``. Every command has closed its outputs by then; the memory goes back with the process.
     """
-    # typer (0.29) carries its own click; its usage error is what the parser raises.
+    try:
+        _main(argv)
+    finally:
+        if argv is None:
+            import gc
+
+            gc.freeze()
+
+
+def _main(argv: list[str] | None) -> None:
+    # typer carries its own click (typer._click, 0.26-0.28); its usage error is what the parser
+    # raises.
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
 
     from mavframes.cli.common import err

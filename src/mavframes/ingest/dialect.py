@@ -18,7 +18,9 @@ from __future__ import annotations
 import functools
 import importlib
 import re
+import struct
 import types
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,6 +183,9 @@ def layout_of(cls: type) -> MessageLayout:
     if offset != cls.unpacker.size:
         size = cls.unpacker.size
         raise ValueError(f"{cls.msgname}: layout is {offset} bytes, pymavlink's {size}")
+    base, full = wire_lengths(cls)
+    if (base, full) != (sum(f.size for f in fields_ if not f.extension), offset):
+        raise ValueError(f"{cls.msgname}: native format disagrees with the struct format")
     dtype = np.dtype(
         {
             "names": [f.name for f in fields_],
@@ -189,7 +194,6 @@ def layout_of(cls: type) -> MessageLayout:
             "itemsize": offset,
         }
     )
-    base = sum(f.size for f in fields_ if not f.extension)
     return MessageLayout(
         name=cls.msgname,
         msgid=int(cls.id),
@@ -204,16 +208,86 @@ def layout_of(cls: type) -> MessageLayout:
     )
 
 
+def wire_lengths(cls: type) -> tuple[int, int]:
+    """The payload lengths of a message class without building its layout [bytes]: the fields
+    before the extensions (:attr:`MessageLayout.wire_length`, a MAVLink 1 frame's) and all of
+    them (:attr:`MessageLayout.wire_length_v2`), from its ``native_format`` (one struct code per
+    field, wire order) and ``array_lengths``."""
+    codes = bytes(cls.native_format).decode("ascii").removeprefix("<")
+    lengths = cls.array_lengths
+    sizes = [struct.calcsize("<" + c) * max(1, n) for c, n in zip(codes, lengths, strict=True)]
+    return sum(sizes[: len(sizes) - _extension_count(cls)]), sum(sizes)
+
+
+class Layouts(Mapping[int, MessageLayout]):
+    """The layouts of every message of a dialect by message id, each built on first use.
+
+    Building all of them (~300 in ardupilotmega) took ~10 ms of every command's start-up; a
+    decoder needs the full layout only of the messages it decodes. What it checks of every
+    frame (:meth:`crc_extra`, :meth:`wire_length`, :meth:`name_of`) comes from the class.
+    """
+
+    def __init__(self, module: types.ModuleType) -> None:
+        self._classes = {int(mid): cls for mid, cls in sorted(module.mavlink_map.items())}
+        self._built: dict[int, MessageLayout] = {}
+        #: Message name -> id.
+        self.ids_by_name = {cls.msgname: mid for mid, cls in self._classes.items()}
+
+    def __getitem__(self, msgid: int) -> MessageLayout:
+        lay = self._built.get(msgid)
+        if lay is None:
+            lay = self._built[msgid] = layout_of(self._classes[msgid])
+        return lay
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self._classes)
+
+    def __len__(self) -> int:
+        return len(self._classes)
+
+    def __contains__(self, msgid: object) -> bool:
+        return msgid in self._classes
+
+    def crc_extra(self, msgid: int) -> int:
+        return int(self._classes[msgid].crc_extra)
+
+    def wire_length(self, msgid: int) -> int:
+        """:attr:`MessageLayout.wire_length` of a message (MAVLink 1 payload length)."""
+        return wire_lengths(self._classes[msgid])[0]
+
+    def name_of(self, msgid: int) -> str:
+        return self._classes[msgid].msgname
+
+
+class LayoutsByName(Mapping[str, MessageLayout]):
+    """The same layouts by message name."""
+
+    def __init__(self, by_id: Layouts) -> None:
+        self._by_id = by_id
+
+    def __getitem__(self, name: str) -> MessageLayout:
+        return self._by_id[self._by_id.ids_by_name[name]]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._by_id.ids_by_name)
+
+    def __len__(self) -> int:
+        return len(self._by_id)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._by_id.ids_by_name
+
+
 @functools.lru_cache(maxsize=8)
-def layouts(dialect_name: str = DEFAULT_DIALECT) -> dict[int, MessageLayout]:
-    """Layouts of every message of a dialect, by message id (do not modify the cached dict)."""
-    mod = load_dialect(dialect_name)
-    return {int(mid): layout_of(cls) for mid, cls in sorted(mod.mavlink_map.items())}
+def layouts(dialect_name: str = DEFAULT_DIALECT) -> Layouts:
+    """Layouts of every message of a dialect, by message id (built on first use)."""
+    return Layouts(load_dialect(dialect_name))
 
 
-def layouts_by_name(dialect_name: str = DEFAULT_DIALECT) -> dict[str, MessageLayout]:
+@functools.lru_cache(maxsize=8)
+def layouts_by_name(dialect_name: str = DEFAULT_DIALECT) -> LayoutsByName:
     """Layouts of every message of a dialect, by message name."""
-    return {lay.name: lay for lay in layouts(dialect_name).values()}
+    return LayoutsByName(layouts(dialect_name))
 
 
 def wanted_types(dialect_name: str = DEFAULT_DIALECT) -> tuple[str, ...]:

@@ -41,7 +41,7 @@ before it is kept.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,6 +53,7 @@ from mavframes.ingest.dialect import (
     WANTED,
     MessageLayout,
     layouts,
+    layouts_by_name,
     load_dialect,
 )
 from mavframes.ingest.sources import (
@@ -152,7 +153,7 @@ class DecodedLog:
     stats: DecodeStats
 
 
-def _resolve_types(types: Iterable[str] | str, by_name: dict[str, MessageLayout], dialect: str):
+def _resolve_types(types: Iterable[str] | str, by_name: Mapping[str, MessageLayout], dialect: str):
     if isinstance(types, str):
         types = [types]
     names: list[str] = []
@@ -227,7 +228,7 @@ def decode_tlog(
     path = Path(path)
     mod = load_dialect(dialect)
     lays = layouts(dialect)
-    by_name = {lay.name: lay for lay in lays.values()}
+    by_name = layouts_by_name(dialect)
     names = _resolve_types(types, by_name, dialect)
     want_ids = frozenset(by_name[n].msgid for n in names)
     wire = tf.Wire.from_module(mod)
@@ -319,7 +320,7 @@ def _walk(f, size, scanner, want_ids, chunk_bytes, progress, stats) -> _Walk:
             progress(min(base, size), size)
             next_report = (base // chunk + 1) * chunk
     stats.per_type = {
-        scanner.layouts[int(scanner.known_ids[i])].name: int(counts[i])
+        scanner.layouts.name_of(int(scanner.known_ids[i])): int(counts[i])
         for i in np.flatnonzero(counts)
     }
     _count_damage(tf.Chain.concat(damaged), size, last_end, kept_bytes, stats)
@@ -463,7 +464,7 @@ def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:
     counts = [
         DamageCount(
             kind,
-            lays[msgid].name if msgid in lays else f"id {msgid}",
+            lays.name_of(msgid) if msgid in lays else f"id {msgid}",
             n,
             sysid=sysid,
             compid=compid,
@@ -550,7 +551,7 @@ def source_log(
     :attr:`SourceLog.clock_note`), the damage per sender and the sequence loss per sender.
     """
     from mavframes.ingest.columns import to_si
-    from mavframes.ingest.dialect import layouts_by_name, wanted_types
+    from mavframes.ingest.dialect import wanted_types
     from mavframes.ingest.sources import time_span
 
     path = Path(path)

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mavframes.ingest.dialect import MessageLayout
+from mavframes.ingest.dialect import Layouts, MessageLayout
 
 #: Bytes of the record timestamp in front of every frame.
 TIMESTAMP_LEN = 8
@@ -230,15 +230,16 @@ class _Candidates:
 class FrameScanner:
     """Finds, checks and decodes frames in windows of a tlog (see the module docstring)."""
 
-    def __init__(self, wire: Wire, layouts: dict[int, MessageLayout], x25crc: type) -> None:
+    def __init__(self, wire: Wire, layouts: Layouts, x25crc: type) -> None:
         self.wire = wire
         self.layouts = layouts
         self.known_ids = np.array(sorted(layouts), dtype=np.int64)
         self._max_id = int(self.known_ids[-1])
         self._id_index = np.full(self._max_id + 1, -1, dtype=np.int16)
         self._id_index[self.known_ids] = np.arange(len(self.known_ids))
-        self.crc_extra = np.array([layouts[i].crc_extra for i in self.known_ids], dtype=np.uint8)
-        self.min_len_v1 = np.array([layouts[i].wire_length for i in self.known_ids], np.int64)
+        ids = self.known_ids.tolist()  # per-frame checks from the classes, not full layouts
+        self.crc_extra = np.array([layouts.crc_extra(i) for i in ids], dtype=np.uint8)
+        self.min_len_v1 = np.array([layouts.wire_length(i) for i in ids], dtype=np.int64)
         self.t1, self.t2 = x25_tables(x25crc)
 
     def known_index(self, msgid: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:

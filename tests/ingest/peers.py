@@ -6,6 +6,12 @@ the number of the connection it came on. Endpoints are real sockets on 127.0.0.1
 pseudo-terminals: :class:`UdpEndpoint`, :class:`TcpServerEndpoint` (can be killed and restarted
 on the same port), :class:`TcpClientEndpoint`, :class:`PtyEndpoint` (can be unplugged and
 plugged in again behind a symlink).
+
+Nothing here acts at a fixed time: :func:`pump` runs the link until a condition on what has
+happened holds (a count of messages, a gap recorded), :meth:`AutopilotPeer.settle` waits until
+the peer has read everything that reached it, :meth:`AutopilotPeer.pause` returns once the peer
+has stopped sending. Their timeouts (:data:`WAIT_S`) only bound a failure: a busy machine makes
+a test slower, never wrong.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import socket
 import threading
 import time
 import tty
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +31,19 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 LOCALHOST = "127.0.0.1"
+#: How long any wait here may take before the test fails [s]; never how long a test runs.
+WAIT_S = 30.0
+#: The link is consumed in slices this long [s], so that conditions are checked between them.
+SLICE_S = 0.02
+
+
+def wait_for(condition: Callable[[], bool], what: str, timeout_s: float = WAIT_S) -> None:
+    """Poll ``condition`` (a probe of state) until it holds; fail after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.002)
 
 
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:
@@ -164,7 +184,7 @@ class TcpClientEndpoint(Endpoint):
         self.port = port
         self.sock: socket.socket | None = None
 
-    def connect(self, timeout_s: float = 2.0) -> None:
+    def connect(self, timeout_s: float = WAIT_S) -> None:
         deadline = time.monotonic() + timeout_s
         while True:
             s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -326,8 +346,10 @@ class AutopilotPeer(threading.Thread):
         self.sent_attitudes: list[SentAttitude] = []
         self.heartbeat_times: list[float] = []
         self.raw_bytes = 0
+        self.idle_cycles = 0  # loop turns that found nothing to read
         self._halt = threading.Event()
         self._paused = threading.Event()
+        self._pause_seen = threading.Event()
         self._lock = threading.Lock()
         self._connection = endpoint.connection_index
         self._n = 0
@@ -341,7 +363,11 @@ class AutopilotPeer(threading.Thread):
     # -- control from the test thread ----------------------------------------------------------
 
     def pause(self) -> None:
+        """Stop sending; returns once the thread has seen it (nothing is sent after)."""
+        self._pause_seen.clear()
         self._paused.set()
+        if self.is_alive() and not self._pause_seen.wait(WAIT_S):
+            raise AssertionError("the peer did not pause")
 
     def resume(self) -> None:
         self._paused.clear()
@@ -372,13 +398,23 @@ class AutopilotPeer(threading.Thread):
         with self._lock:
             return [r for r in self.received if r.msg.get_type() == name]
 
+    def settle(self) -> None:
+        """Return once the peer has read all that reached its endpoint before this call.
+
+        Two loop turns that found nothing to read: whatever was waiting has been read.
+        """
+        start = self.idle_cycles
+        wait_for(lambda: self.idle_cycles >= start + 2, "the peer to read what reached it")
+
     # -- the thread ----------------------------------------------------------------------------
 
     def run(self) -> None:
         next_hb = next_att = time.monotonic()
         while not self._halt.is_set():
             now = time.monotonic()
-            if not self._paused.is_set():
+            if self._paused.is_set():
+                self._pause_seen.set()
+            else:
                 if self.heartbeat_hz > 0 and now >= next_hb:
                     self._send_heartbeat()
                     next_hb = now + 1.0 / self.heartbeat_hz
@@ -389,6 +425,7 @@ class AutopilotPeer(threading.Thread):
             wait = 0.005
             if fd is None:
                 time.sleep(wait)
+                self.idle_cycles += 1
                 continue
             try:
                 ready, _, _ = select.select([fd], [], [], wait)
@@ -396,6 +433,8 @@ class AutopilotPeer(threading.Thread):
                 continue  # the test closed this endpoint meanwhile
             if ready:
                 self._receive()
+            else:
+                self.idle_cycles += 1
 
     def _receive(self) -> None:
         data = self.endpoint.read()
@@ -445,34 +484,38 @@ class AutopilotPeer(threading.Thread):
 
 @dataclass(frozen=True)
 class Yielded:
-    """What the link yielded: its receive time and the message."""
+    """What the link yielded: its receive time, the message, and when it was yielded."""
 
     t_recv_unix_s: float
     msg: Any
+    t_yield_unix_s: float
 
     @property
     def type(self) -> str:
         return str(self.msg.get_type())
 
 
-def run_link(
-    link: Any, duration_s: float, actions: tuple[tuple[float, Any], ...] = ()
-) -> tuple[list[Yielded], dict[str, float]]:
-    """Consume ``link.messages(duration_s)`` here while ``actions`` run at their times [s].
+def pump(
+    link: Any,
+    until: Callable[[], bool],
+    what: str,
+    got: list[Yielded] | None = None,
+    timeout_s: float = WAIT_S,
+) -> list[Yielded]:
+    """Consume ``link.messages`` here, appending to ``got``, until ``until()`` holds.
 
-    Returns what was yielded and the Unix time at which each action ran (keyed by its name).
+    The link runs (heartbeats, requests, reconnects, gap checks) while it is consumed; the
+    condition is checked between short slices. Fails after ``timeout_s``. Returns ``got``.
     """
-    done: dict[str, float] = {}
-    t0 = time.monotonic()
+    got = [] if got is None else got
+    deadline = time.monotonic() + timeout_s
+    while not until():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        got.extend(Yielded(t, m, time.time()) for t, m in link.messages(duration_s=SLICE_S))
+    return got
 
-    def timeline() -> None:
-        for at_s, fn in sorted(actions, key=lambda a: a[0]):
-            time.sleep(max(0.0, t0 + at_s - time.monotonic()))
-            done[getattr(fn, "__name__", str(fn))] = time.time()
-            fn()
 
-    runner = threading.Thread(target=timeline, daemon=True)
-    runner.start()
-    got = [Yielded(t, m) for t, m in link.messages(duration_s=duration_s)]
-    runner.join(timeout=duration_s + 2.0)
-    return got, done
+def attitudes(got: list[Yielded], after_unix_s: float = -1.0) -> int:
+    """How many ATTITUDE messages the link yielded that it received after ``after_unix_s``."""
+    return sum(y.type == "ATTITUDE" and y.t_recv_unix_s > after_unix_s for y in got)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import socket
 import threading
-import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
@@ -15,7 +14,7 @@ from mavframes.ingest.link import Link, LinkConfig, LinkOpenError
 from mavframes.ingest.link_connection import parse_connection
 from mavframes.ingest.link_transport import open_transport
 
-from peers import LOCALHOST, UdpEndpoint, free_port, run_link
+from peers import LOCALHOST, UdpEndpoint, free_port, pump, wait_for
 
 
 def _frames(n: int, sysid: int = 1, seq0: int = 0, skip: frozenset[int] = frozenset()):
@@ -31,14 +30,6 @@ def _frames(n: int, sysid: int = 1, seq0: int = 0, skip: frozenset[int] = frozen
     return out
 
 
-def _wait(cond, what: str, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.005)
-
-
 def test_each_datagram_is_parsed_on_its_own():
     """A short datagram (half a frame) must not swallow the next datagram's frame."""
     port = free_port()
@@ -50,7 +41,7 @@ def test_each_datagram_is_parsed_on_its_own():
             if i % 4 == 3:
                 endpoint.send(buf[: len(buf) // 2])  # cut short
                 endpoint.send(b"\xfd\x1c")  # a header start only
-        got, _ = run_link(link, 0.5)
+        got = pump(link, lambda: link.stats.datagrams == 60, "the 60 datagrams")
     endpoint.close()
     assert [y.msg.time_boot_ms for y in got] == [1000 + i for i in range(40)]
     assert link.stats.truncated == 20 and link.stats.bad_frames == 20
@@ -66,7 +57,7 @@ def test_sequence_gaps_are_counted_per_sender():
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
         for buf in a + b:
             endpoint.send(buf)
-        got, _ = run_link(link, 0.6)
+        got = pump(link, lambda: link.stats.datagrams == len(a + b), "every datagram")
     endpoint.close()
     assert len(got) == 46 + 299
     assert link.seq_lost_by_sender == {(1, 1): 4, (2, 1): 1}
@@ -83,7 +74,7 @@ def test_bad_crc_is_counted_as_such():
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
         for buf in frames:
             endpoint.send(buf)
-        got, _ = run_link(link, 0.4)
+        got = pump(link, lambda: link.stats.datagrams == 10, "the 10 datagrams")
     endpoint.close()
     assert len(got) == 9
     assert link.stats.bad_crc == 1 and link.stats.bad_frames == 1
@@ -120,10 +111,10 @@ def test_queue_overflow_is_counted():
         for buf in frames[:120]:
             endpoint.send(buf)
         receiver = link._receiver
-        _wait(lambda: receiver.overflow == 70, "the receiver to fill its queue")
-        got, _ = run_link(link, 0.3)
+        wait_for(lambda: receiver.overflow == 70, "the receiver to fill its queue")
+        got = pump(link, lambda: link.stats.datagrams == 50, "the 50 queued")
         endpoint.send(frames[120])  # the next frame shows the gap in the sequence
-        more, _ = run_link(link, 0.3)
+        more = pump(link, lambda: link.stats.datagrams == 51, "the next one")
         stats = link.refresh_stats()
     endpoint.close()
     assert len(got) == 50 and len(more) == 1
@@ -211,7 +202,7 @@ def test_tcp_connect_times_out_and_close_interrupts_it():
     )  # fmt: skip
     link = Link(cfg)
     link.open()
-    _wait(lambda: bool(link.gaps) or _consume(link), "a failed connect")
+    wait_for(lambda: bool(link.gaps) or _consume(link), "a failed connect")
     try:
         assert link.gaps[0].kind == "disconnect"
         assert "no answer in 0.3 s" in link.gaps[0].reason
@@ -228,7 +219,7 @@ def test_tcp_connect_times_out_and_close_interrupts_it():
         t2 = threading.Thread(target=lambda: (list(link2.messages()), done.set()), daemon=True)
         t2.start()
         link2.close()
-        assert done.wait(5.0), "close did not interrupt a 60 s connect"
+        assert done.wait(30.0), "close did not interrupt a 60 s connect"
     finally:
         link.close()
         for c in fillers:

@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 from mavframes.ingest.link import Link, LinkConfig
 from mavframes.ingest.link_signing import SigningKeyError, signing_key, timestamp_now
 
-from peers import LOCALHOST, UdpEndpoint, free_port, run_link
+from peers import LOCALHOST, UdpEndpoint, free_port, pump
 
 KEY = hashlib.sha256(b"correct horse").digest()
 OTHER = hashlib.sha256(b"battery staple").digest()
@@ -36,13 +36,14 @@ def _attitudes(mav, n: int, t0_ms: int = 0) -> list[bytes]:
     return out
 
 
-def _run(cfg_kwargs: dict, datagrams: list[bytes], seconds: float = 0.4):
+def _run(cfg_kwargs: dict, datagrams: list[bytes]):
+    """What a passive link yields of ``datagrams``, once it has read every one."""
     port = free_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True, **cfg_kwargs)) as link:
         for d in datagrams:
             endpoint.send(d)
-        got, _ = run_link(link, seconds)
+        got = pump(link, lambda: link.stats.datagrams == len(datagrams), "every datagram")
         stats = link.refresh_stats()
     endpoint.close()
     return [y.msg.time_boot_ms for y in got], stats
@@ -112,7 +113,7 @@ def test_what_the_link_sends_is_signed_with_the_key():
     peer.settimeout(10.0)
     cfg = LinkConfig(f"udpout:{LOCALHOST}:{peer.getsockname()[1]}", signing_key=KEY)
     with Link(cfg) as link:
-        run_link(link, 0.2)  # the first heartbeat goes out at once
+        pump(link, lambda: link.stats.heartbeats_sent >= 1, "the first heartbeat")
         data, _ = peer.recvfrom(65536)
     peer.close()
     checker = _signer(KEY)

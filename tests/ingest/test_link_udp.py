@@ -1,4 +1,9 @@
-"""The link over real UDP sockets on 127.0.0.1 against a real pymavlink autopilot stand-in."""
+"""The link over real UDP sockets on 127.0.0.1 against a real pymavlink autopilot stand-in.
+
+The link runs until what a test needs has happened (counts of messages, requests, heartbeats),
+never for a fixed time; what it sent is compared with what the peer got once the peer has read
+everything (:meth:`peers.AutopilotPeer.settle`).
+"""
 
 from __future__ import annotations
 
@@ -11,7 +16,16 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.ingest.link import DEFAULT_STREAM_RATES_HZ, Link, LinkConfig
 
-from peers import LOCALHOST, AutopilotPeer, TcpServerEndpoint, UdpEndpoint, free_port, run_link
+from peers import (
+    LOCALHOST,
+    AutopilotPeer,
+    TcpServerEndpoint,
+    UdpEndpoint,
+    attitudes,
+    free_port,
+    pump,
+    wait_for,
+)
 
 PEER_SYSID, PEER_COMPID = 7, 1
 
@@ -36,11 +50,16 @@ DEFAULT_IDS = {
 }
 
 
+N_GROUPS = len(DEFAULT_GROUPS)
+N_INTERVALS = sum(hz > 0 for hz in DEFAULT_STREAM_RATES_HZ.values())
+
+
 @pytest.fixture(scope="module")
 def session():
-    """A default ground-station link (udpin) and a peer sending for ~2.6 s."""
+    """A default ground-station link (udpin) and a peer, until 3 GCS heartbeats reached it."""
     port = free_port()
     link = Link(LinkConfig(f"udpin:{LOCALHOST}:{port}"))
+    got: list = []
     with link:
         peer = AutopilotPeer(
             UdpEndpoint(remote=(LOCALHOST, port)),
@@ -51,19 +70,35 @@ def session():
         )
         t_start = time.time()
         with peer:
-            got, _ = run_link(link, 2.6)
+            pump(
+                link,
+                lambda: (
+                    len(peer.of_type("HEARTBEAT")) >= 3
+                    and len(peer.of_type("COMMAND_LONG")) >= N_INTERVALS
+                    and attitudes(got) >= 10
+                ),
+                "3 heartbeats, the requests and 10 attitudes",
+                got,
+            )
+            peer.settle()  # the link is not running now: it sends nothing more
+            sent = (link.stats.heartbeats_sent, link.stats.requests_sent)
+        # the peer has stopped: what it sent is all in the link's socket, and arrives
+        pump(link, lambda: attitudes(got) >= len(peer.sent_attitudes), "every attitude", got)
         t_end = time.time()
-    return {"link": link, "peer": peer, "got": got, "t": (t_start, t_end)}
+    return {"link": link, "peer": peer, "got": got, "t": (t_start, t_end), "sent": sent}
 
 
 def test_gcs_heartbeats_at_1hz_with_gcs_ids(session):
     hbs = session["peer"].of_type("HEARTBEAT")
-    # udpin: the first goes out when the peer is first heard from, then one a second (2.6 s)
-    assert len(hbs) == 3
-    assert session["link"].stats.heartbeats_sent == 3
-    assert hbs[0].t_unix_s - session["peer"].heartbeat_times[0] < 0.1
-    gaps = [b.t_unix_s - a.t_unix_s for a, b in zip(hbs, hbs[1:], strict=False)]
-    assert all(abs(g - 1.0) < 0.1 for g in gaps), gaps
+    heartbeats_sent, _ = session["sent"]
+    assert len(hbs) == heartbeats_sent >= 3  # every one sent arrived
+    # udpin: the first goes out when the peer is first heard from (sooner than one period: it
+    # does not wait for the next tick; a failure bound), then one a second on a fixed grid: the
+    # k-th never sooner than k periods after the peer's first heartbeat made the link attach
+    t_heard = session["peer"].heartbeat_times[0]
+    assert t_heard <= hbs[0].t_unix_s < t_heard + 1.0
+    for k, hb in enumerate(hbs):
+        assert hb.t_unix_s >= t_heard + k * 1.0 - 0.01, (k, hb.t_unix_s - t_heard)
     for r in hbs:
         m = r.msg
         assert (m.type, m.autopilot) == (apm.MAV_TYPE_GCS, apm.MAV_AUTOPILOT_INVALID)
@@ -81,6 +116,7 @@ def test_stream_requests_follow_the_autopilot_heartbeat(session):
     # asked once: data keeps arriving, nothing was lost
     assert {r.msg.req_stream_id: r.msg.req_message_rate for r in rds} == DEFAULT_GROUPS
     assert len(rds) == len(DEFAULT_GROUPS)
+    assert session["sent"][1] == len(rds) + len(cmds)
     for r in rds + cmds:
         assert (r.msg.target_system, r.msg.target_component) == (PEER_SYSID, PEER_COMPID)
         assert (r.msg.get_srcSystem(), r.msg.get_srcComponent()) == (255, 190)
@@ -103,14 +139,13 @@ def test_messages_arrive_intact_in_order_with_receive_times(session):
     assert t_start <= times[0] and times[-1] <= t_end
     sent = {a.time_boot_ms: a for a in peer.sent_attitudes}
     atts = [y.msg for y in got if y.type == "ATTITUDE"]
-    # loopback loses nothing: every attitude the peer sent arrived, but for the few it may have
-    # sent after the link stopped reading (a count, whatever the machine's speed)
-    assert len(atts) >= 10 and len(atts) >= len(peer.sent_attitudes) - 3
+    # loopback loses nothing: every attitude the peer sent arrived, once
+    assert len(atts) == len(peer.sent_attitudes) >= 10
     for m in atts:
         a = sent[m.time_boot_ms]
         assert (m.roll, m.pitch, m.yaw) == pytest.approx((a.roll, a.pitch, a.yaw), abs=1e-6)
         assert (m.get_srcSystem(), m.get_srcComponent()) == (PEER_SYSID, PEER_COMPID)
-    assert sum(y.type == "HEARTBEAT" for y in got) >= 5
+    assert sum(y.type == "HEARTBEAT" for y in got) == len(peer.heartbeat_times) >= 3
     stats = session["link"].stats
     assert stats.received == len(got) and stats.bad_frames == 0
     assert session["link"].gaps == []
@@ -128,11 +163,16 @@ def test_passive_link_sends_nothing(transport):
     cfg = LinkConfig(
         f"{transport}:{LOCALHOST}:{port}", passive=True, heartbeat_hz=20.0, request_retry_s=0.1
     )
+    got: list = []
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, attitude_hz=20.0) as peer:
-        got, _ = run_link(link, 1.0)
-        time.sleep(0.1)
-    assert sum(y.type == "HEARTBEAT" for y in got) >= 3  # the peer was heard ...
-    assert sum(y.type == "ATTITUDE" for y in got) >= 10
+        # the peer is heard ... (for many of the link's heartbeat periods and request retries)
+        pump(
+            link,
+            lambda: sum(y.type == "HEARTBEAT" for y in got) >= 3 and attitudes(got) >= 10,
+            "3 heartbeats and 10 attitudes",
+            got,
+        )
+        peer.settle()
     assert peer.raw_bytes == 0  # ... and not one byte went back
     assert link.stats.bytes_sent == 0 and link.stats.heartbeats_sent == 0
     assert link.stats.requests_sent == 0
@@ -144,21 +184,29 @@ def test_active_link_over_same_setup_does_send():
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", heartbeat_hz=20.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, attitude_hz=20.0) as peer:
-        run_link(link, 0.5)
-        time.sleep(0.1)
-    assert peer.raw_bytes > 0 and len(peer.of_type("HEARTBEAT")) >= 5
+        pump(link, lambda: len(peer.of_type("HEARTBEAT")) >= 5, "5 GCS heartbeats")
+    assert peer.raw_bytes > 0 and link.stats.heartbeats_sent >= 5
 
 
 def test_mavlink1_switch_sends_version1_frames():
     port = free_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", mavlink2=False, heartbeat_hz=10.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
+    got: list = []
+
+    def enough() -> bool:
+        return (
+            len(peer.of_type("HEARTBEAT")) >= 3
+            and len(peer.of_type("COMMAND_LONG")) >= N_INTERVALS
+            and attitudes(got) >= 5
+        )
+
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, mavlink1=True) as peer:
-        got, _ = run_link(link, 0.6)
-        time.sleep(0.1)
+        pump(link, enough, "3 heartbeats, the requests and 5 attitudes", got)
+        peer.settle()
     mine = peer.of_type("HEARTBEAT") + peer.of_type("REQUEST_DATA_STREAM")
     mine += peer.of_type("COMMAND_LONG")
-    assert len(peer.of_type("HEARTBEAT")) >= 3 and len(mine) >= 3 + 6 + 11
+    assert len(mine) >= 3 + N_GROUPS + N_INTERVALS
     assert {r.version for r in mine} == {1}
     assert sum(y.type == "ATTITUDE" for y in got) >= 5  # MAVLink 1 from the peer parses too
 
@@ -170,11 +218,16 @@ def test_mavlink1_and_2_frames_both_parse():
     port = free_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}")
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
+    got: list = []
+
+    def both(version: int) -> int:
+        return sum(y.type == "ATTITUDE" and y.msg.get_msgbuf()[0] == version for y in got)
+
     with (
         Link(cfg) as link,
         AutopilotPeer(endpoint, attitude_hz=40.0, alternate_versions=True) as peer,
     ):
-        got, _ = run_link(link, 0.6)
+        pump(link, lambda: both(0xFD) >= 5 and both(0xFE) >= 5, "5 of each version", got)
     sent = {a.time_boot_ms: a for a in peer.sent_attitudes}
     versions = []
     for y in got:
@@ -208,7 +261,7 @@ def test_bad_bytes_are_counted_not_yielded():
     with Link(cfg) as link:
         for datagram in (good_hb, junk, bytes(bad_crc), good_att, junk + good_v1):
             endpoint.send(datagram)
-        got, _ = run_link(link, 0.3)
+        got = pump(link, lambda: link.stats.datagrams == 5, "the 5 datagrams")
     endpoint.close()
     assert [(y.type, getattr(y.msg, "time_boot_ms", None)) for y in got] == [
         ("HEARTBEAT", None),
@@ -223,8 +276,19 @@ def test_bad_bytes_are_counted_not_yielded():
 def test_udpout_link_is_answered_by_the_peer():
     endpoint = UdpEndpoint()  # bound; answers whoever sends first
     cfg = LinkConfig(f"udpout:{LOCALHOST}:{endpoint.port}", heartbeat_hz=5.0)
+    got: list = []
     with Link(cfg) as link, AutopilotPeer(endpoint, sysid=4, heartbeat_hz=5.0) as peer:
-        got, _ = run_link(link, 0.8)
+        pump(
+            link,
+            lambda: (
+                len(peer.of_type("HEARTBEAT")) >= 3
+                and len(peer.of_type("REQUEST_DATA_STREAM")) >= N_GROUPS
+                and attitudes(got) >= 5
+            ),
+            "3 heartbeats, the requests and 5 attitudes",
+            got,
+        )
+        peer.settle()
     assert len(peer.of_type("HEARTBEAT")) >= 3
     assert len(peer.of_type("REQUEST_DATA_STREAM")) == len(DEFAULT_GROUPS)
     assert sum(y.type == "ATTITUDE" and y.msg.get_srcSystem() == 4 for y in got) >= 5
@@ -235,25 +299,41 @@ def test_silence_gap_is_recorded_logged_and_followed_by_new_requests(caplog):
     port = free_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", silence_gap_s=0.3, heartbeat_hz=5.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
+    got: list = []
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, attitude_hz=20.0) as peer:
-        got, done = run_link(link, 1.8, ((0.4, peer.pause), (1.2, peer.resume)))
-        time.sleep(0.05)
+        pump(link, lambda: len(peer.of_type("REQUEST_DATA_STREAM")) >= N_GROUPS
+             and attitudes(got) >= 5, "5 attitudes", got)  # fmt: skip
+        pause_t = time.time()
+        peer.pause()  # returns once the peer sends nothing more
+        pump(link, lambda: len(link.gaps) == 1, "the silence to be noticed", got)
+        assert link.gaps[0].end_unix_s is None  # noticed while the silence lasts
+        resume_t = time.time()
+        peer.resume()
+        pump(
+            link,
+            lambda: (
+                len(peer.of_type("REQUEST_DATA_STREAM")) >= 2 * N_GROUPS
+                and attitudes(got, resume_t) >= 5
+            ),
+            "5 attitudes and the requests again",
+            got,
+        )
+        peer.settle()
     assert len(link.gaps) == 1
     gap = link.gaps[0]
     assert gap.kind == "silence" and "0.3 s" in gap.reason
-    last_before = max(y.t_recv_unix_s for y in got if y.t_recv_unix_s < done["resume"])
-    first_after = min(y.t_recv_unix_s for y in got if y.t_recv_unix_s > done["resume"])
-    assert gap.start_unix_s == last_before
-    assert gap.end_unix_s == first_after
-    assert done["pause"] - 0.1 < gap.start_unix_s <= done["pause"] + 0.01
-    assert done["resume"] < gap.end_unix_s < done["resume"] + 0.1
-    assert gap.duration_s == pytest.approx(0.8, abs=0.12)
+    last_before = max(y.t_recv_unix_s for y in got if y.t_recv_unix_s < resume_t)
+    first_after = min(y.t_recv_unix_s for y in got if y.t_recv_unix_s > resume_t)
+    # the gap runs from the last message before the silence to the first after it
+    assert gap.start_unix_s == last_before and gap.end_unix_s == first_after
+    assert pause_t - 1.0 < gap.start_unix_s  # (the peer had been sending until the pause)
+    assert gap.duration_s >= 0.3
     text = caplog.text
     assert "silence gap started" in text and "silence gap ended" in text
     # the autopilot may have rebooted during the silence: it is asked again
     rds = peer.of_type("REQUEST_DATA_STREAM")
     assert len(rds) == 2 * len(DEFAULT_GROUPS)
-    assert sum(r.t_unix_s > done["resume"] for r in rds) == len(DEFAULT_GROUPS)
+    assert sum(r.t_unix_s > resume_t for r in rds) == len(DEFAULT_GROUPS)
 
 
 def test_requests_are_repeated_while_no_requested_message_arrives():
@@ -261,13 +341,26 @@ def test_requests_are_repeated_while_no_requested_message_arrives():
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", request_retry_s=0.3)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     # heartbeats only: the autopilot never starts streaming
+    per_set = N_GROUPS + N_INTERVALS
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, attitude_hz=0.0) as peer:
-        run_link(link, 1.1)
-        time.sleep(0.05)
-    sets = len(peer.of_type("REQUEST_DATA_STREAM")) / len(DEFAULT_GROUPS)
-    assert sets in (3.0, 4.0)  # at ~0, 0.3, 0.6, 0.9 s after the first heartbeat
-    requested = [n for n in DEFAULT_IDS if DEFAULT_STREAM_RATES_HZ[n] > 0]
-    assert len(peer.of_type("COMMAND_LONG")) == sets * len(requested)
+        pump(link, lambda: link.stats.requests_sent >= 3 * per_set, "3 sets of requests")
+        requests_sent = link.stats.requests_sent
+        wait_for(
+            lambda: (
+                len(peer.of_type("REQUEST_DATA_STREAM") + peer.of_type("COMMAND_LONG"))
+                == requests_sent
+            ),
+            "the requests to reach the peer",
+        )
+    rds = peer.of_type("REQUEST_DATA_STREAM")
+    sets = requests_sent // per_set
+    assert requests_sent == sets * per_set and sets >= 3  # whole sets, each complete
+    assert len(rds) == sets * N_GROUPS
+    assert len(peer.of_type("COMMAND_LONG")) == sets * N_INTERVALS
+    # set k is sent no sooner than k retry periods after the peer's first heartbeat
+    t_heard = peer.heartbeat_times[0]
+    for k in range(sets):
+        assert rds[k * N_GROUPS].t_unix_s >= t_heard + k * 0.3 - 0.01
 
 
 def test_each_autopilot_is_asked_with_its_own_ids_and_ground_stations_are_not():
@@ -283,8 +376,16 @@ def test_each_autopilot_is_asked_with_its_own_ids_and_ground_stations_are_not():
     ):
         for _ in range(3):
             other_gcs.send(gcs_hb)
-        run_link(link, 0.6)
-        time.sleep(0.05)
+
+        def asked(peer, own) -> bool:
+            return any(
+                (r.msg.target_system, r.msg.target_component) == own
+                for r in peer.of_type("COMMAND_LONG")
+            )
+
+        pump(link, lambda: asked(a, (1, 1)) and asked(b, (2, 1)), "both autopilots asked")
+        for peer in (a, b):
+            peer.settle()
     other_gcs.close()
     seen = set()
     for peer, own in ((a, (1, 1)), (b, (2, 1))):

@@ -60,7 +60,7 @@ def test_udp_stream_and_set_message_interval(tmp_path: Path):
     ack = None
     ack_boot_ms = None
     requested = said_hello = False
-    deadline = time.monotonic() + 15.0
+    deadline = time.monotonic() + 60.0  # a failure bound: the flight ends in 7.5 s
     try:
         while th.is_alive() and time.monotonic() < deadline:
             msg = gcs.recv()

@@ -240,14 +240,28 @@ def test_serve_is_cheap_and_stops_promptly():
 
 def test_ctrl_c_ends_the_run_cleanly(tmp_path: Path):
     port = free_port()
-    timer = threading.Timer(0.6, _thread.interrupt_main)
-    timer.start()
+    gcs = Gcs(f"udpin:127.0.0.1:{port}")
+    heard: list = []
+
+    def interrupt_after_5_attitudes() -> None:  # Ctrl-C once the flight is under way
+        deadline = time.monotonic() + READY_TIMEOUT_S  # a failure bound
+        while len(heard) < 5 and time.monotonic() < deadline:
+            msg = gcs.recv()
+            if msg is not None and msg.get_type() == "ATTITUDE":
+                heard.append(msg)
+        _thread.interrupt_main()
+
+    watcher = threading.Thread(target=interrupt_after_5_attitudes, daemon=True)
+    watcher.start()
     try:
         result = serve(f"udpout:127.0.0.1:{port}", speedup=2.0, tlog=tmp_path / "i.tlog")
     finally:
-        timer.cancel()
+        watcher.join(READY_TIMEOUT_S)
+        gcs.close()
+    assert len(heard) == 5
     assert result.stopped_by == "interrupt"
-    assert 0.5 <= result.flight_time_s <= 2.0
+    # at least the 5 attitudes heard (10 Hz, the first at 0 s) were flown
+    assert result.flight_time_s >= 0.4 and result.sent["ATTITUDE"] >= 5
     assert sum(Counter(m.get_type() for m in read_tlog(tmp_path / "i.tlog")).values()) == sum(
         result.sent.values()
     )

@@ -152,28 +152,32 @@ def _psi_deg(k: int) -> float:
 
 def test_a_flood_of_statustext_is_capped_and_counted(tmp_path):
     """20,000 STATUSTEXT in 4 s: at most the burst and the rate are shown, the rest counted,
-    and the lines that say how many add up."""
+    and the lines that say how many add up; a mode change in the flood is still shown."""
     p = Plane()
     p.heartbeat(T0 - 0.01, 0, False)
     sent = 0
     for k in range(100):
         p.attitude(k)
+        if k == 50:
+            p.heartbeat(T0 + 0.04 * k + 0.01, 10, True)  # AUTO, armed: in the middle of it
         for j in range(200):
-            p.text(T0 + 0.04 * k + 1e-4 * (j + 1), f"flood {sent}")
+            p.text(T0 + 0.04 * k + 1e-4 * (j + 2), f"flood {sent}")
             sent += 1
     session = _live(p.out, tmp_path / "flood.rrd")
     entries = _entries(Recording(tmp_path / "flood.rrd"))
     flood = [e[2] for e in entries if "flood" in e[2]]
-    notes = [e for e in entries if "events not shown" in e[2]]
+    notes = [e for e in entries if "messages not shown" in e[2]]
     assert notes and all(e[3] == "WARN" for e in notes)
     counted = sum(int(e[2].split(": ")[1].split()[0]) for e in notes)
     assert counted == session.monitor.events_not_shown
     assert len(flood) + counted == sent
-    # the budget: the burst, then the rate over the 4 s (the mode at the first heartbeat took
-    # one); a note at most once a second and at the end
-    assert EVENT_BURST + EVENT_RATE_HZ * 3.9 <= len(flood) + 1 <= EVENT_BURST + EVENT_RATE_HZ * 4
+    # the budget: the burst, then the rate over the 4 s; a note at most once a second and at
+    # the end
+    assert EVENT_BURST + EVENT_RATE_HZ * 3.9 <= len(flood) <= EVENT_BURST + EVENT_RATE_HZ * 4 + 1
     assert len(notes) <= 4 / FLOOD_NOTE_S + 1
     assert flood[:3] == ["sys1_comp1: flood 0", "sys1_comp1: flood 1", "sys1_comp1: flood 2"]
+    modes = [e[2] for e in entries if "flood" not in e[2] and "not shown" not in e[2]]
+    assert modes == ["sys1_comp1: mode MANUAL", "sys1_comp1: mode AUTO", "sys1_comp1: ARMED"]
     # nothing left waiting anywhere
     assert session.logger.events_unplaced == 0
     assert not any(v.events for v in session.monitor.vehicles.values())

@@ -29,8 +29,9 @@ boot time by the same rule (:func:`~mavframes.ingest.story.boot_from_references`
 vehicle's ATTITUDE samples around it, in order of arrival: it waits for the next one (at most
 :data:`~mavframes.ingest.story.BOOT_CLOCK_REACH_S` of receive time). A vehicle's events are
 limited to :data:`EVENT_BURST` at once and :data:`EVENT_RATE_HZ` after that (a flooding
-sender); the others are counted (:attr:`LiveMonitor.events_not_shown`), and a warning in the
-story says how many, at most once every :data:`FLOOD_NOTE_S` and at the end.
+sender), messages and mode changes apart (a flood of one does not hide the other); the others
+are counted (:attr:`LiveMonitor.events_not_shown`), and a warning in the story says how many,
+at most once every :data:`FLOOD_NOTE_S` and at the end.
 """
 
 from __future__ import annotations
@@ -72,8 +73,9 @@ MAX_WAIT_S = 0.3
 #: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
 MAX_VEHICLES = 8
 VEHICLE_TTL_S = 30.0
-#: Events of one vehicle: at most this many at once, then this many a second (the rest are
-#: counted, not shown); ATTITUDE samples kept to give events their boot time.
+#: Events of one vehicle: at most this many at once, then this many a second, for its messages
+#: and, apart, for its mode and arming changes (the rest are counted, not shown); ATTITUDE
+#: samples kept to give events their boot time.
 EVENT_BURST = 100
 EVENT_RATE_HZ = 10.0
 EVENT_REFERENCES = 32
@@ -110,6 +112,21 @@ class _History:
 
 
 @dataclass
+class _Budget:
+    """A token bucket of events (:data:`EVENT_BURST`, :data:`EVENT_RATE_HZ`) and its count of
+    the events it did not let through."""
+
+    tokens: float = EVENT_BURST
+    tokens_s: float = -np.inf  # receive time the budget was last topped up
+    not_shown: int = 0  # events over the budget since the last line that said so
+    noted_s: float = -np.inf  # receive time of that line
+
+
+#: Which budget an event kind draws on.
+_BUDGET_OF = {"mode": "modes", "arm": "modes", "disarm": "modes", "text": "messages"}
+
+
+@dataclass
 class _VehicleState:
     vehicle: Vehicle
     history: dict[str, _History] = field(default_factory=dict)
@@ -123,10 +140,10 @@ class _VehicleState:
     )
     #: events waiting for the next ATTITUDE: (arrival, t_recv_unix_s, kind, text, severity)
     events: list[tuple[float, float, str, str, int]] = field(default_factory=list)
-    tokens: float = EVENT_BURST  # the event budget (see EVENT_BURST)
-    tokens_s: float = -np.inf  # receive time the budget was last topped up
-    not_shown: int = 0  # events over the budget since the last line that said so
-    noted_s: float = -np.inf  # receive time of that line
+    #: the event budgets (see EVENT_BURST): messages, and mode and arming changes
+    budgets: dict[str, _Budget] = field(
+        default_factory=lambda: {"messages": _Budget(), "modes": _Budget()}
+    )
     chunks_since_s: float = np.inf  # receive time of the oldest open STATUSTEXT chunk
 
 
@@ -256,10 +273,11 @@ class LiveMonitor:
         return out
 
     def _end_flood(self, state: _VehicleState) -> None:
-        """At the end: the line that says how many events were not shown, if any were not."""
-        if state.not_shown:
-            t = state.tokens_s
-            state.events.append((self.seq + 0.5, t, "text", *self._flood_note(state)))
+        """At the end: the lines that say how many events were not shown, if any were not."""
+        for group, budget in state.budgets.items():
+            if budget.not_shown:
+                note = self._flood_note(budget, group)
+                state.events.append((self.seq + 0.5, budget.tokens_s, "text", *note))
 
     def _state(self, key: tuple[int, int]) -> _VehicleState:
         state = _VehicleState(Vehicle(*key), estimator=online_estimator(self.dcfg))
@@ -334,25 +352,28 @@ class LiveMonitor:
         self._age_events(state, t_recv_unix_s)
 
     def _add_events(self, state: _VehicleState, found: list) -> None:
-        """Queue the tracker's events, within the vehicle's budget, for their boot time."""
+        """Queue the tracker's events, within the vehicle's budgets, for their boot time."""
         for (arrival, t_unix), kind, text, severity in found:
-            if t_unix > state.tokens_s:
-                gained = (t_unix - state.tokens_s) * EVENT_RATE_HZ
-                state.tokens, state.tokens_s = min(EVENT_BURST, state.tokens + gained), t_unix
-            if state.not_shown and t_unix - state.noted_s >= FLOOD_NOTE_S:
-                state.events.append((arrival - 0.25, t_unix, "text", *self._flood_note(state)))
-            if state.tokens < 1.0:
-                state.not_shown += 1
+            group = _BUDGET_OF[kind]
+            b = state.budgets[group]
+            if t_unix > b.tokens_s:
+                gained = (t_unix - b.tokens_s) * EVENT_RATE_HZ
+                b.tokens, b.tokens_s = min(EVENT_BURST, b.tokens + gained), t_unix
+            if b.not_shown and t_unix - b.noted_s >= FLOOD_NOTE_S:
+                state.events.append((arrival - 0.25, t_unix, "text", *self._flood_note(b, group)))
+            if b.tokens < 1.0:
+                b.not_shown += 1
                 self.events_not_shown += 1
                 continue
-            state.tokens -= 1.0
+            b.tokens -= 1.0
             state.events.append((arrival, t_unix, kind, text, severity))
 
     @staticmethod
-    def _flood_note(state: _VehicleState) -> tuple[str, int]:
+    def _flood_note(b: _Budget, group: str) -> tuple[str, int]:
         """The line that says how many events were not shown since the last such line."""
-        n, state.not_shown, state.noted_s = state.not_shown, 0, state.tokens_s
-        text = f"{n} events not shown (more than {EVENT_BURST} at once, {EVENT_RATE_HZ:g} a second)"
+        n, b.not_shown, b.noted_s = b.not_shown, 0, b.tokens_s
+        what = "messages" if group == "messages" else "mode and arming changes"
+        text = f"{n} {what} not shown (more than {EVENT_BURST} at once, {EVENT_RATE_HZ:g} a second)"
         return text, FLOOD_SEVERITY
 
     def _age_events(self, state: _VehicleState, now_s: float) -> None:

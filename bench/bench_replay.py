@@ -22,7 +22,7 @@ Usage: python bench/bench_replay.py [--minutes M] [--attitude-hz HZ] [--no-strai
 from __future__ import annotations
 
 import argparse
-import resource
+import os
 import subprocess
 import sys
 import tempfile
@@ -79,6 +79,25 @@ def _run(cmd: list[str]) -> tuple[float, str]:
     return time.perf_counter() - t0, r.stdout
 
 
+def _load() -> str:
+    """The 1, 5 and 15-minute load averages (as ``uptime`` prints them)."""
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _timed(cmd: list[str]) -> tuple[float, float, float]:
+    """Run ``cmd`` (output discarded): wall [s], CPU user + sys [s], peak RSS [MB] of that
+    process alone (``wait4``'s resource usage)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, cmd, stderr=err)
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+
+
 def _attitude_rows(rrd: Path) -> int:
     """Rows of the body transform in a recording (one per attitude sample)."""
     from rerun.chunk import RrdReader
@@ -104,13 +123,24 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         fast_rrd, slow_rrd = Path(tmp) / "fast.rrd", Path(tmp) / "slow.rrd"
         cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd)]
-        _run(cmd)  # warm the page cache and the import caches
-        fast_s = min(_run(cmd)[0] for _ in range(3))
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        _timed(cmd)  # warm the page cache and the import caches
+        runs = []
+        for k in range(3):
+            before = _load()
+            runs.append(_timed(cmd))
+            wall, cpu, rss = runs[-1]
+            print(
+                f"  run {k + 1}: {wall:.2f} s wall, CPU {cpu:.2f} s (user + sys),"
+                f" peak RSS {rss:.0f} MB; load average {before} before, {_load()} after"
+            )
+        fast_s = min(r[0] for r in runs)
+        cpu_s = min(r[1] for r in runs)
+        peak_mb = max(r[2] for r in runs)
         fast_rows = _attitude_rows(fast_rrd)
         print(
-            f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process),"
-            f" peak RSS {peak_mb:.0f} MB, {fast_rows} attitude samples"
+            f"mavframes replay: {fast_s:.2f} s wall (best of 3, whole process), CPU"
+            f" {cpu_s:.2f} s (best of 3), peak RSS {peak_mb:.0f} MB (worst of 3),"
+            f" {fast_rows} attitude samples; {os.cpu_count()} CPUs, load average {_load()}"
         )
         if args.no_straightforward:
             print(

@@ -289,3 +289,33 @@ def test_bad_chunk_size_is_refused(flight1):
 
     with pytest.raises(ValueError, match="chunk_rows"):
         log_columns(rr.RecordingStream("mavframes-test"), [flight1[0]], chunk_rows=0)
+
+
+def test_a_sink_that_does_not_drain_is_waited_for_once(monkeypatch, flight1):
+    # A viewer address where nothing listens: the first wait between chunks times out, the
+    # later ones are skipped (left to the final flush), and every chunk is still sent.
+    import socket
+
+    import rerun as rr
+
+    from mavframes.sinks import rerun_columns
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rec = rr.RecordingStream("mavframes-test-stalled")
+    rec.set_sinks(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+    monkeypatch.setattr(rerun_columns, "FLUSH_WAIT_S", 0.2)
+    waits: list[bool] = []
+    real_wait = rerun_columns._Backlog.wait
+
+    def counted(self):
+        waits.append(self.stalled)
+        real_wait(self)
+
+    monkeypatch.setattr(rerun_columns._Backlog, "wait", counted)
+    table = flight1[0]
+    n = log_columns(rec, [table], chunk_rows=len(table) // 4 + 1, style=STYLE)
+    assert n == len(table)
+    assert waits == [False, True, True]  # 4 chunks: 3 waits, the first one timed out
+    rec.disconnect()

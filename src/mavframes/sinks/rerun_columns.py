@@ -251,6 +251,33 @@ def _as_slice(sel: NDArray[np.intp]) -> NDArray[np.intp] | slice:
     return slice(first, last + 1) if last - first + 1 == sel.size else sel
 
 
+class _Backlog:
+    """Keeps rerun-sdk's queue to its sinks short between chunks.
+
+    The queue from ``send_columns`` to the encoder and writer threads is unbounded: a writer
+    slower than the logging loop (a busy machine) held up to ~90 MB more at the 25 Hz hour. So
+    before each chunk after the first, :meth:`wait` flushes what was sent before, which the
+    writer has had the time of computing this chunk to finish. A sink that does not drain
+    within :data:`FLUSH_WAIT_S` (a stalled viewer) is left to the final flush on close, which
+    reports it.
+    """
+
+    def __init__(self, rec: rr.RecordingStream) -> None:
+        self.rec, self.stalled = rec, False
+
+    def wait(self) -> None:
+        if self.stalled:
+            return
+        try:
+            self.rec.flush(timeout_sec=FLUSH_WAIT_S)
+        except RuntimeError:
+            self.stalled = True
+
+
+#: Longest wait for the sinks to drain between two chunks [s] (see :class:`_Backlog`).
+FLUSH_WAIT_S = 10.0
+
+
 def send_scene_rows(
     rec: rr.RecordingStream,
     p: VehiclePaths,
@@ -321,6 +348,7 @@ def log_columns(
         rec.send_blueprint(default_blueprint(keys, camera), make_active=True, make_default=True)
 
     logged = 0
+    backlog = _Backlog(rec)
     for d in derived_list:
         index = keys.index(d.vehicle.key)
         colors = arrow_colors(index, style)
@@ -333,5 +361,7 @@ def log_columns(
                 continue
             rows = scene_rows(part, style, carry)
             carry = rows.carry()
+            if logged:
+                backlog.wait()
             logged += send_scene_rows(rec, paths(d.vehicle), rows, style, colors, chunk_rows)
     return logged

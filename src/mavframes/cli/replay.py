@@ -104,14 +104,10 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
 
     from mavframes.calibration import vehicle_params
     from mavframes.checks import check_vehicles
-    from mavframes.pipeline import read_log  # noqa: F401 - loaded before the preload starts
     from mavframes.report import summary
-    from mavframes.sinks import preload
-
-    preload.start()  # rerun-sdk loads on the second core while the logs are read
-    flights = [read_flight(log, cfg, start, end) for log in logs]
     from mavframes.sinks.record import record_flight, record_flights
 
+    flights = [read_flight(log, cfg, start, end) for log in logs]
     flags = [check_vehicles(f.vehicles, cfg.checks) for f in flights]
     opened = open_sinks(sinks)
     t0 = time.perf_counter()

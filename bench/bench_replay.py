@@ -103,7 +103,8 @@ def main() -> None:
     print(f"log: {log} ({size_mb:.1f} MB)")
     with tempfile.TemporaryDirectory() as tmp:
         fast_rrd, slow_rrd = Path(tmp) / "fast.rrd", Path(tmp) / "slow.rrd"
-        cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd)]
+        cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd),
+               "--overwrite"]  # fmt: skip
         _run(cmd)  # warm the page cache and the import caches
         fast_s = min(_run(cmd)[0] for _ in range(3))
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024

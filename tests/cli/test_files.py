@@ -121,7 +121,7 @@ def test_start_and_end_cut_every_file_command(tmp_path, sim_log):
     rrd = tmp_path / "cut.rrd"
     assert mavframes("replay", path, "--rrd", rrd, "--start", "10", "--end", "20").returncode == 0
     assert rrd.is_file()
-    bad = mavframes("export", path, "--out", out, "--start", "30", "--end", "20")
+    bad = mavframes("export", path, "--out", tmp_path / "b.csv", "--start", "30", "--end", "20")
     assert bad.returncode == 2 and "--end (20 s) must be after --start (30 s)" in bad.stderr
     empty = mavframes("info", path, "--start", "5000")
     assert empty.returncode == 2 and "no data from 5000-end s" in empty.stderr

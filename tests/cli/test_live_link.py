@@ -44,8 +44,8 @@ def _fails_cleanly(r, says: str) -> None:
 )
 def test_a_link_that_cannot_work_fails_before_the_recording_is_touched(tmp_path, connection, says):
     rrd = _precious(tmp_path)
-    r = mavframes("live", connection, "--rrd", rrd, "--export", tmp_path / "x.parquet",
-                  "--duration", "30", timeout=60)  # fmt: skip
+    r = mavframes("live", connection, "--rrd", rrd, "--overwrite", "--export",
+                  tmp_path / "x.parquet", "--duration", "30", timeout=60)  # fmt: skip
     _fails_cleanly(r, says)
     assert rrd.read_bytes() == PRECIOUS
     assert not (tmp_path / "x.parquet").exists()
@@ -58,8 +58,8 @@ def test_a_port_another_ground_station_holds_is_refused(tmp_path):
     try:
         rrd = _precious(tmp_path)
         port = other.getsockname()[1]
-        r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--duration", "30",
-                      timeout=60)  # fmt: skip
+        r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--overwrite",
+                      "--duration", "30", timeout=60)  # fmt: skip
     finally:
         other.close()
     _fails_cleanly(r, "in use")
@@ -72,7 +72,7 @@ def test_an_export_folder_that_is_not_writable_fails_first(tmp_path):
     rrd = _precious(tmp_path)
     port = free_udp_port()
     bad = ro / "nope" / "x.parquet"
-    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd,
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--overwrite",
                   "--export", bad, "--duration", "30", timeout=60)  # fmt: skip
     _fails_cleanly(r, "no such folder")
     assert rrd.read_bytes() == PRECIOUS
@@ -81,11 +81,11 @@ def test_an_export_folder_that_is_not_writable_fails_first(tmp_path):
 def test_signing_options_are_checked_first(tmp_path):
     rrd = _precious(tmp_path)
     port = free_udp_port()
-    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--require-signing",
-                  timeout=60)  # fmt: skip
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--overwrite",
+                  "--require-signing", timeout=60)  # fmt: skip
     _fails_cleanly(r, "--require-signing needs --signing-key")
-    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--signing-key",
-                  f"@{tmp_path / 'missing.key'}", timeout=60)  # fmt: skip
+    r = mavframes("live", f"udpin:127.0.0.1:{port}", "--rrd", rrd, "--overwrite",
+                  "--signing-key", f"@{tmp_path / 'missing.key'}", timeout=60)  # fmt: skip
     _fails_cleanly(r, "cannot read")
     assert rrd.read_bytes() == PRECIOUS
 
@@ -293,7 +293,7 @@ def test_an_existing_export_is_replaced_only_when_the_new_one_is_complete(tmp_pa
     target.write_bytes(b"the last flight's table")
     port = free_udp_port()
     mon = start("live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", tmp_path / "r.rrd",
-                "--export", target, "--config", _unbatched(tmp_path))  # fmt: skip
+                "--export", target, "--overwrite", "--config", _unbatched(tmp_path))  # fmt: skip
     mon.wait_for("listening on")
     assert target.read_bytes() == b"the last flight's table"  # untouched while the run lasts
     _feed_one_vehicle(port, 30)

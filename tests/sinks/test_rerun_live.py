@@ -121,3 +121,32 @@ def test_paced_rows_are_logged_when_due_and_all_on_flush(flight1):
     assert logger.rows_logged == 3  # each row at its own arrival + pace_s, in order
     logger.flush()
     assert logger.rows_logged == 5
+
+
+def _trails(store: dict) -> set[str]:
+    """The trails given their whole-history override in one blueprint store."""
+    return {
+        e.split("/overrides")[1].rsplit("/visualizers", 1)[0]
+        for e in store
+        if "/ViewContents/overrides/" in e and e.split("/overrides")[1].startswith("/world/")
+    }
+
+
+def test_vehicles_appearing_together_share_one_layout(tmp_path, read_rrd):
+    """8 vehicles in the same second: the first one's layout at once, then one with all 8
+    (the layout is sent whole: one per vehicle would grow with the square of their number)."""
+    from conftest import synthetic_flight
+
+    flights = [synthetic_flight(k, 30, with_gaps=False)[0] for k in range(1, 9)]
+    opened = open_recording("mavframes-test", rrd_path=tmp_path / "eight.rrd")
+    logger = LiveLogger(opened.rec, pace_s=0.35)
+    for row in _interleaved(flights):  # 3 s of rows; every vehicle's first row at one time
+        logger.log(row)
+        logger.pump(float(row.aligned.t_unix_s[-1]))
+    logger.flush()
+    opened.close()
+    assert logger.vehicle_keys == [f"sys{k}_comp1" for k in range(1, 9)]
+    assert logger.layouts_sent == 2
+    stores = read_rrd(tmp_path / "eight.rrd").blueprints
+    assert sorted(len(_trails(s)) for s in stores) == [1, 8]
+    assert {f"/world/sys{k}_comp1/trail" for k in range(1, 9)} <= set().union(*map(_trails, stores))

@@ -26,8 +26,13 @@ def _env(changes: dict[str, str | None] | None) -> dict[str, str]:
     return env
 
 
-def mavframes(*args: str, cwd: Path | None = None, timeout: float = 120.0, env=None):
-    """Run ``python -m mavframes ARGS``; the completed process (stdout and stderr as text)."""
+def mavframes(
+    *args: str, cwd: Path | None = None, timeout: float = 120.0, env=None, preexec_fn=None
+):
+    """Run ``python -m mavframes ARGS``; the completed process (stdout and stderr as text).
+
+    ``preexec_fn`` runs in the child before it starts (e.g. :func:`unprivileged`).
+    """
     return subprocess.run(
         [sys.executable, "-m", "mavframes", *map(str, args)],
         cwd=cwd,
@@ -35,10 +40,11 @@ def mavframes(*args: str, cwd: Path | None = None, timeout: float = 120.0, env=N
         text=True,
         timeout=timeout,
         env=_env(env),
+        preexec_fn=preexec_fn,
     )
 
 
-def spawn(*args: str, cwd: Path | None = None, env=None) -> subprocess.Popen:
+def spawn(*args: str, cwd: Path | None = None, env=None, preexec_fn=None) -> subprocess.Popen:
     """Start ``python -m mavframes ARGS`` in the background (stdout/stderr piped, text)."""
     return subprocess.Popen(
         [sys.executable, "-m", "mavframes", *map(str, args)],
@@ -47,14 +53,39 @@ def spawn(*args: str, cwd: Path | None = None, env=None) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         env=_env(env),
+        preexec_fn=preexec_fn,
     )
 
 
-def start(*args: str, cwd: Path | None = None, env=None):
+def start(*args: str, cwd: Path | None = None, env=None, preexec_fn=None):
     """Start ``python -m mavframes ARGS``; a :class:`support.proc.Running` to wait on its lines."""
     from support.proc import Running
 
-    return Running(spawn(*args, cwd=cwd, env=env))
+    return Running(spawn(*args, cwd=cwd, env=env, preexec_fn=preexec_fn))
+
+
+#: Linux capabilities that let root ignore file permissions and ownership: CAP_DAC_OVERRIDE,
+#: CAP_DAC_READ_SEARCH, CAP_FOWNER (linux/capability.h), and prctl's PR_CAPBSET_DROP.
+_DAC_CAPS = (1, 2, 3)
+_PR_CAPBSET_DROP = 24
+
+
+def unprivileged() -> None:
+    """A ``preexec_fn``: the child is held to file permissions as an ordinary user is.
+
+    Run as root (as CI runs), a read-only folder or another user's file does not stop the
+    process; dropping the capabilities that override permissions and ownership from the
+    child's bounding set before it starts does (it keeps uid 0, so it can still read the
+    interpreter under a private home). As another user nothing needs dropping.
+    """
+    if os.geteuid() != 0:
+        return
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in _DAC_CAPS:
+        if libc.prctl(_PR_CAPBSET_DROP, cap, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
 
 
 def free_tcp_port() -> int:

@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> None:
         err.print(f"mavframes: {e.format_message()}", markup=False, highlight=False)
         raise SystemExit(2) from None
     except typer.Abort:
+        code = 130
+    if code == 130:  # Ctrl-C before the run had its own handlers (typer returns 130)
         err.print("mavframes: interrupted")
-        raise SystemExit(130) from None
     raise SystemExit(code if isinstance(code, int) else 0)

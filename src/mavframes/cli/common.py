@@ -102,6 +102,14 @@ def progress_bar() -> Progress:
 # -- options shared by several commands ------------------------------------------------------
 
 Rrd = Annotated[Path | None, typer.Option("--rrd", help="Record to this .rrd file (headless).")]
+Overwrite = Annotated[
+    bool,
+    typer.Option(
+        "--overwrite",
+        help="Replace output files that are already there (a symbolic link is replaced, never"
+        " its target). Without it an existing output is refused before anything is opened.",
+    ),
+]
 Spawn = Annotated[bool, typer.Option("--spawn", help="Start the Rerun viewer and stream to it.")]
 Serve = Annotated[
     bool, typer.Option("--serve", help="Serve Rerun's gRPC server and web viewer (see --bind).")
@@ -185,10 +193,23 @@ class Sinks:
     web_port: int = WEB_PORT
     connect: str | None = None
     spawn_fallback: Path | None = None  # --spawn without a display records here (None: dated)
+    overwrite: bool = False  # replace an .rrd file already there (--overwrite)
 
     @property
     def any(self) -> bool:
         return bool(self.rrd or self.spawn or self.serve or self.connect)
+
+    def check(self, option: str = "--rrd") -> None:
+        """Refuse an ``.rrd`` file already there (without ``overwrite``) before the run: the
+        ``--rrd`` path (named ``option`` in the message), or the file ``--spawn`` records to
+        without a display."""
+        path = self.rrd
+        if path is None and self.spawn and self.spawn_fallback is not None:
+            from mavframes.sinks.rerun_open import has_display
+
+            path = None if has_display() else self.spawn_fallback
+        if path is not None:
+            check_output(path, option if self.rrd else "the recording", self.overwrite)
 
 
 def settings(config: Path | None, wind_source: str | None = None) -> Config:
@@ -220,7 +241,7 @@ def open_sinks(sinks: Sinks) -> OpenRecording:
     opened = open_recording(
         "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
         grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
-        spawn_fallback_rrd=sinks.spawn_fallback, stderr=sys.stderr,
+        spawn_fallback_rrd=sinks.spawn_fallback, overwrite=sinks.overwrite, stderr=sys.stderr,
     )  # fmt: skip
     for what, where in (
         ("recording to", opened.rrd_path),
@@ -244,6 +265,9 @@ def rerun_command() -> str:
 
 
 def print_written(opened: OpenRecording) -> None:
+    """Say where the recording is; a write error of its ``.rrd`` file is raised instead
+    (:class:`~mavframes.sinks.rerun_open.SinkError`, one line): call it after the export."""
+    opened.check()
     if opened.rrd_path:
         out.print(f"wrote {opened.rrd_path}\nopen it with:  {rerun_command()} {opened.rrd_path}")
 
@@ -255,12 +279,36 @@ def check_tlog(path: Path) -> None:
         raise BadInput(f"{path} is a directory, not a log file")
 
 
-def check_table_path(path: Path, option: str) -> None:
+def check_output(path: Path, option: str, overwrite: bool) -> None:
+    """Refuse ``option path`` before the run if it would replace something without
+    ``overwrite`` (:func:`~mavframes.sinks.output_files.refusal`); nothing is created."""
+    from mavframes.sinks.output_files import refusal
+
+    reason = refusal(path, option, overwrite)
+    if reason is not None:
+        raise BadInput(reason)
+
+
+def replace_outputs(outputs: list[tuple[str, Path]], overwrite: bool) -> None:
+    """:func:`check_output` of every ``(option, path)``, then (``overwrite``) remove a symbolic
+    link at each path, for writers that open the path as it is: the new file replaces the link,
+    not its target."""
+    from mavframes.sinks.output_files import unlink_symlink
+
+    for option, path in outputs:
+        check_output(path, option, overwrite)
+    if overwrite:
+        for _, path in outputs:
+            unlink_symlink(path)
+
+
+def check_table_path(path: Path, option: str, overwrite: bool = False) -> None:
     """Check an export path before the run (nothing is created or truncated)."""
     from mavframes.sinks.export import ExportError, check_export_path
 
     if path.suffix.lower() not in (".parquet", ".csv"):
         raise BadInput(f"{option} {path}: use a .parquet or .csv file name")
+    check_output(path, option, overwrite)
     try:
         check_export_path(path)
     except ExportError as e:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import tempfile
 import threading
@@ -18,6 +19,7 @@ from mavframes.cli.common import (
     ConfigOpt,
     Connect,
     GrpcPort,
+    Overwrite,
     Serve,
     SimDuration,
     Sinks,
@@ -39,6 +41,15 @@ from mavframes.config import Config
 
 EPILOG = "Examples: mavframes demo  |  mavframes demo --spawn  |  mavframes demo --serve"
 
+#: The demo's own recording, in the working folder (replaced by the next demo).
+DEFAULT_RRD = "demo.rrd"
+
+
+def _has_display() -> bool:
+    from mavframes.sinks.rerun_open import has_display
+
+    return has_display()
+
 
 def demo(
     rrd: Annotated[Path | None, typer.Option("--rrd", help="Where to record.")] = None,
@@ -54,9 +65,11 @@ def demo(
     speedup: Annotated[
         float, typer.Option("--speedup", help="Live demo: flight seconds per real second.")
     ] = 1.0,
+    overwrite: Overwrite = False,
     config: ConfigOpt = None,
 ) -> None:
-    """The simulator and the monitor together. By default writes demo.rrd (a 5-minute flight).
+    """The simulator and the monitor together. By default writes demo.rrd (a 5-minute flight;
+    the demo.rrd of an earlier demo is replaced, and it says so).
 
     With --spawn, --serve or --connect the simulated autopilot flies live over UDP on
     127.0.0.1 and the monitor streams the frames to the viewer as they come.
@@ -64,10 +77,23 @@ def demo(
     with user_errors():
         cfg = settings(config)
         sim_cfg = sim_config(duration, wind_speed, wind_from, 0.0, "tour", 1)
-        fallback = rrd or Path.cwd() / "demo.rrd"  # --spawn without a display records here
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, fallback)
-        if not (spawn or serve or connect):
-            _recorded(sim_cfg, cfg, Sinks(rrd=rrd or Path.cwd() / "demo.rrd"))
+        # The default file is the demo's own: a rerun of the demo replaces it (and says so).
+        # A file named with --rrd follows the rule of every output: --overwrite to replace it.
+        default = Path.cwd() / DEFAULT_RRD
+        fallback = rrd or default  # --spawn without a display records here
+        sinks = Sinks(
+            rrd, spawn, serve, bind, grpc_port, web_port, connect, fallback,
+            overwrite=overwrite or rrd is None,
+        )  # fmt: skip
+        recorded = not (spawn or serve or connect)
+        if recorded:
+            sinks = Sinks(rrd=rrd or default, overwrite=sinks.overwrite)
+        sinks.check()
+        writes_default = rrd is None and (recorded or (spawn and not _has_display()))
+        if writes_default and os.path.lexists(default):
+            say(f"replacing the {DEFAULT_RRD} of an earlier demo")
+        if recorded:
+            _recorded(sim_cfg, cfg, sinks)
         else:
             positive(speedup, "--speedup")
             _live(sim_cfg, cfg, sinks, speedup)

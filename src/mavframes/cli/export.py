@@ -12,9 +12,11 @@ from mavframes.cli.common import (
     ConfigOpt,
     End,
     Logs,
+    Overwrite,
     Start,
     WindSource,
     check_logs,
+    check_output,
     check_table_path,
     out,
     read_flight,
@@ -49,6 +51,7 @@ def export(
     start: Start = None,
     end: End = None,
     table_format: TableFormat = "parquet",
+    overwrite: Overwrite = False,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
@@ -58,13 +61,15 @@ def export(
         if table_format not in ("parquet", "csv"):
             raise BadInput(f"--format must be parquet or csv, not {table_format!r}")
         if len(logs) == 1 and out_path.suffix:
-            check_table_path(out_path, "--out")
+            check_table_path(out_path, "--out", overwrite)
             targets = [out_path]
         else:
             if out_path.exists() and not out_path.is_dir():
                 raise BadInput(f"--out {out_path}: with several logs, --out is a folder")
-            out_path.mkdir(parents=True, exist_ok=True)
             targets = [out_path / f"{log.name}.{table_format}" for log in logs]
+            for target in targets:  # every table checked before the first is written
+                check_output(target, "--out", overwrite)
+            out_path.mkdir(parents=True, exist_ok=True)
         cfg = settings(config, wind_source)
         from mavframes.calibration import vehicle_params
         from mavframes.checks import check_vehicles

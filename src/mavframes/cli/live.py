@@ -16,6 +16,7 @@ from mavframes.cli.common import (
     ConfigOpt,
     Connect,
     GrpcPort,
+    Overwrite,
     Rrd,
     Serve,
     Sinks,
@@ -71,6 +72,7 @@ def live(
             help="Also write the derived table (.parquet or .csv), streamed to disk as it goes.",
         ),
     ] = None,
+    overwrite: Overwrite = False,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
     signing_key: Annotated[
@@ -98,8 +100,10 @@ def live(
     """Monitor a live MAVLink link: heartbeats and stream requests like a ground station."""
     with user_errors():
         cfg = settings(config, wind_source)
+        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, overwrite=overwrite)
+        sinks.check()
         if export is not None:
-            check_table_path(export, "--export")
+            check_table_path(export, "--export", overwrite)
         positive(duration, "--duration", "number of seconds")
         if max_vehicles < 1:
             raise BadInput("--max-vehicles must be at least 1")
@@ -123,7 +127,6 @@ def live(
             link.close()
             raise
         with link:
-            sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect)
             opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
             if link.stats.rcvbuf_bytes:
                 say(f"UDP receive buffer: {link.stats.rcvbuf_bytes / 1e6:.1f} MB granted")

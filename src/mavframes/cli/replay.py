@@ -17,6 +17,7 @@ from mavframes.cli.common import (
     End,
     GrpcPort,
     Logs,
+    Overwrite,
     Rrd,
     Serve,
     Sinks,
@@ -71,6 +72,7 @@ def replay(
             help="Also write the derived table (.parquet or .csv) from the same read of the log.",
         ),
     ] = None,
+    overwrite: Overwrite = False,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
@@ -82,15 +84,20 @@ def replay(
         positive(speed, "--speed")
         name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
         # Without a display --spawn records to <log name>.rrd here, as with no sink at all.
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, Path.cwd() / name)
+        sinks = Sinks(
+            rrd, spawn, serve, bind, grpc_port, web_port, connect, Path.cwd() / name, overwrite
+        )
         if not sinks.any:
-            sinks = Sinks(rrd=Path.cwd() / name)
+            sinks = Sinks(rrd=Path.cwd() / name, overwrite=overwrite)
+            sinks.check("the recording")
+        else:
+            sinks.check()
         if export is not None:
             if len(logs) > 1:
                 raise BadInput(
                     "--export writes one log's table: use `mavframes export` for several"
                 )
-            check_table_path(export, "--export")
+            check_table_path(export, "--export", overwrite)
         if speed is not None:
             if len(logs) > 1:
                 raise BadInput("--speed plays one log at a time")
@@ -136,9 +143,9 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
             opened, named, cfg.view, [f.events for f in flights], keep_serving=sinks.serve,
             on_logged=logged, say=say,
         )  # fmt: skip
-    print_written(opened)
     if export is not None:  # the tables just recorded: the log is read once
         write_export(flights[0].vehicles, export, flights[0].modes())
+    print_written(opened)  # after the export: a failed .rrd file does not lose it
 
 
 def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path | None) -> None:
@@ -156,6 +163,6 @@ def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path
         keep_serving=sinks.serve, say=say, session=LiveSession(opened, cfg, say=say, export=export),
     )  # fmt: skip
     summary(out, session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
-    print_written(opened)
     if export is not None:
         finish_export(session, export)
+    print_written(opened)  # after the export: a failed .rrd file does not lose it

@@ -9,12 +9,14 @@ from typing import Annotated
 import typer
 
 from mavframes.cli.common import (
+    Overwrite,
     SimDuration,
     WindFrom,
     WindSpeed,
     out,
     positive,
     progress_bar,
+    replace_outputs,
     say,
     sim_config,
     user_errors,
@@ -80,6 +82,7 @@ def simulate(
             "--replay-logs", help="Write the small demo logs (calm, crosswind, turns) here."
         ),
     ] = None,
+    overwrite: Overwrite = False,
     extra_streams: Annotated[
         bool | None,
         typer.Option(
@@ -94,11 +97,17 @@ def simulate(
         from mavframes import sim
 
         if replay_logs is not None:
+            replace_outputs(
+                [("--replay-logs", replay_logs / f"{name}.tlog") for name in sim.REPLAY_LOGS],
+                overwrite,
+            )
             results = sim.write_replay_logs(replay_logs)
             for name, r in results.items():
                 out.print(f"wrote {r.path}: {r.frames} frames, {r.bytes / 1e6:.2f} MB ({name})")
             return
         cfg = sim_config(duration, wind_speed, wind_from, veer, plan.value, sysid)
+        files = [("--tlog", tlog), ("--ulog", ulog), ("--bin", bin_path)]
+        replace_outputs([(option, path) for option, path in files if path is not None], overwrite)
         if ulog is not None:
             from mavframes.sim.ulog import write_ulog
 

@@ -13,6 +13,8 @@ timeout); a serial device is opened by ``mavutil.mavserial`` (pyserial underneat
   without ``SO_REUSEADDR``: a port another program holds is refused ("in use") instead of shared,
   so another ground station's traffic is never taken from it. Replies of a ``udpin`` link go to
   the senders heard from in the last :data:`CLIENT_TTL_S`, at most :data:`MAX_CLIENTS` of them.
+* **Host names** are looked up on a helper thread with a timeout of :data:`RESOLVE_TIMEOUT_S`
+  (:func:`_resolve`): a slow name service never holds up Ctrl-C or SIGTERM.
 * **TCP** connects from the receiver thread (:meth:`Transport.connect`) with a timeout of
   :data:`TCP_CONNECT_TIMEOUT_S`, waiting in ``select`` on the socket and the receiver's stop pipe,
   so nothing (signals included) waits on it.
@@ -30,6 +32,7 @@ import select
 import socket
 import struct
 import sys
+import threading
 import time
 from typing import Any
 
@@ -49,6 +52,8 @@ MAX_CLIENTS = 8
 MAX_TRACKED_CLIENTS = 256
 #: TCP connect timeout [s].
 TCP_CONNECT_TIMEOUT_S = 5.0
+#: Longest a host name lookup is waited for [s] (on a helper thread: signals are not held up).
+RESOLVE_TIMEOUT_S = 10.0
 #: Reads of a stream per wake-up at most (the rest waits for the next wake-up).
 STREAM_READS_PER_WAKE = 64
 
@@ -113,14 +118,48 @@ class Transport:
         raise NotImplementedError
 
 
-def _resolve(spec: ConnectionSpec, kind: int) -> tuple[str, int]:
+def _resolve(
+    spec: ConnectionSpec, kind: int, timeout_s: float = RESOLVE_TIMEOUT_S
+) -> tuple[str, int]:
+    """The IPv4 address and port of ``spec``'s host.
+
+    A numeric address is read at once. A name is looked up on a helper thread (the C library's
+    lookup cannot be interrupted, and would hold Ctrl-C and SIGTERM for as long as the name
+    service takes to answer), waited for at most ``timeout_s``; the wait itself can be
+    interrupted. A name that does not resolve, or no answer in time, is a permanent
+    :class:`LinkOpenError` (one line).
+    """
+    args = (spec.host, spec.port, socket.AF_INET, kind)
     try:
-        infos = socket.getaddrinfo(spec.host, spec.port, socket.AF_INET, kind)
-    except socket.gaierror as e:
-        raise LinkOpenError(
-            f"host {spec.host!r} of {spec} does not resolve ({e.strerror})", permanent=True
-        ) from None
-    addr = infos[0][4]
+        infos = socket.getaddrinfo(*args, flags=socket.AI_NUMERICHOST)
+    except socket.gaierror:
+        infos = None
+    if infos is None:
+        found: dict[str, object] = {}
+        done = threading.Event()
+
+        def lookup() -> None:
+            try:
+                found["infos"] = socket.getaddrinfo(*args)
+            except (socket.gaierror, UnicodeError) as e:
+                found["error"] = e
+            finally:
+                done.set()
+
+        threading.Thread(target=lookup, name=f"resolve {spec.host}", daemon=True).start()
+        if not done.wait(timeout_s):
+            raise LinkOpenError(
+                f"host {spec.host!r} of {spec}: no answer from the name service in"
+                f" {timeout_s:g} s", permanent=True,
+            )  # fmt: skip
+        if "error" in found:
+            e = found["error"]
+            why = getattr(e, "strerror", None) or e
+            raise LinkOpenError(
+                f"host {spec.host!r} of {spec} does not resolve ({why})", permanent=True
+            )
+        infos = found["infos"]
+    addr = infos[0][4]  # type: ignore[index]
     return str(addr[0]), int(addr[1])
 
 

@@ -41,6 +41,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from mavframes.sinks.output_files import writes_into
 from mavframes.sinks.registry import OUTPUT_COLUMNS
 from mavframes.tables import Derived
 
@@ -130,7 +131,8 @@ def write_table(
     """Write the export to ``path`` (``.parquet`` or ``.csv``, by its suffix); returns the table.
 
     The file is written to a temporary file beside ``path`` and renamed over it once complete:
-    an existing file (or the file a symlink points to) is never truncated, and a failed write
+    an existing file is never truncated (a symbolic link is replaced, never followed; see
+    :func:`atomic_output`), and a failed write
     (read-only folder, disk full, no permission) leaves it as it was and raises
     :class:`ExportError` with a one-line reason. ``metadata`` goes into the Parquet file's
     key-value metadata (e.g. the live link's loss counters); CSV has no place for it. Parquet
@@ -165,24 +167,27 @@ def write_table(
 def atomic_output(path: Path) -> Iterator[Path]:
     """A temporary path beside ``path``, renamed to ``path`` if the block succeeds.
 
-    A symlink is followed (the file it points to is replaced); a ``path`` that is not a regular
-    file (a device such as ``/dev/full``, a pipe) is written in place. On any failure the
-    temporary file is removed, ``path`` is untouched, and an ``OSError`` of the write becomes
-    :class:`ExportError` (one line). The file gets the mode an existing file had, else the
-    umask's.
+    A symbolic link at ``path`` is replaced by the new file, never followed (the file it points
+    to is left as it was); a ``path`` that is, or links to, a device such as ``/dev/full``, a
+    pipe or a socket is written in place (:func:`~mavframes.sinks.output_files.writes_into`).
+    Whether an existing file may be replaced at all is the caller's rule (the commands refuse
+    one without ``--overwrite``). On any failure the temporary file is removed, ``path`` is
+    untouched, and an ``OSError`` of the write becomes :class:`ExportError` (one line). The
+    file gets the mode an existing file had, else the umask's.
     """
-    target = path.resolve() if path.is_symlink() else path
-    if target.exists() and not target.is_file():
+    if writes_into(path):
         try:
-            yield target
+            yield path
         except ExportError:
             raise
         except OSError as e:
             raise ExportError(f"cannot write {path}: {e.strerror or e}") from None
         return
+    target = path
     folder = target.parent if str(target.parent) else Path(".")
     try:
-        mode = target.stat().st_mode & 0o777 if target.exists() else 0o666 & ~_umask()
+        kept = target.is_file() and not target.is_symlink()
+        mode = target.stat().st_mode & 0o777 if kept else 0o666 & ~_umask()
         fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial", dir=folder)
         os.fchmod(fd, mode)
         os.close(fd)
@@ -223,7 +228,7 @@ class ExportStream:
 
     def __init__(self, path: str | Path) -> None:
         self.path = check_export_path(path)
-        target = self.path.resolve() if self.path.is_symlink() else self.path
+        target = self.path
         folder = target.parent if str(target.parent) else Path(".")
         self._dir: Path | None = None
         self._parts: dict[str, tuple[Path, object, pq.ParquetWriter]] = {}

@@ -15,6 +15,9 @@ moving one sample at a time, smoothly, a constant ``pace_s`` behind the link.
 
 A vehicle seen for the first time gets its static styling and, unless disabled, a new default
 blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
+The first vehicle's layout is sent at once; vehicles that appear after it are added together,
+at most once per :data:`LAYOUT_PERIOD_S` of the receive clock (and at :meth:`LiveLogger.flush`),
+so that many vehicles appearing at once cost a few layouts, not one each.
 """
 
 from __future__ import annotations
@@ -112,6 +115,10 @@ class _Vehicle:
     checks_logged_s: float = -np.inf  # log time of the last cross-check plot values
 
 
+#: The layout is sent at most this often [s, receive clock] when vehicles appear (Rerun's
+#: blueprint is sent whole: one per new vehicle would cost the square of their number).
+LAYOUT_PERIOD_S = 1.0
+
 #: Live, the cross-check plots (slow quantities: 60 s estimate windows) are logged at most at
 #: this rate; everything else, every row.
 CHECK_PLOT_HZ = 5.0
@@ -175,6 +182,10 @@ class LiveLogger:
         self.latency = LatencyHistogram()
         self._vehicles: dict[str, _Vehicle] = {}
         self._camera: Camera | None = None
+        self._layout_due = False  # a vehicle appeared since the last layout sent
+        self._layout_next_s = -np.inf  # receive time from which the next may be sent
+        #: Layouts (blueprints) sent so far.
+        self.layouts_sent = 0
         self._air = {
             name: (
                 axis_length_m(name, self.style),
@@ -203,12 +214,21 @@ class LiveLogger:
             if self.send_blueprint:
                 if self._camera is None:
                     self._camera = chase_camera(derived, self.style)
-                self.rec.send_blueprint(
-                    default_blueprint(self.vehicle_keys, self._camera),
-                    make_active=True,
-                    make_default=True,
-                )
+                self._layout_due = True
+                self._send_layout(float(derived.aligned.t_unix_s[0]))
         return v
+
+    def _send_layout(self, now_unix_s: float) -> None:
+        """Send the layout of every vehicle so far if one appeared and the period is over."""
+        if not self._layout_due or now_unix_s < self._layout_next_s:
+            return
+        self.rec.send_blueprint(
+            default_blueprint(self.vehicle_keys, self._camera), make_active=True, make_default=True
+        )
+        self._layout_due = False
+        self.layouts_sent += 1
+        if np.isfinite(now_unix_s):
+            self._layout_next_s = now_unix_s + LAYOUT_PERIOD_S
 
     def log(self, derived: Derived) -> None:
         """Log (or, paced, queue) every row of ``derived``, usually one: the newest sample."""
@@ -226,7 +246,9 @@ class LiveLogger:
             self._due.append((float(rows.t_unix_s[i]) + self.pace_s, v, rows, arrays, i))
 
     def pump(self, now_unix_s: float) -> None:
-        """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock)."""
+        """With ``pace_s``: log the queued rows that are due by ``now_unix_s`` (receive clock).
+        Sends the layout of vehicles that appeared, when its period is over."""
+        self._send_layout(now_unix_s)
         due = self._due
         while due and due[0][0] <= now_unix_s:
             t_due, v, rows, arrays, i = due.popleft()
@@ -235,7 +257,8 @@ class LiveLogger:
                 self.latency.add(time.time() - (t_due - self.pace_s))
 
     def flush(self) -> None:
-        """Log every queued row."""
+        """Log every queued row (and the layout of every vehicle, if not sent yet)."""
+        self._layout_next_s = -np.inf
         self.pump(np.inf)
 
     def _log_breaks(

@@ -3,7 +3,13 @@
 :func:`open_recording` turns the command-line choices into rerun-sdk sinks, several at once
 where rerun allows (``RecordingStream.set_sinks``):
 
-* ``rrd_path`` (``--rrd PATH``): a file, written headless (:class:`rerun.FileSink`);
+* ``rrd_path`` (``--rrd PATH``): a file, written headless. rerun-sdk's :class:`rerun.FileSink`
+  encodes the recording (header, chunks, footer) but does not report a failed write, so on
+  Linux it writes into a pipe and :class:`RrdWriter` copies the bytes into the file, opened
+  here by :mod:`~mavframes.sinks.output_files`' rule (never replacing an existing file without
+  ``overwrite``, never following a symbolic link to replace its target): a write error (disk
+  full, no permission, a file too large) is seen at once, the bytes already written stay a
+  readable recording, and :meth:`OpenRecording.check` raises it as one line;
 * ``spawn`` (``--spawn``): start the native viewer and stream to it. On Linux without a display
   (neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` set) the viewer could not open a window: this says
   so on stderr and records to a file instead (``rrd_path``, else a timestamped file in the
@@ -26,6 +32,8 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import stat
+import struct
 import subprocess
 import sys
 import threading
@@ -41,6 +49,7 @@ from urllib.parse import quote, urlparse
 import rerun as rr
 
 from mavframes.sinks import GRPC_PORT, WEB_PORT
+from mavframes.sinks.output_files import open_new
 from mavframes.sinks.rerun_blueprint import default_blueprint
 
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
@@ -49,7 +58,211 @@ START_TIMEOUT_S = 10.0
 
 
 class SinkError(RuntimeError):
-    """A sink could not be opened (the message is one line, for the user)."""
+    """A sink could not be opened or written (the message is one line, for the user)."""
+
+
+#: Bytes a read from the FileSink's pipe takes at most, and the pipe's size asked for.
+PIPE_BYTES = 1 << 20
+#: Where a process's open descriptors are files (Linux): the FileSink opens the pipe there.
+_PROC_FD = Path("/proc/self/fd")
+
+
+class RrdFrames:
+    """Where the messages of an ``.rrd`` byte stream end, fed as it comes.
+
+    Rerun 0.41's stream: a 12-byte header (``RRF2``, version, options), then messages of a
+    16-byte header (kind, payload length: little-endian u64) and the payload; after the end
+    message (kind 0) a 32-byte footer. :attr:`end` is the offset just after the last whole
+    message (or header, or footer) fed. Bytes it cannot frame (another format) make every byte
+    count as whole (:attr:`end` follows what is fed).
+    """
+
+    STREAM_HEADER = 12
+    MESSAGE_HEADER = 16
+    FOOTER = 32
+    MAGIC = b"RRF2"
+    KNOWN_KINDS = range(0, 16)
+
+    def __init__(self) -> None:
+        self.end = 0
+        self._at = 0
+        self._head = bytearray()
+        self._want = self.STREAM_HEADER
+        self._part = "stream"  # stream header, message header, payload, footer or raw
+        self._left = 0
+        self._kind = -1
+
+    def feed(self, buf: bytes) -> None:
+        view = memoryview(buf)
+        while view:
+            if self._part == "raw":
+                self._at += len(view)
+                self.end = self._at
+                return
+            if self._part == "payload":
+                take = min(self._left, len(view))
+                view, self._left, self._at = view[take:], self._left - take, self._at + take
+                if self._left == 0:
+                    self._done_message()
+                continue
+            take = min(self._want - len(self._head), len(view))
+            self._head += view[:take]
+            view, self._at = view[take:], self._at + take
+            if len(self._head) < self._want:
+                continue
+            head = bytes(self._head)
+            self._head.clear()
+            if self._part == "stream":
+                if not head.startswith(self.MAGIC):
+                    self._raw()
+                    continue
+                self.end, self._part, self._want = self._at, "header", self.MESSAGE_HEADER
+            elif self._part == "header":
+                self._kind, self._left = struct.unpack("<QQ", head)
+                if self._kind not in self.KNOWN_KINDS:
+                    self._raw()
+                    continue
+                self._part = "payload"
+                if self._left == 0:
+                    self._done_message()
+            else:  # the footer: a next stream may follow
+                self.end, self._part, self._want = self._at, "stream", self.STREAM_HEADER
+
+    def _done_message(self) -> None:
+        self.end = self._at
+        if self._kind == 0:
+            self._part, self._want = "footer", self.FOOTER
+        else:
+            self._part, self._want = "header", self.MESSAGE_HEADER
+
+    def _raw(self) -> None:
+        self._part = "raw"
+        self.end = self._at
+
+
+class RrdWriter:
+    """The ``.rrd`` file of a recording, written here so that every write error is seen.
+
+    rerun-sdk's :class:`rerun.FileSink` is given the write end of a pipe (``/proc/self/fd/N``,
+    opened when the sinks are set); a thread copies what comes out of it into ``path``. The
+    bytes are exactly the FileSink's (the same header, chunks and footer). The first
+    ``OSError`` of a write is kept in :attr:`error` and passed to ``on_error``; the pipe is then
+    drained and dropped, so the recording never blocks, and the file keeps what was written
+    before (a recording without its footer, as after SIGKILL, which rerun reads). Without
+    ``/proc`` (not Linux) the FileSink writes the file itself and errors go unseen
+    (:attr:`detects_errors` is False).
+
+    Raises :class:`SinkError` (one line) if ``path`` cannot be opened (see
+    :func:`~mavframes.sinks.output_files.open_new`).
+    """
+
+    def __init__(self, path: Path, overwrite: bool = False) -> None:
+        self.path = path
+        self.error: OSError | None = None
+        self.on_error: Callable[[OSError], None] | None = None
+        self.written = 0
+        self._read_fd = self._write_fd = -1
+        self._thread: threading.Thread | None = None
+        try:
+            self._fd = open_new(path, overwrite)
+        except FileExistsError:
+            raise SinkError(f"{path} is already there; give --overwrite to replace it") from None
+        except OSError as e:
+            raise SinkError(f"cannot record to {path}: {e.strerror or e}") from None
+        self.detects_errors = _PROC_FD.is_dir()
+        if not self.detects_errors:
+            os.close(self._fd)
+            self._fd = -1
+            return
+        self._read_fd, self._write_fd = os.pipe()
+        try:
+            import fcntl
+
+            fcntl.fcntl(self._write_fd, getattr(fcntl, "F_SETPIPE_SZ", 1031), PIPE_BYTES)
+        except OSError:
+            pass  # the default pipe size only means more wake-ups
+        self._thread = threading.Thread(target=self._copy, name="rrd-writer", daemon=True)
+        self._thread.start()
+
+    def sink(self) -> rr.FileSink:
+        """The FileSink to give the recording (opens the pipe, or the file, when set)."""
+        if not self.detects_errors:
+            return rr.FileSink(str(self.path))
+        return rr.FileSink(str(_PROC_FD / str(self._write_fd)))
+
+    def attached(self) -> None:
+        """Call once the sinks are set: the FileSink holds the pipe's write end now, so ours is
+        closed (its end of file is then the FileSink's)."""
+        if self._write_fd >= 0:
+            os.close(self._write_fd)
+            self._write_fd = -1
+
+    def _copy(self) -> None:
+        frames = RrdFrames()
+        pending = bytearray()  # read, not yet a whole message
+        while True:
+            try:
+                buf = os.read(self._read_fd, PIPE_BYTES)
+            except InterruptedError:
+                continue
+            if self.error is not None:
+                if not buf:
+                    return
+                continue  # drained and dropped: the recording must never block
+            try:
+                if buf:
+                    pending += buf
+                    frames.feed(buf)
+                # whole messages only: the file always ends where a message ends (SIGKILL too)
+                upto = len(pending) if not buf else frames.end - self.written
+                if upto > 0:
+                    self._write(bytes(pending[:upto]))
+                    del pending[:upto]
+            except Exception as e:  # never leave the pipe unread: the recording would block
+                self._failed(e if isinstance(e, OSError) else OSError(f"{type(e).__name__}: {e}"))
+            if not buf:
+                return
+
+    def _write(self, data: bytes) -> None:
+        done = 0
+        try:
+            while done < len(data):
+                done += os.write(self._fd, data[done:] if done else data)
+        except OSError as e:
+            try:  # drop a message cut short: what is kept ends on a whole message
+                if stat.S_ISREG(os.fstat(self._fd).st_mode):
+                    os.ftruncate(self._fd, self.written)
+            except OSError:
+                pass
+            self._failed(e)
+            return
+        self.written += len(data)
+
+    def _failed(self, e: OSError) -> None:
+        if self.error is None:
+            self.error = e
+            if self.on_error is not None:
+                self.on_error(e)
+
+    def close(self, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
+        """After the recording is disconnected: wait for the last bytes, sync and close."""
+        self.attached()
+        if self._thread is not None:
+            self._thread.join(timeout=timeout_s)
+            if self._thread.is_alive() and self.error is None:
+                self.error = TimeoutError(f"the recording did not end in {timeout_s:g} s")
+        if self._fd >= 0:
+            try:
+                if self.error is None and stat.S_ISREG(os.fstat(self._fd).st_mode):
+                    os.fsync(self._fd)
+            except OSError as e:
+                self.error = e
+            finally:
+                os.close(self._fd)
+                self._fd = -1
+        if self._read_fd >= 0 and (self._thread is None or not self._thread.is_alive()):
+            os.close(self._read_fd)
+            self._read_fd = -1
 
 
 def has_display(environ: dict[str, str] | None = None, platform: str = sys.platform) -> bool:
@@ -128,7 +341,29 @@ class OpenRecording:
     web_url: str | None = None  # --serve: what a browser opens
     viewer_url: str | None = None  # --spawn / --connect: where the data goes
     children: list[subprocess.Popen] = field(default_factory=list)  # started here, stopped on close
+    writer: RrdWriter | None = None  # the .rrd file, written here (see RrdWriter)
     closed: bool = False
+
+    @property
+    def failure(self) -> OSError | None:
+        """The write error of the ``.rrd`` file, if one happened (the run should stop)."""
+        return self.writer.error if self.writer is not None else None
+
+    def on_failure(self, callback: Callable[[], None]) -> None:
+        """Call ``callback`` (from the writer's thread) when the ``.rrd`` file fails to be
+        written, or at once if it already has."""
+        if self.writer is not None:
+            self.writer.on_error = lambda e: callback()
+            if self.writer.error is not None:
+                callback()
+
+    def check(self) -> None:
+        """Raise :class:`SinkError` (one line) if writing the ``.rrd`` file failed."""
+        e = self.failure
+        if e is not None:
+            n = self.writer.written if self.writer is not None else 0
+            kept = f"the recording up to then is kept ({n} bytes)" if n else "nothing recorded"
+            raise SinkError(f"cannot write {self.rrd_path}: {e.strerror or e}; {kept}")
 
     def close(self, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
         """Flush (blocking), disconnect every sink and stop what was started here. Idempotent.
@@ -145,6 +380,8 @@ class OpenRecording:
             raise SinkError(f"the recording could not be flushed to every sink: {e}") from e
         finally:
             self.rec.disconnect()
+            if self.writer is not None:
+                self.writer.close(timeout_s)
             for proc in self.children:
                 if proc.poll() is None:
                     proc.terminate()
@@ -179,6 +416,7 @@ def open_recording(
     recording_id: str | None = None,
     send_blueprint: bool = False,
     spawn_fallback_rrd: str | Path | None = None,
+    overwrite: bool = False,
     stderr: TextIO | None = None,
 ) -> OpenRecording:
     """A new recording streaming to every sink asked for.
@@ -205,6 +443,9 @@ def open_recording(
     send_blueprint
         Send the default layout without vehicles at once (the loggers send it with theirs
         anyway; this only gives a viewer the layout before the first sample).
+    overwrite
+        Replace a file (or symbolic link) already at the ``.rrd`` path; without it such a path
+        is refused (:mod:`~mavframes.sinks.output_files`).
 
     Raises
     ------
@@ -238,8 +479,6 @@ def open_recording(
                     f"the Rerun viewer; recording to {opened.rrd_path} instead",
                     file=err,
                 )
-        if opened.rrd_path is not None:
-            sinks.append(rr.FileSink(str(opened.rrd_path)))
         if connect_url:
             _check_reachable(connect_url)
             try:
@@ -257,10 +496,15 @@ def open_recording(
                 raise SinkError(f"cannot serve gRPC on {bind}:{grpc_port}: {e}") from e
             sinks.append(server)
             opened.grpc_url = f"rerun+http://{_url_host(_loopback(bind))}:{grpc_port}/proxy"
+        if opened.rrd_path is not None:  # last: a sink refused above leaves no file behind
+            opened.writer = RrdWriter(opened.rrd_path, overwrite)
+            sinks.append(opened.writer.sink())
         try:
             rec.set_sinks(*sinks)
         except Exception as e:
             raise SinkError(f"cannot open the Rerun sinks: {e}") from e
+        if opened.writer is not None:
+            opened.writer.attached()
         if serve and web_port is not None:
             _start_web_viewer(opened, bind, web_port)
         if send_blueprint:
@@ -301,7 +545,8 @@ class StopOnSignals:
     """Context manager around a producer loop: stop on SIGINT/SIGTERM, then flush and close.
 
     ``with StopOnSignals(opened) as guard:`` installs handlers for ``signals`` (main thread
-    only; elsewhere none are installed) that set :attr:`stop` and record :attr:`signum`; the
+    only; elsewhere none are installed) that set :attr:`stop` and record :attr:`signum` (a
+    write error of the ``.rrd`` file sets :attr:`stop` too, see :meth:`OpenRecording.check`); the
     loop checks ``guard.stop.is_set()`` between samples (a loop blocked in a read should use
     a timeout). A second signal raises :class:`KeyboardInterrupt` to break out of a stuck loop.
     On leaving, whatever the reason, ``before_close`` runs (e.g. a buffering
@@ -336,6 +581,7 @@ class StopOnSignals:
         if threading.current_thread() is threading.main_thread():
             for s in self.signals:
                 self._previous[s] = signal.signal(s, self._handle)
+        self.opened.on_failure(self.stop.set)  # a failing .rrd file ends the run, as a signal
         return self
 
     def __exit__(

@@ -4,7 +4,9 @@ Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and join
 short history. An attitude sample waits until the messages that bracket it have arrived: it is
 *ready* once every velocity source of the vehicle (:data:`COVERING`: LOCAL_POSITION_NED,
 GLOBAL_POSITION_INT, and ATTITUDE_QUATERNION when it comes) has sent a sample at or after its
-boot time, or once it has waited :data:`MAX_WAIT_S` (a source that went quiet). A ready row is
+boot time, or once it has waited ``max_wait_s`` (default :data:`MAX_WAIT_S`; a source that is
+late or went quiet): such a row is *unbracketed*, it holds the latest sample (counted in
+:attr:`LiveMonitor.unbracketed`, with the age of that sample at the row). A ready row is
 aligned exactly as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear
 between neighbours on the boot clock, else the one within the staleness limit). Only data
 already received is used, so the path is causal at the moment of emission; a source with
@@ -15,8 +17,20 @@ what is pending at the end, holding what it must.
 Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor lets
 ready rows gather until the oldest has waited that long (by the messages' arrival times, at
 most :data:`BATCH_ROWS` rows), which costs about what one row costs; the sinks still log every
-row on its own. The latency is the velocity messages' period plus ``batch_s`` at most.
+row on its own. No row waits longer than ``max_wait_s`` after its arrival (``batch_s`` is at
+most that): the caller's loop calls :meth:`LiveMonitor.tick` on a timer, so a row is emitted in
+time even when no further message of its vehicle arrives.
 Rows are derived with the causal, online wind estimate (replay smooths it instead).
+
+The flight's story comes out beside the rows (:meth:`LiveMonitor.take_events`): each
+vehicle's HEARTBEATs and STATUSTEXTs go through :class:`~mavframes.ingest.story.StoryTracker`,
+the rules replay's :func:`~mavframes.ingest.story.flight_events` runs, and an event gets its
+boot time by the same rule (:func:`~mavframes.ingest.story.boot_from_references`) from the
+vehicle's ATTITUDE samples around it, in order of arrival: it waits for the next one (at most
+:data:`~mavframes.ingest.story.BOOT_CLOCK_REACH_S` of receive time). A vehicle's events are
+limited to :data:`EVENT_BURST` at once and :data:`EVENT_RATE_HZ` after that (a flooding
+sender); the others are counted (:attr:`LiveMonitor.events_not_shown`), and a warning in the
+story says how many, at most once every :data:`FLOOD_NOTE_S` and at the end.
 """
 
 from __future__ import annotations
@@ -36,6 +50,13 @@ from mavframes.frames import wind_filter as wf
 from mavframes.frames.wind_filter import WindFilterEstimate
 from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
+from mavframes.ingest.story import (
+    BOOT_CLOCK_REACH_S,
+    Events,
+    StoryTracker,
+    boot_from_references,
+    events_of_rows,
+)
 from mavframes.tables import Derived, Vehicle, concat_rows
 
 #: Samples of each source kept per vehicle: enough to bracket every pending attitude sample.
@@ -51,6 +72,18 @@ MAX_WAIT_S = 0.3
 #: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
 MAX_VEHICLES = 8
 VEHICLE_TTL_S = 30.0
+#: Events of one vehicle: at most this many at once, then this many a second (the rest are
+#: counted, not shown); ATTITUDE samples kept to give events their boot time.
+EVENT_BURST = 100
+EVENT_RATE_HZ = 10.0
+EVENT_REFERENCES = 32
+#: A chunked STATUSTEXT whose last chunk has not come this long after its first [s] is shown
+#: as it stands.
+CHUNKS_WAIT_S = 2.0
+#: The line that says how many of a flood's events were not shown: MAV_SEVERITY (WARNING),
+#: and at most one per this many seconds [s, receive clock].
+FLOOD_SEVERITY = 4
+FLOOD_NOTE_S = 1.0
 
 
 class _History:
@@ -84,6 +117,17 @@ class _VehicleState:
     segment: int = 0
     origin: tuple[float, float, float] | None = None
     estimator: we.OnlineWindEstimator | wf.OnlineWindFilter | None = None
+    #: (arrival, t_recv_unix_s, t_boot_s) of the latest ATTITUDE samples: the events' clock
+    references: deque[tuple[float, float, float]] = field(
+        default_factory=lambda: deque(maxlen=EVENT_REFERENCES)
+    )
+    #: events waiting for the next ATTITUDE: (arrival, t_recv_unix_s, kind, text, severity)
+    events: list[tuple[float, float, str, str, int]] = field(default_factory=list)
+    tokens: float = EVENT_BURST  # the event budget (see EVENT_BURST)
+    tokens_s: float = -np.inf  # receive time the budget was last topped up
+    not_shown: int = 0  # events over the budget since the last line that said so
+    noted_s: float = -np.inf  # receive time of that line
+    chunks_since_s: float = np.inf  # receive time of the oldest open STATUSTEXT chunk
 
 
 class LiveMonitor:
@@ -96,6 +140,7 @@ class LiveMonitor:
         names: Callable[[int, int], tuple[str, str]],
         batch_s: float = BATCH_S,
         max_vehicles: int = MAX_VEHICLES,
+        max_wait_s: float = MAX_WAIT_S,
         vehicle_ttl_s: float = VEHICLE_TTL_S,
     ) -> None:
         self.config = config
@@ -109,11 +154,21 @@ class LiveMonitor:
         self._last_heard: dict[tuple[int, int], float] = {}
         self.dcfg = dataclasses.replace(derive_config, workers=1, estimate_centred=False)
         self.names = names
-        self.batch_s = float(batch_s)
+        #: the longest a row waits after its arrival [s], and the batch (never longer)
+        self.max_wait_s = max(float(max_wait_s), 0.0)
+        self.batch_s = min(float(batch_s), self.max_wait_s)
+        #: rows emitted at ``max_wait_s`` before every velocity source bracketed them (they hold
+        #: the latest sample), and the oldest such held sample at its row [s, boot clock]
+        self.unbracketed = 0
+        self.unbracketed_age_max_s = 0.0
         self.vehicles: dict[tuple[int, int], _VehicleState] = {}
         self.ground_stations: set[tuple[int, int]] = set()
         self.seq = 0
         self.received = 0
+        self.story = StoryTracker()
+        #: events of flooding vehicles over their budget (see EVENT_BURST), in all
+        self.events_not_shown = 0
+        self._events_out: list[tuple[int, int, float, float, str, str, int]] = []
 
     def feed(self, t_recv_unix_s: float, msg: Any) -> list[Derived]:
         """Take one message; the rows it completes (often none, one table when a batch is due)."""
@@ -140,28 +195,54 @@ class LiveMonitor:
                 state.segment += 1
                 state.origin = None
             state.pending.append(row)
+            state.references.append((self.seq, t_recv_unix_s, float(row["t_boot_s"][0])))
+            if state.events:
+                self._place_events(state)
         else:
             state.history.setdefault(mtype, _History(mtype)).append(t_recv_unix_s, self.seq, msg)
             if mtype not in COVERING:
+                if mtype == "STATUSTEXT":
+                    self._statustext(state, msg, t_recv_unix_s)
                 return out
-        if state.pending:
-            ready = self._ready(state, t_recv_unix_s)
-            waited = t_recv_unix_s - float(state.pending[0]["t_unix_s"][0])
-            if ready and (waited >= self.batch_s or ready >= BATCH_ROWS):
-                out += self._emit(state, ready)
+        return out + self._due(state, t_recv_unix_s)
+
+    def tick(self, now_unix_s: float) -> list[Derived]:
+        """The rows due by ``now_unix_s`` [s, on the clock of :meth:`feed`'s arrival times],
+        whether or not a message arrived: call it on a timer."""
+        out: list[Derived] = []
+        for state in list(self.vehicles.values()):
+            out += self._due(state, now_unix_s)
         return out
 
-    def _ready(self, state: _VehicleState, now_s: float) -> int:
-        """How many of the oldest pending attitude samples are ready (see the module doc)."""
+    def _due(self, state: _VehicleState, now_s: float) -> list[Derived]:
+        """Emit the ready rows of ``state`` if the batch is due (see the module doc)."""
+        if not state.pending:
+            return []
+        ready, ages = self._ready(state, now_s)
+        waited = now_s - float(state.pending[0]["t_unix_s"][0])
+        if not ready or (waited < self.batch_s and ready < BATCH_ROWS):
+            return []
+        if ages:
+            self.unbracketed += len(ages)
+            self.unbracketed_age_max_s = float(np.nanmax([self.unbracketed_age_max_s, *ages]))
+        return self._emit(state, ready)
+
+    def _ready(self, state: _VehicleState, now_s: float) -> tuple[int, list[float]]:
+        """How many of the oldest pending attitude samples are ready (see the module doc), and
+        for each unbracketed one the age of the oldest latest sample it holds [s]."""
         covers = [h.last_boot_s for name, h in state.history.items() if name in COVERING]
-        ready = 0
+        ready, ages = 0, []
         for row in state.pending:
             t_boot = float(row["t_boot_s"][0])
-            if all(c >= t_boot for c in covers) or now_s - float(row["t_unix_s"][0]) >= MAX_WAIT_S:
+            if all(c >= t_boot for c in covers):
                 ready += 1
+            elif now_s - float(row["t_unix_s"][0]) >= self.max_wait_s:
+                ready += 1
+                latest = [c for c in covers if np.isfinite(c)]
+                ages.append(t_boot - min(latest) if latest else np.nan)
             else:
                 break
-        return ready
+        return ready, ages
 
     def flush(self) -> list[Derived]:
         """Emit every pending attitude sample (at the end of a run)."""
@@ -169,7 +250,16 @@ class LiveMonitor:
         for state in self.vehicles.values():
             if state.pending:
                 out += self._emit(state, len(state.pending))
+            self._add_events(state, self.story.flush(state.vehicle.sysid, state.vehicle.compid))
+            self._end_flood(state)
+            self._place_events(state, final=True)
         return out
+
+    def _end_flood(self, state: _VehicleState) -> None:
+        """At the end: the line that says how many events were not shown, if any were not."""
+        if state.not_shown:
+            t = state.tokens_s
+            state.events.append((self.seq + 0.5, t, "text", *self._flood_note(state)))
 
     def _state(self, key: tuple[int, int]) -> _VehicleState:
         state = _VehicleState(Vehicle(*key), estimator=online_estimator(self.dcfg))
@@ -199,6 +289,14 @@ class LiveMonitor:
         self._last_heard[key] = t_recv_unix_s
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
             state.vehicle = identify(key[0], key[1], msg.type, msg.autopilot, self.names)
+        when = (self.seq + 0.5, t_recv_unix_s)  # after the message before it, before the next
+        self._add_events(
+            state,
+            self.story.heartbeat(
+                when, key[0], key[1], msg.autopilot, msg.type, msg.base_mode, msg.custom_mode
+            ),
+        )
+        self._age_events(state, t_recv_unix_s)
         return out
 
     def _expire(self, now_unix_s: float) -> list[Derived]:
@@ -211,8 +309,89 @@ class LiveMonitor:
             if state is not None:
                 if state.pending:
                     out += self._emit(state, len(state.pending))
+                self._add_events(state, self.story.flush(*key))
+                self._end_flood(state)
+                self._place_events(state, final=True)
+                self.story.forget(*key)
                 self.expired_vehicles += 1
         return out
+
+    # -- the flight's story ----------------------------------------------------------------
+
+    def _statustext(self, state: _VehicleState, msg: Any, t_recv_unix_s: float) -> None:
+        v, chunked = state.vehicle, getattr(msg, "id", 0)
+        found = self.story.statustext(
+            (self.seq, t_recv_unix_s), v.sysid, v.compid, msg.text, msg.severity,
+            chunked, getattr(msg, "chunk_seq", 0),
+        )  # fmt: skip
+        if chunked:  # when the sender's open chunked messages began, if it has any
+            is_open = self.story.has_open(v.sysid, v.compid)
+            if not is_open:
+                state.chunks_since_s = np.inf
+            elif state.chunks_since_s == np.inf:
+                state.chunks_since_s = t_recv_unix_s
+        self._add_events(state, found)
+        self._age_events(state, t_recv_unix_s)
+
+    def _add_events(self, state: _VehicleState, found: list) -> None:
+        """Queue the tracker's events, within the vehicle's budget, for their boot time."""
+        for (arrival, t_unix), kind, text, severity in found:
+            if t_unix > state.tokens_s:
+                gained = (t_unix - state.tokens_s) * EVENT_RATE_HZ
+                state.tokens, state.tokens_s = min(EVENT_BURST, state.tokens + gained), t_unix
+            if state.not_shown and t_unix - state.noted_s >= FLOOD_NOTE_S:
+                state.events.append((arrival - 0.25, t_unix, "text", *self._flood_note(state)))
+            if state.tokens < 1.0:
+                state.not_shown += 1
+                self.events_not_shown += 1
+                continue
+            state.tokens -= 1.0
+            state.events.append((arrival, t_unix, kind, text, severity))
+
+    @staticmethod
+    def _flood_note(state: _VehicleState) -> tuple[str, int]:
+        """The line that says how many events were not shown since the last such line."""
+        n, state.not_shown, state.noted_s = state.not_shown, 0, state.tokens_s
+        text = f"{n} events not shown (more than {EVENT_BURST} at once, {EVENT_RATE_HZ:g} a second)"
+        return text, FLOOD_SEVERITY
+
+    def _age_events(self, state: _VehicleState, now_s: float) -> None:
+        """Close chunked messages left open too long; place events whose next ATTITUDE did
+        not come within reach."""
+        if now_s - state.chunks_since_s > CHUNKS_WAIT_S:
+            state.chunks_since_s = np.inf
+            self._add_events(state, self.story.flush(state.vehicle.sysid, state.vehicle.compid))
+        if state.events and now_s - state.events[0][1] > BOOT_CLOCK_REACH_S:
+            self._place_events(state, final=True)
+
+    def _place_events(self, state: _VehicleState, final: bool = False) -> None:
+        """Give the waiting events after the latest ATTITUDE (all, when ``final``) their boot
+        time and hand them out."""
+        refs = state.references
+        last = refs[-1][0] if refs else -np.inf
+        ready = [e for e in state.events if final or e[0] < last]
+        if not ready:
+            return
+        state.events = [e for e in state.events if not (final or e[0] < last)]
+        r = np.asarray(refs, dtype=np.float64).reshape(-1, 3)
+        t_boot = boot_from_references(
+            r[:, 0], r[:, 1], r[:, 2],
+            np.array([e[1] for e in ready]), np.array([e[0] for e in ready]),
+        )  # fmt: skip
+        v = state.vehicle
+        for (_, t_unix, kind, text, severity), boot in zip(ready, t_boot.tolist(), strict=True):
+            self._events_out.append((v.sysid, v.compid, t_unix, boot, kind, text, severity))
+
+    @property
+    def has_events(self) -> bool:
+        """Whether :meth:`take_events` has events to give."""
+        return bool(self._events_out)
+
+    def take_events(self) -> Events:
+        """The events placed since the last call (modes, arming, STATUSTEXT; see the module
+        docstring), in the order they were placed."""
+        out, self._events_out = self._events_out, []
+        return events_of_rows(out)
 
     def _emit(self, state: _VehicleState, n: int) -> list[Derived]:
         """Align and derive the ``n`` oldest pending attitude samples as one table."""

@@ -156,12 +156,19 @@ def _trails(store: dict) -> set[str]:
     }
 
 
-def test_vehicles_appearing_together_share_one_layout(tmp_path, read_rrd):
+def test_vehicles_appearing_together_share_one_layout(tmp_path, read_rrd, flight1):
     """8 vehicles in the same second: the first one's layout at once, then one with all 8
     (the layout is sent whole: one per vehicle would grow with the square of their number)."""
-    from conftest import synthetic_flight
+    import dataclasses
 
-    flights = [synthetic_flight(k, 30, with_gaps=False)[0] for k in range(1, 9)]
+    d = take_rows(flight1[0], slice(0, 30))
+    flights = [
+        dataclasses.replace(
+            d,
+            aligned=dataclasses.replace(d.aligned, vehicle=dataclasses.replace(d.vehicle, sysid=k)),
+        )
+        for k in range(1, 9)
+    ]
     opened = open_recording("mavframes-test", rrd_path=tmp_path / "eight.rrd")
     logger = LiveLogger(opened.rec, pace_s=0.35)
     for row in _interleaved(flights):  # 3 s of rows; every vehicle's first row at one time

@@ -51,6 +51,7 @@ import rerun as rr
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 from mavframes.sinks.output_files import open_new
 from mavframes.sinks.rerun_blueprint import default_blueprint
+from mavframes.sinks.rerun_memory import SERVER_MEMORY_LIMIT, batcher_config
 
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
 FLUSH_TIMEOUT_S = 60.0
@@ -455,7 +456,10 @@ def open_recording(
     err = sys.stderr if stderr is None else stderr
     if not (rrd_path or spawn or serve or connect_url):
         raise SinkError("no Rerun sink: give an .rrd path, spawn, serve or a connect URL")
-    rec = rr.RecordingStream(app_id, recording_id=recording_id)
+    viewer = bool((spawn and has_display()) or serve or connect_url)  # else files only
+    rec = rr.RecordingStream(
+        app_id, recording_id=recording_id, batcher_config=batcher_config(viewer)
+    )
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
     opened = OpenRecording(rec=rec, rrd_path=Path(rrd_path) if rrd_path else None)
@@ -491,7 +495,9 @@ def open_recording(
             if web_port is not None:
                 _check_free(bind, web_port, "web viewer")
             try:
-                server = rr.GrpcServerSink(bind_ip=bind, port=grpc_port)
+                server = rr.GrpcServerSink(
+                    bind_ip=bind, port=grpc_port, server_memory_limit=SERVER_MEMORY_LIMIT
+                )
             except Exception as e:
                 raise SinkError(f"cannot serve gRPC on {bind}:{grpc_port}: {e}") from e
             sinks.append(server)

@@ -122,7 +122,8 @@ def main() -> None:
     print(f"log: {log} ({size_mb:.1f} MB)")
     with tempfile.TemporaryDirectory() as tmp:
         fast_rrd, slow_rrd = Path(tmp) / "fast.rrd", Path(tmp) / "slow.rrd"
-        cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd)]
+        cmd = [sys.executable, "-m", "mavframes", "replay", str(log), "--rrd", str(fast_rrd),
+               "--overwrite"]  # fmt: skip
         _timed(cmd)  # warm the page cache and the import caches
         runs = []
         for k in range(3):

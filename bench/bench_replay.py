@@ -127,6 +127,7 @@ def main() -> None:
         _timed(cmd)  # warm the page cache and the import caches
         runs = []
         for k in range(3):
+            fast_rrd.unlink()  # an existing recording is not replaced without --overwrite
             before = _load()
             runs.append(_timed(cmd))
             wall, cpu, rss = runs[-1]

@@ -122,7 +122,11 @@ def _reported_firmware(
     found = fw.from_autopilot_version(av, source.messages.get("HEARTBEAT"), vehicles)
     if found is None:
         return None
-    return found.text, f"{found.source} of {found.sysid}:{found.compid}"
+    where = f"{found.source} of {found.sysid}:{found.compid}"
+    made_from = source.provenance.get("AUTOPILOT_VERSION", "")
+    if made_from and not made_from.startswith("MAVLink"):  # e.g. a ULog's version info
+        where += f" ({made_from})"
+    return found.text, where
 
 
 def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:

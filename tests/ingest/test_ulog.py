@@ -287,7 +287,7 @@ def test_firmware_from_the_version_info(bench, bench_path):
     assert bench.info["ver_sw_branch"].startswith("v1.11.2")
     story = flight_story(read_source(bench_path), [(1, 1)])
     assert story.firmware == "PX4 1.11.2-dev (8583f1da)"
-    assert story.firmware_source == "AUTOPILOT_VERSION of 1:1"
+    assert story.firmware_source == "AUTOPILOT_VERSION of 1:1 (ULog info ver_sw_release, ver_sw)"
     assert story.start_utc == "2021-04-21 06:30:58 UTC"
 
 

@@ -145,3 +145,39 @@ def test_paced_rows_of_several_vehicles_are_logged_in_due_order(flight1, flight2
     assert logger.rows_logged == 6  # b's last (between a's two rows), then a's second
     logger.flush()
     assert logger.rows_logged == 9
+
+
+def _trails(store: dict) -> set[str]:
+    """The trails given their whole-history override in one blueprint store."""
+    return {
+        e.split("/overrides")[1].rsplit("/visualizers", 1)[0]
+        for e in store
+        if "/ViewContents/overrides/" in e and e.split("/overrides")[1].startswith("/world/")
+    }
+
+
+def test_vehicles_appearing_together_share_one_layout(tmp_path, read_rrd, flight1):
+    """8 vehicles in the same second: the first one's layout at once, then one with all 8
+    (the layout is sent whole: one per vehicle would grow with the square of their number)."""
+    import dataclasses
+
+    d = take_rows(flight1[0], slice(0, 30))
+    flights = [
+        dataclasses.replace(
+            d,
+            aligned=dataclasses.replace(d.aligned, vehicle=dataclasses.replace(d.vehicle, sysid=k)),
+        )
+        for k in range(1, 9)
+    ]
+    opened = open_recording("mavframes-test", rrd_path=tmp_path / "eight.rrd")
+    logger = LiveLogger(opened.rec, pace_s=0.35)
+    for row in _interleaved(flights):  # 3 s of rows; every vehicle's first row at one time
+        logger.log(row)
+        logger.pump(float(row.aligned.t_unix_s[-1]))
+    logger.flush()
+    opened.close()
+    assert logger.vehicle_keys == [f"sys{k}_comp1" for k in range(1, 9)]
+    assert logger.layouts_sent == 2
+    stores = read_rrd(tmp_path / "eight.rrd").blueprints
+    assert sorted(len(_trails(s)) for s in stores) == [1, 8]
+    assert {f"/world/sys{k}_comp1/trail" for k in range(1, 9)} <= set().union(*map(_trails, stores))

@@ -713,11 +713,13 @@ class Link:
             transport = open_transport(
                 self.spec, cfg.source_system, cfg.source_component,
                 rcvbuf_bytes=cfg.rcvbuf_bytes, client_ttl_s=cfg.client_ttl_s,
-                connect_timeout_s=cfg.connect_timeout_s,
+                connect_timeout_s=cfg.connect_timeout_s, cancelled=lambda: self._closed,
             )  # fmt: skip
         except LinkOpenError as e:
             if strict and e.permanent:
                 raise
+            if self._closed:  # closed while it was opening: nothing failed
+                return False
             self._open_failed(str(e), now)
             return False
         self._transport = transport

@@ -34,6 +34,7 @@ import struct
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from mavframes.ingest.link_connection import ConnectionSpec
@@ -54,6 +55,8 @@ MAX_TRACKED_CLIENTS = 256
 TCP_CONNECT_TIMEOUT_S = 5.0
 #: Longest a host name lookup is waited for [s] (on a helper thread: signals are not held up).
 RESOLVE_TIMEOUT_S = 10.0
+#: How often a lookup being waited for checks whether the link was closed meanwhile [s].
+RESOLVE_POLL_S = 0.1
 #: Reads of a stream per wake-up at most (the rest waits for the next wake-up).
 STREAM_READS_PER_WAKE = 64
 
@@ -119,15 +122,19 @@ class Transport:
 
 
 def _resolve(
-    spec: ConnectionSpec, kind: int, timeout_s: float = RESOLVE_TIMEOUT_S
+    spec: ConnectionSpec,
+    kind: int,
+    timeout_s: float = RESOLVE_TIMEOUT_S,
+    cancelled: Callable[[], bool] | None = None,
 ) -> tuple[str, int]:
     """The IPv4 address and port of ``spec``'s host.
 
     A numeric address is read at once. A name is looked up on a helper thread (the C library's
     lookup cannot be interrupted, and would hold Ctrl-C and SIGTERM for as long as the name
     service takes to answer), waited for at most ``timeout_s``; the wait itself can be
-    interrupted. A name that does not resolve, or no answer in time, is a permanent
-    :class:`LinkOpenError` (one line).
+    interrupted, and ends (a failure to open, not permanent) within :data:`RESOLVE_POLL_S` of
+    ``cancelled()`` becoming true. A name that does not resolve, or no answer in time, is a
+    permanent :class:`LinkOpenError` (one line).
     """
     args = (spec.host, spec.port, socket.AF_INET, kind)
     try:
@@ -141,13 +148,18 @@ def _resolve(
         def lookup() -> None:
             try:
                 found["infos"] = socket.getaddrinfo(*args)
-            except (socket.gaierror, UnicodeError) as e:
+            except Exception as e:  # gaierror, or a name the codec refuses (UnicodeError)
                 found["error"] = e
             finally:
                 done.set()
 
         threading.Thread(target=lookup, name=f"resolve {spec.host}", daemon=True).start()
-        if not done.wait(timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while not done.wait(min(RESOLVE_POLL_S, max(deadline - time.monotonic(), 0.0))):
+            if cancelled is not None and cancelled():
+                raise LinkOpenError(f"looking up the host of {spec} was stopped", False)
+            if time.monotonic() < deadline:
+                continue
             raise LinkOpenError(
                 f"host {spec.host!r} of {spec}: no answer from the name service in"
                 f" {timeout_s:g} s", permanent=True,
@@ -177,12 +189,11 @@ def _bind_error(spec: ConnectionSpec, proto: str, e: OSError) -> LinkOpenError:
 
 class _Udp(Transport):
     def __init__(
-        self, spec: ConnectionSpec, rcvbuf_bytes: int = RCVBUF_BYTES,
+        self, spec: ConnectionSpec, addr: tuple[str, int], rcvbuf_bytes: int = RCVBUF_BYTES,
         client_ttl_s: float = CLIENT_TTL_S,
     ) -> None:  # fmt: skip
         super().__init__(spec)
         self.client_ttl_s = client_ttl_s
-        addr = _resolve(spec, socket.SOCK_DGRAM)
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             sock.setblocking(False)
@@ -292,9 +303,11 @@ class _Tcp(Transport):
     attached = False
     connects_later = True
 
-    def __init__(self, spec: ConnectionSpec, timeout_s: float = TCP_CONNECT_TIMEOUT_S) -> None:
+    def __init__(
+        self, spec: ConnectionSpec, addr: tuple[str, int], timeout_s: float = TCP_CONNECT_TIMEOUT_S
+    ) -> None:
         super().__init__(spec)
-        self.addr = _resolve(spec, socket.SOCK_STREAM)
+        self.addr = addr
         self.timeout_s = timeout_s
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.sock.setblocking(False)
@@ -343,9 +356,8 @@ class _TcpIn(Transport):
 
     attached = False
 
-    def __init__(self, spec: ConnectionSpec) -> None:
+    def __init__(self, spec: ConnectionSpec, addr: tuple[str, int]) -> None:
         super().__init__(spec)
-        addr = _resolve(spec, socket.SOCK_STREAM)
         sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         try:
             # SO_REUSEADDR on a TCP listener only allows rebinding over TIME_WAIT connections;
@@ -471,19 +483,24 @@ def open_transport(
     rcvbuf_bytes: int = RCVBUF_BYTES,
     client_ttl_s: float = CLIENT_TTL_S,
     connect_timeout_s: float = TCP_CONNECT_TIMEOUT_S,
+    cancelled: Callable[[], bool] | None = None,
 ) -> Transport:
     """Open ``spec`` (TCP: the connect follows in :meth:`Transport.connect`).
 
-    Raises :class:`LinkOpenError` when it cannot be opened now.
+    The host's lookup (:func:`_resolve`) ends early, as a failure, once ``cancelled()`` is
+    true (e.g. the link was closed meanwhile). Raises :class:`LinkOpenError` when it cannot
+    be opened now.
     """
     if spec.kind == "serial":
         return _open_serial(spec, source_system, source_component)
     try:
+        kind = socket.SOCK_DGRAM if spec.kind in ("udpin", "udpout") else socket.SOCK_STREAM
+        addr = _resolve(spec, kind, cancelled=cancelled)
         if spec.kind == "tcp":
-            return _Tcp(spec, timeout_s=connect_timeout_s)
+            return _Tcp(spec, addr, timeout_s=connect_timeout_s)
         if spec.kind == "tcpin":
-            return _TcpIn(spec)
-        return _Udp(spec, rcvbuf_bytes=rcvbuf_bytes, client_ttl_s=client_ttl_s)
+            return _TcpIn(spec, addr)
+        return _Udp(spec, addr, rcvbuf_bytes=rcvbuf_bytes, client_ttl_s=client_ttl_s)
     except LinkOpenError:
         raise
     except OSError as e:

@@ -212,8 +212,11 @@ class RrdWriter:
                 continue  # drained and dropped: the recording must never block
             try:
                 if buf:
-                    pending += buf
                     frames.feed(buf)
+                    if not pending and frames.end - self.written == len(buf):
+                        self._write(buf)  # whole messages, as they mostly come: no copy
+                        continue
+                    pending += buf
                 # whole messages only: the file always ends where a message ends (SIGKILL too)
                 upto = len(pending) if not buf else frames.end - self.written
                 if upto > 0:

@@ -122,11 +122,14 @@ def _reported_firmware(
     found = fw.from_autopilot_version(av, source.messages.get("HEARTBEAT"), vehicles)
     if found is None:
         return None
-    where = f"{found.source} of {found.sysid}:{found.compid}"
-    made_from = source.provenance.get("AUTOPILOT_VERSION", "")
-    if made_from and not made_from.startswith("MAVLink"):  # e.g. a ULog's version info
-        where += f" ({made_from})"
-    return found.text, where
+    return found.text, f"{found.source} of {found.sysid}:{found.compid}"
+
+
+def _made_from(source: SourceLog, where: str) -> str:
+    """``where`` with the record the message was made from when it was not MAVLink's own
+    (``"STATUSTEXT of 1:1 (DataFlash MSG)"``, a ULog's version info)."""
+    made_from = source.provenance.get(where.split(" ", 1)[0], "")
+    return f"{where} ({made_from})" if made_from and not made_from.startswith("MAVLink") else where
 
 
 def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:
@@ -170,6 +173,8 @@ def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightSt
     if gpi is not None and len(gpi["t_unix_s"]):
         per = [airborne(gpi, s, c) for s, c in vehicles]
     text, where = _reported_firmware(source, vehicles) or firmware(messages) or (None, None)
+    if where is not None:
+        where = _made_from(source, where)
     return FlightStory(
         start_utc=start,
         duration_s=float(source.duration_s),

@@ -166,3 +166,16 @@ def test_the_rover_log_names_its_firmware_only_in_autopilot_version(shared_tlog)
     story = flight_story(read_source(shared_tlog("rover_sitl_wind3_speedup.tlog")), [(1, 1)])
     assert story.firmware == "ArduRover 4.7.0-dev (38f6448d)"
     assert story.firmware_source == "AUTOPILOT_VERSION of 1:1"
+
+
+def test_a_firmware_not_from_mavlink_says_what_it_was_made_from():
+    """A DataFlash log's version comes from its MSG records (turned into STATUSTEXT): the
+    source names them; its first MSG reads "ArduPlane V4.5.0-dev (b4f9992a)"."""
+    from support.dataflash import shared_bin
+    from support.shared import PLANE45_BIN
+
+    source = read_source(shared_bin(PLANE45_BIN))
+    assert "ArduPlane V4.5.0-dev (b4f9992a)" in set(source.messages["STATUSTEXT"]["text"].tolist())
+    story = flight_story(source, [(1, 1)])
+    assert story.firmware == "ArduPlane 4.5.0-dev (b4f9992a)"
+    assert story.firmware_source == "STATUSTEXT of 1:1 (DataFlash MSG)"

@@ -12,6 +12,10 @@ arming and disarming, STATUSTEXT) becomes
 
 Events are on both timelines: ``log_time`` always, ``boot_time`` where the events table has a
 boot time for them (see :mod:`mavframes.ingest.story`), else ``log_time`` only.
+
+Replay (:func:`log_events`, a whole flight) and the live logger
+(:meth:`~mavframes.sinks.rerun_live.LiveLogger.log_events`, events as they come) both draw
+through :func:`log_marker_styles`, :func:`panel_values` and :func:`send_events`: one look.
 """
 
 from __future__ import annotations

@@ -78,7 +78,7 @@ from mavframes.sinks.rerun_scene import (
     log_world,
     paths,
 )
-from mavframes.tables import Derived
+from mavframes.tables import Derived, Vehicle
 
 _NO_POINTS = np.empty((0, 3), dtype=np.float32)
 _STRIPS = rr.LineStrips3D.descriptor_strips()
@@ -295,7 +295,7 @@ class LiveLogger:
         senders = zip(events.sysid.tolist(), events.compid.tolist(), strict=True)
         for sysid, compid in dict.fromkeys(senders):
             ev = events.of(sysid, compid)
-            key = f"sys{sysid}_comp{compid}"
+            key = Vehicle(sysid, compid).key
             v = self._vehicles.get(key)
             if v is None:
                 early = concat_events([e for e in (self._early.pop(key, None), ev) if e])

@@ -39,6 +39,12 @@ err = Console(stderr=True, highlight=False, soft_wrap=True)
 out = Console(highlight=False, soft_wrap=True)
 
 
+#: True while a command runs as the program itself (``mavframes ...``, set by
+#: :func:`mavframes.cli.main` when it parses ``sys.argv``), False when called with arguments
+#: from Python (tests, scripts): process-wide shortcuts are taken only when True.
+AS_PROGRAM = False
+
+
 class BadInput(Exception):
     """Input the user can fix: reported in one line, exit status 2."""
 
@@ -325,6 +331,15 @@ def check_table_path(path: Path, option: str, overwrite: bool = False) -> None:
 def positive(value: float | None, option: str, what: str = "number") -> None:
     if value is not None and not value > 0:
         raise BadInput(f"{option} must be a positive {what}")
+
+
+def skip_pandas_probe() -> None:
+    """Run as the program, keep pyarrow from importing pandas it will never need
+    (:mod:`mavframes.sinks.pandas_probe`; for commands that hand pyarrow no pandas objects)."""
+    if AS_PROGRAM:
+        from mavframes.sinks.pandas_probe import skip_pandas_probe as skip
+
+        skip()
 
 
 def read_flight(

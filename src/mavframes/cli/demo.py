@@ -35,6 +35,7 @@ from mavframes.cli.common import (
     say,
     settings,
     sim_config,
+    skip_pandas_probe,
     user_errors,
 )
 from mavframes.config import Config
@@ -106,6 +107,7 @@ def _recorded(sim_cfg, cfg: Config, sinks: Sinks) -> None:
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight
 
+    skip_pandas_probe()  # nothing here hands pyarrow pandas objects
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "demo.tlog"
         with progress_bar() as bar:

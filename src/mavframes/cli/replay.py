@@ -35,6 +35,7 @@ from mavframes.cli.common import (
     read_flight,
     say,
     settings,
+    skip_pandas_probe,
     user_errors,
     write_export,
 )
@@ -114,6 +115,7 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight, record_flights
 
+    skip_pandas_probe()  # nothing here hands pyarrow pandas objects
     flights = [read_flight(log, cfg, start, end) for log in logs]
     flags = [check_vehicles(f.vehicles, cfg.checks) for f in flights]
     opened = open_sinks(sinks)

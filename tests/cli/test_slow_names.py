@@ -1,4 +1,4 @@
-"""A host name whose lookup never ends does not hold up Ctrl-C.
+"""A host name whose lookup never ends does not hold up Ctrl-C, and is given up in 10 s.
 
 The monitor runs in a mount namespace of its own (``unshare``, root) whose /etc/resolv.conf
 names a name server on a loopback address of this test: a socket that takes every query and
@@ -74,3 +74,22 @@ def test_sigint_during_a_lookup_that_never_ends_stops_the_monitor(
     assert proc.returncode == 130, err
     assert err.strip().endswith("mavframes: interrupted") and "Traceback" not in err
     assert not rrd.exists()  # nothing was opened before the link could work
+
+
+def test_a_name_service_that_never_answers_is_one_line_and_exit_2(tmp_path, silent_name_server):
+    """No signal: the monitor gives the lookup up itself (10 s), before any output is opened."""
+    conf = tmp_path / "resolv.conf"
+    conf.write_text(
+        f"nameserver {silent_name_server.getsockname()[0]}\noptions timeout:30 attempts:5\n"
+    )
+    rrd = tmp_path / "r.rrd"
+    cmd = [sys.executable, "-m", "mavframes", "live", "udpout:slow.example:1", "--rrd", str(rrd)]
+    r = subprocess.run(
+        ["unshare", "--mount", "--propagation", "private", "sh", "-c", _WITH_RESOLV_CONF,
+         str(conf), *cmd],
+        capture_output=True, text=True, timeout=READY_TIMEOUT_S,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "no answer from the name service in 10 s" in lines[0], r.stderr
+    assert not rrd.exists()

@@ -239,8 +239,14 @@ def test_the_live_demo_flies_the_simulator_into_a_viewer(tmp_path):
         _wait_saved(saved, n)
     finally:
         _stop(viewer)
-    assert n > 0.9 * 25 * 20  # the monitor asked for 25 Hz and the simulator obliged
-    assert len(Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")) == n
+    received = Recording(saved, footer=False).column(BODY, "Transform3D:quaternion")
+    assert len(received) == n
+    # the monitor asked for 25 Hz and the simulator obliged: on the flight's own clock, so the
+    # count does not depend on how soon a busy machine delivered the request
+    t_boot_s = np.sort(received.boot_time_ns[received.boot_time_ns >= 0]) / 1e9
+    last_s = t_boot_s[t_boot_s >= t_boot_s[-1] - 5.0]
+    assert np.median(np.diff(last_s)) == pytest.approx(0.04, abs=0.002)
+    assert len(last_s) >= 0.9 * 25 * 5
     assert len(Recording(tmp_path / "demo_live.rrd").column(BODY, "Transform3D:quaternion")) == n
 
 

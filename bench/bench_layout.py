@@ -49,7 +49,7 @@ def run(rows, per_vehicle: bool, folder: Path) -> tuple[int, int, float]:
     rerun_live.LAYOUT_PERIOD_S = 0.0 if per_vehicle else 1.0
     rrd = folder / f"layout-{'per-vehicle' if per_vehicle else 'coalesced'}.rrd"
     cpu0 = time.process_time()
-    opened = open_recording("mavframes-bench", rrd_path=rrd, overwrite=True)
+    opened = open_recording("mavframes-bench", rrd_path=rrd, overwrite=True, footer=False)
     logger = rerun_live.LiveLogger(opened.rec, pace_s=0.35)
     for row in rows:
         logger.log(row)

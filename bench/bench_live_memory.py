@@ -5,7 +5,7 @@ rates) is written to a .tlog and parsed once by pymavlink; its messages are then
 again, their boot and arrival clocks moved on by a minute each lap, straight into a
 :class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
 file, for ``--hours`` of flight. Each run is its own process; printed: the RSS every simulated
-hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the export's size.
+quarter hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the export's size.
 Goal: RSS <= 500 MB after 10 hours.
 
 rerun-sdk cuts what was logged into chunks at each tick of its batcher, a wall-clock period;
@@ -68,7 +68,7 @@ def run(hours: float, export: bool, tick_s: float | None = None) -> float:
         boot_ms0 = {id(m): getattr(m, "time_boot_ms", None) for m in msgs}
         unix0 = {id(m): m._timestamp for m in msgs}
         cfg = Config()
-        opened = open_recording("mavframes-bench", rrd_path=tmp / "live.rrd")
+        opened = open_recording("mavframes-bench", rrd_path=tmp / "live.rrd", footer=False)
         out = tmp / "live.parquet"
         session = LiveSession(opened, cfg, export=out if export else None)
         laps = max(1, round(hours * 3600 / LAP_S))
@@ -86,7 +86,7 @@ def run(hours: float, export: bool, tick_s: float | None = None) -> float:
                 if t >= t_flush:  # the batcher's tick, on the simulated clock
                     opened.rec.flush()
                     t_flush += tick_s
-            if (k + 1) % round(3600 / LAP_S) == 0:
+            if (k + 1) % round(900 / LAP_S) == 0:  # every quarter of a simulated hour
                 print(
                     f"  {(k + 1) * LAP_S / 3600:g} h: RSS {_status_mb('VmRSS'):.0f} MB,"
                     f" .rrd {(tmp / 'live.rrd').stat().st_size / 1e6:.0f} MB,"

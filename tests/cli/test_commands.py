@@ -68,11 +68,15 @@ def test_replay_to_a_named_rrd_and_at_a_paced_speed(sim_log, tmp_path):
     wall = time.monotonic() - t0
     assert r.returncode == 0, r.stderr
     assert wall > 120.0 / 40.0
-    paced = Recording(tmp_path / "paced.rrd").column(BODY, "Transform3D:quaternion")
+    paced = Recording(tmp_path / "paced.rrd", footer=False).column(BODY, "Transform3D:quaternion")
     fast = Recording(tmp_path / "named.rrd").column(BODY, "Transform3D:quaternion")
     assert len(paced) == len(fast) == res.counts[1]["ATTITUDE"]
     np.testing.assert_array_equal(paced.boot_time_ns, fast.boot_time_ns)
     np.testing.assert_allclose(np.array(paced.cells), np.array(fast.cells), atol=1e-6)
+    # a replay's .rrd is closed with rerun's footer; the live path's (a run of unknown length,
+    # whose footer index would grow in memory) is not
+    with pytest.warns(Warning, match="no footer"), pytest.raises(Exception, match="(?i)footer"):
+        Recording(tmp_path / "paced.rrd")
 
 
 def test_bad_tlogs_are_one_line_errors_with_status_2(tmp_path):

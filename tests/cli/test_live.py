@@ -101,7 +101,7 @@ def test_live_export_matches_the_simulators_truth(live_run):
 def test_live_recording_holds_every_exported_row(live_run):
     tmp, *_ = live_run
     n = pq.read_table(tmp / "live.parquet").num_rows
-    rec = Recording(tmp / "live.rrd")
+    rec = Recording(tmp / "live.rrd", footer=False)
     body = rec.column(BODY, "Transform3D:quaternion")
     assert len(body) == n
     # The logged attitude is the truth's: R_body_from_ned^T as Rerun's parent_from_child.
@@ -144,7 +144,7 @@ def test_a_signal_flushes_and_closes_the_recording(tmp_path, sig):
     assert mon.returncode == 0, err
     n = int(out.split(" attitude samples")[0].rsplit(",", 1)[1])
     assert n >= 1
-    rec = Recording(tmp_path / "s.rrd")  # has its footer (raises otherwise)
+    rec = Recording(tmp_path / "s.rrd", footer=False)  # a live .rrd has no footer
     assert len(rec.column(BODY, "Transform3D:quaternion")) == n
 
 
@@ -247,7 +247,14 @@ def test_the_live_demo_flies_the_simulator_into_a_viewer(tmp_path):
     last_s = t_boot_s[t_boot_s >= t_boot_s[-1] - 5.0]
     assert np.median(np.diff(last_s)) == pytest.approx(0.04, abs=0.002)
     assert len(last_s) >= 0.9 * 25 * 5
-    assert len(Recording(tmp_path / "demo_live.rrd").column(BODY, "Transform3D:quaternion")) == n
+    assert (
+        len(
+            Recording(tmp_path / "demo_live.rrd", footer=False).column(
+                BODY, "Transform3D:quaternion"
+            )
+        )
+        == n
+    )
 
 
 def test_live_without_a_connection_uses_the_configured_one(tmp_path):

@@ -152,7 +152,7 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
     assert meta["losses"]["kernel_drops"] == drops
     # sequence numbers see only gaps followed by a frame of the same sender, modulo 256
     assert meta["losses"]["seq_lost"] <= drops
-    rec = Recording(tmp_path / "k.rrd")
+    rec = Recording(tmp_path / "k.rrd", footer=False)
     series = rec.column("/link/losses/kernel_drops", "Scalars:scalars")
     assert series.values().max() == drops
 
@@ -244,7 +244,7 @@ def test_a_flood_of_fake_vehicles_and_junk_stays_bounded(tmp_path):
     # the refused vehicles' heartbeats and attitudes are all counted as ignored
     assert f"{2 * (len(keys) - 4)} messages of no vehicle ignored" in head, head
     assert sum(ln.startswith("  sys") for ln in out.splitlines()) <= 4
-    rec = Recording(tmp_path / "f.rrd")
+    rec = Recording(tmp_path / "f.rrd", footer=False)
     vehicles = {p.split("/")[2] for p in rec.static if p.startswith("/world/sys")}
     assert len(vehicles) <= 4, vehicles
     # replies go to the 8 most recent senders at most: a heartbeat a second and the stream
@@ -282,7 +282,7 @@ def test_an_export_that_cannot_be_written_fails_in_one_line_and_the_recording_st
     assert len(lines) == 1 and "No space left on device" in lines[0], err
     assert "Traceback" not in err
     n = int(out.split(" attitude samples")[0].rsplit(",", 1)[1])
-    rec = Recording(tmp_path / "r.rrd")  # complete, with its footer
+    rec = Recording(tmp_path / "r.rrd", footer=False)  # complete (a live .rrd has no footer)
     assert len(rec.column("/world/sys1_comp1/vehicle/v1/v2/body", "Transform3D:quaternion")) == n
     assert os.path.realpath(full) == "/dev/full"  # the device is written to, never replaced
     assert not list(tmp_path.glob(".full.parquet.*"))

@@ -120,7 +120,7 @@ def recorded(tmp_path_factory):
     assert mon.returncode == 0, err
     r = mavframes("replay", tlog, "--rrd", tmp / "replay.rrd", timeout=180)
     assert r.returncode == 0, r.stderr
-    return frames, Recording(tmp / "live.rrd"), Recording(tmp / "replay.rrd")
+    return frames, Recording(tmp / "live.rrd", footer=False), Recording(tmp / "replay.rrd")
 
 
 def test_the_story_of_the_link_is_the_flights(recorded):

@@ -46,4 +46,6 @@ def test_a_row_whose_velocity_never_comes_is_emitted_by_the_timer(tmp_path):
     t = pq.read_table(tmp_path / "t.parquet").to_pydict()
     assert t["time_boot_s"] == [1.04]
     np.testing.assert_allclose([t["vn_mps"][0], t["ve_mps"][0]], [15.0, -4.0], atol=1e-6)
-    assert len(Recording(tmp_path / "t.rrd").column(BODY, "Transform3D:quaternion")) == 1
+    assert (
+        len(Recording(tmp_path / "t.rrd", footer=False).column(BODY, "Transform3D:quaternion")) == 1
+    )

@@ -247,14 +247,16 @@ def override(section, option: str, value, key: str | None = None):
         raise BadInput(str(e)) from None  # the part's own check, which names what is wrong
 
 
-def open_sinks(sinks: Sinks) -> OpenRecording:
-    """Open the recording and say where it goes."""
+def open_sinks(sinks: Sinks, live: bool = False) -> OpenRecording:
+    """Open the recording and say where it goes; ``live``: a run of unknown length, whose
+    ``.rrd`` has no footer (:func:`~mavframes.sinks.rerun_open.open_recording`)."""
     from mavframes.sinks.rerun_open import open_recording
 
     opened = open_recording(
         "mavframes", rrd_path=sinks.rrd, spawn=sinks.spawn, serve=sinks.serve, bind=sinks.bind,
         grpc_port=sinks.grpc_port, web_port=sinks.web_port, connect_url=sinks.connect,
-        spawn_fallback_rrd=sinks.spawn_fallback, overwrite=sinks.overwrite, stderr=sys.stderr,
+        spawn_fallback_rrd=sinks.spawn_fallback, overwrite=sinks.overwrite, footer=not live,
+        stderr=sys.stderr,
     )  # fmt: skip
     for what, where in (
         ("recording to", opened.rrd_path),

@@ -143,7 +143,7 @@ def _live(sim_cfg, cfg: Config, sinks: Sinks, speedup: float) -> None:
     from mavframes.report import summary
 
     port = _free_udp_port()
-    opened = open_sinks(sinks)
+    opened = open_sinks(sinks, live=True)
     stop = threading.Event()
     result: dict[str, Any] = {}
 

@@ -127,7 +127,9 @@ def live(
             link.close()
             raise
         with link:
-            opened = open_sinks(sinks if sinks.any else dataclasses.replace(sinks, spawn=True))
+            opened = open_sinks(
+                sinks if sinks.any else dataclasses.replace(sinks, spawn=True), live=True
+            )
             if link.stats.rcvbuf_bytes:
                 say(f"UDP receive buffer: {link.stats.rcvbuf_bytes / 1e6:.1f} MB granted")
             session = LiveSession(opened, cfg, say=say, max_vehicles=max_vehicles, export=export)

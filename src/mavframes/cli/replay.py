@@ -158,7 +158,7 @@ def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path
 
     if format_of(tlog).name != "tlog":
         raise BadInput(f"--speed plays telemetry logs (.tlog), not {format_of(tlog).description}")
-    opened = open_sinks(sinks)
+    opened = open_sinks(sinks, live=True)
     session = run_live(
         opened, cfg,
         lambda stop: paced_messages(tlog, cfg.link.dialect, speed, stop, start_s=start, end_s=end),

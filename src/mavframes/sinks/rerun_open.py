@@ -185,11 +185,14 @@ class RrdWriter:
         self._thread = threading.Thread(target=self._copy, name="rrd-writer", daemon=True)
         self._thread.start()
 
-    def sink(self) -> rr.FileSink:
-        """The FileSink to give the recording (opens the pipe, or the file, when set)."""
+    def sink(self, footer: bool = True) -> rr.FileSink:
+        """The FileSink to give the recording (opens the pipe, or the file, when set).
+
+        ``footer=False``: no footer at the close, so rerun-sdk keeps no index entry per chunk in
+        memory (:mod:`~mavframes.sinks.rerun_memory`); rerun reads the file all the same."""
         if not self.detects_errors:
-            return rr.FileSink(str(self.path))
-        return rr.FileSink(str(_PROC_FD / str(self._write_fd)))
+            return rr.FileSink(str(self.path), write_footer=footer)
+        return rr.FileSink(str(_PROC_FD / str(self._write_fd)), write_footer=footer)
 
     def attached(self) -> None:
         """Call once the sinks are set: the FileSink holds the pipe's write end now, so ours is
@@ -421,6 +424,7 @@ def open_recording(
     send_blueprint: bool = False,
     spawn_fallback_rrd: str | Path | None = None,
     overwrite: bool = False,
+    footer: bool = True,
     stderr: TextIO | None = None,
 ) -> OpenRecording:
     """A new recording streaming to every sink asked for.
@@ -450,6 +454,10 @@ def open_recording(
     overwrite
         Replace a file (or symbolic link) already at the ``.rrd`` path; without it such a path
         is refused (:mod:`~mavframes.sinks.output_files`).
+    footer
+        Close the ``.rrd`` with rerun's footer (a manifest of every chunk, for fast random
+        access). A live run passes False: the footer's index would grow in memory with every
+        chunk of a flight of unknown length (``rerun rrd optimize`` adds one afterwards).
 
     Raises
     ------
@@ -507,7 +515,7 @@ def open_recording(
             opened.grpc_url = f"rerun+http://{_url_host(_loopback(bind))}:{grpc_port}/proxy"
         if opened.rrd_path is not None:  # last: a sink refused above leaves no file behind
             opened.writer = RrdWriter(opened.rrd_path, overwrite)
-            sinks.append(opened.writer.sink())
+            sinks.append(opened.writer.sink(footer))
         try:
             rec.set_sinks(*sinks)
         except Exception as e:

@@ -5,7 +5,8 @@ rates) is written to a .tlog and parsed once by pymavlink; its messages are then
 again, their boot and arrival clocks moved on by a minute each lap, straight into a
 :class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
 file, for ``--hours`` of flight. Each run is its own process; printed: the RSS every simulated
-quarter hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the export's size.
+quarter hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the
+export's size. The recording has no footer, as a live run's (``open_recording(footer=False)``).
 Goal: RSS <= 500 MB after 10 hours.
 
 rerun-sdk cuts what was logged into chunks at each tick of its batcher, a wall-clock period;

@@ -5,16 +5,15 @@ rerun-sdk gathers logged rows and cuts them into one chunk per entity path at ea
 batcher (``flush_tick``; 0.2 s by default) or when 2 MiB have gathered. The live logger logs
 about twenty entity paths per attitude sample, so at rerun's default a live vehicle makes about
 100 chunks a second whatever its rate. Each chunk costs about 1.3 kB of the ``.rrd`` file beside
-its data, and rerun-sdk's file sink keeps an index entry of every chunk written (about 2.5 kB in
-a live recording) in memory until the file is closed, to write it as the file's footer: at the
-default tick ten hours of one vehicle are about 3.9 million chunks, about 10 GB of memory and
-6 GB of file.
+its data; rerun-sdk's file sink also keeps an index entry of every chunk written (about 2.5 kB
+in a live recording) in memory until the file is closed, to write it as the file's footer, so a
+live run's ``.rrd`` is written without a footer (``open_recording(footer=False)``), which keeps
+its memory flat.
 
-A recording written only to a file (no viewer watching it live) is therefore cut every
-:data:`FILE_FLUSH_TICK_S`: a few chunks per entity path a minute. A viewer (``--spawn``,
-``--serve``, ``--connect``) keeps rerun's default tick, so that it follows the flight smoothly;
-an ``.rrd`` written beside it grows its index at that rate (see bench/README.md). The
-``RERUN_FLUSH_TICK_SECS`` environment variable, when set, is left to rerun.
+A recording written only to a file (no viewer watching it live) is also cut every
+:data:`FILE_FLUSH_TICK_S`: a few chunks per entity path a minute, a smaller file. A viewer
+(``--spawn``, ``--serve``, ``--connect``) keeps rerun's default tick, so that it follows the
+flight smoothly. The ``RERUN_FLUSH_TICK_SECS`` environment variable, when set, is left to rerun.
 
 The gRPC server of ``--serve`` runs in this process and keeps what was logged for the viewers
 that connect later, up to a limit (rerun's default: 1 GiB), then drops the oldest: here

@@ -83,7 +83,15 @@ def session():
             peer.settle()  # the link is not running now: it sends nothing more
             sent = (link.stats.heartbeats_sent, link.stats.requests_sent)
         # the peer has stopped: what it sent is all in the link's socket, and arrives
-        pump(link, lambda: attitudes(got) >= len(peer.sent_attitudes), "every attitude", got)
+        pump(
+            link,
+            lambda: (
+                attitudes(got) >= len(peer.sent_attitudes)
+                and sum(y.type == "HEARTBEAT" for y in got) >= len(peer.heartbeat_times)
+            ),
+            "every attitude and heartbeat",
+            got,
+        )
         t_end = time.time()
     return {"link": link, "peer": peer, "got": got, "t": (t_start, t_end), "sent": sent}
 

@@ -7,7 +7,6 @@ that only bounds a failure. Socket probes wait for a port to be bound or to acce
 
 from __future__ import annotations
 
-import errno
 import signal
 import socket
 import subprocess
@@ -93,11 +92,14 @@ def accepts(port: int, host: str = "127.0.0.1") -> bool:
 
 
 def bound(port: int, kind: int = socket.SOCK_DGRAM, host: str = "127.0.0.1") -> bool:
-    """Whether ``host:port`` is taken (someone bound it): the probe for a listener that must
-    not be connected to, e.g. a UDP ``udpin`` or a TCP server that treats a probe as a client."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        try:
-            s.bind((host, port))
-        except OSError as e:
-            return e.errno == errno.EADDRINUSE
+    """Whether ``host:port`` is bound (a TCP socket listening on it): the probe for a listener
+    that must not be connected to, e.g. a UDP ``udpin`` or a TCP server that treats a probe as a
+    client. It reads the kernel's socket table and binds nothing, so it cannot take the port
+    from the listener it waits for."""
+    import psutil
+
+    for c in psutil.net_connections("tcp4" if kind == socket.SOCK_STREAM else "udp4"):
+        if c.laddr and c.laddr.port == port and c.laddr.ip in (host, "0.0.0.0"):
+            if kind != socket.SOCK_STREAM or c.status == psutil.CONN_LISTEN:
+                return True
     return False

@@ -23,10 +23,11 @@ from mavframes.live.monitor import collect
 from mavframes.pipeline import enum_names
 from mavframes.report import summary
 from mavframes.sim import SimConfig, write_tlog
-from mavframes.sinks.export import write_table
+from mavframes.sinks.export import ExportStream, write_table
 from mavframes.sinks.rerun_open import open_recording
 
 CHUNK = 100  # rows per vehicle before a chunk is stacked (small: many chunks in a short flight)
+PARTS = 4  # row groups per part file of the streamed export (small: many parts)
 
 
 def _messages(path):
@@ -62,15 +63,18 @@ def run(tmp_path_factory):
     full = collect(rows)
     opened = open_recording("mavframes-test", rrd_path=tmp / "live.rrd")
     session = LiveSession(opened, cfg, export=tmp / "live.parquet", chunk_rows=CHUNK)
+    # a part file closed every PARTS row groups (its writer's metadata leaves memory with it)
+    session.export = ExportStream(tmp / "live.parquet", part_groups=PARTS)
     most_pending = 0
     for t, msg in _messages(path):
         session.feed(t, msg)
         most_pending = max(most_pending, sum(len(r) for r, _ in session.pending.values()))
     session.finish()
     opened.close()
+    parts = [pq.ParquetFile(p).num_row_groups for p in session.export._dir.glob("*.parquet")]
     written = session.write_export({"mavframes.test": "streamed"})
     return dict(tmp=tmp, path=path, full=full, session=session, most_pending=most_pending,
-                written=written, cfg=cfg)  # fmt: skip
+                written=written, cfg=cfg, parts=parts)  # fmt: skip
 
 
 def test_retained_row_objects_stay_under_one_chunk(run):
@@ -107,7 +111,9 @@ def test_streamed_export_equals_the_export_written_at_once(run):
     meta = {"mavframes.test": "streamed"}
     reference = write_table(run["full"], tmp / "all.parquet", metadata=meta)
     streamed = pq.ParquetFile(tmp / "live.parquet")
-    assert streamed.num_row_groups > 20  # row groups written as the flight went
+    # row groups written as the flight went, PARTS to a part file; one row group per part
+    assert len(run["parts"]) > 3 and max(run["parts"]) == PARTS
+    assert streamed.num_row_groups == len(run["parts"])
     got = streamed.read()
     want = pq.read_table(tmp / "all.parquet")
     assert got.schema.equals(want.schema, check_metadata=True)

@@ -213,25 +213,36 @@ def _umask() -> int:
     return mask
 
 
+#: Row groups a part file of :class:`ExportStream` takes before the next part is begun: a
+#: Parquet writer keeps every row group's metadata (about 0.1 MB of a wide table) in memory
+#: until it is closed, so a part holds a bounded number (40 live chunks: 30,000 rows).
+PART_GROUPS = 40
+
+
 class ExportStream:
     """The export written as the flight goes: each vehicle's rows as Parquet row groups.
 
     :meth:`write` appends one vehicle's chunk of rows (the table :func:`to_table` builds, with
-    the registry's field metadata) to that vehicle's part file, in a hidden folder beside
-    ``path``; :meth:`finish` copies the parts row group by row group, vehicle after vehicle
-    (the order of :func:`write_table`), into ``path`` through :func:`atomic_output` (temporary
-    file, fsync, rename), as Parquet with ``metadata`` or as CSV (rounded as
-    :func:`write_table` does). Memory holds one row group at a time. A write error is kept and
-    raised by :meth:`finish` as :class:`ExportError` (one line); the run goes on without the
-    export meanwhile.
+    the registry's field metadata) to that vehicle's current part file, in a hidden folder
+    beside ``path``; a part is closed after ``part_groups`` row groups and the next begun.
+    :meth:`finish` copies the parts, vehicle after vehicle (the order of :func:`write_table`),
+    into ``path`` through :func:`atomic_output` (temporary file, fsync, rename): as Parquet
+    with ``metadata``, one row group per part, or as CSV (rounded as :func:`write_table` does).
+    Memory holds one part at a time at the end, one row group during the flight. A write error
+    is kept and raised by :meth:`finish` as :class:`ExportError` (one line); the run goes on
+    without the export meanwhile.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, part_groups: int = PART_GROUPS) -> None:
         self.path = check_export_path(path)
+        self.part_groups = part_groups
         target = self.path
         folder = target.parent if str(target.parent) else Path(".")
         self._dir: Path | None = None
-        self._parts: dict[str, tuple[Path, object, pq.ParquetWriter]] = {}
+        #: per vehicle: its current part (path, file, writer, row groups in it)
+        self._parts: dict[str, list] = {}
+        #: every part file, in the order of their vehicles' first rows
+        self._done: dict[str, list[Path]] = {}
         self.error: ExportError | None = None
         self.rows = 0
         try:
@@ -252,12 +263,18 @@ class ExportStream:
             key = d.vehicle.key
             if key not in self._parts:
                 assert self._dir is not None
-                part = self._dir / f"{len(self._parts)}.parquet"
+                part = self._dir / f"{sum(map(len, self._done.values()))}.parquet"
                 f = open(part, "wb")  # Python's file: every write error raises (see write_table)
-                self._parts[key] = (part, f, pq.ParquetWriter(f, table.schema))
-            _, _, writer = self._parts[key]
-            writer.write_table(table.cast(writer.schema))
+                self._parts[key] = [part, f, pq.ParquetWriter(f, table.schema), 0]
+                self._done.setdefault(key, []).append(part)
+            current = self._parts[key]
+            current[2].write_table(table.cast(current[2].schema))
+            current[3] += 1
             self.rows += len(d)
+            if current[3] >= self.part_groups:  # its metadata leaves memory with it
+                del self._parts[key]
+                current[2].close()
+                current[1].close()
         except OSError as e:
             self.error = ExportError(f"cannot write {self.path}: {e.strerror or e}")
             self.close()
@@ -266,16 +283,17 @@ class ExportStream:
         """Write ``path`` from the parts; returns (rows, columns). Raises :class:`ExportError`."""
         try:
             if self.error is None:
-                for _, f, writer in self._parts.values():
+                for _, f, writer, _ in self._parts.values():
                     writer.close()
                     f.close()
+                self._parts.clear()
             if self.error is not None:
                 raise self.error
-            parts = [pq.ParquetFile(p) for p, _, _ in self._parts.values()]
-            if not parts:
+            paths = [p for vehicle in self._done.values() for p in vehicle]
+            if not paths:
                 table = write_table([], self.path, metadata=metadata)
                 return table.num_rows, table.num_columns
-            schema = parts[0].schema_arrow
+            schema = pq.ParquetFile(paths[0]).schema_arrow
             if metadata:
                 meta = dict(schema.metadata or {})
                 meta.update({k.encode(): v.encode() for k, v in metadata.items()})
@@ -283,15 +301,17 @@ class ExportStream:
             csv = self.path.suffix.lower() == ".csv"
             with atomic_output(self.path) as tmp, open(tmp, "wb") as f:
                 writer = None
-                for part in parts:
-                    for i in range(part.num_row_groups):
-                        group = part.read_row_group(i).cast(schema)
-                        if csv:
-                            group = _for_csv(group)
+                for path in paths:
+                    part = pq.ParquetFile(path)
+                    if csv:
+                        for i in range(part.num_row_groups):
+                            group = _for_csv(part.read_row_group(i).cast(schema))
                             writer = writer or pacsv.CSVWriter(f, group.schema)
-                        else:
-                            writer = writer or pq.ParquetWriter(f, schema)
-                        writer.write_table(group)
+                            writer.write_table(group)
+                    else:  # one row group per part: the output's metadata stays small too
+                        whole = part.read().cast(schema)
+                        writer = writer or pq.ParquetWriter(f, schema)
+                        writer.write_table(whole, row_group_size=max(whole.num_rows, 1))
                 writer.close()
                 f.flush()
                 if os.path.isfile(tmp):
@@ -306,12 +326,13 @@ class ExportStream:
 
     def close(self) -> None:
         """Remove the part files (idempotent)."""
-        for _, f, _ in self._parts.values():
+        for _, f, _, _ in self._parts.values():
             try:
                 f.close()
             except OSError:
                 pass
         self._parts.clear()
+        self._done.clear()
         if self._dir is not None:
             shutil.rmtree(self._dir, ignore_errors=True)
             self._dir = None

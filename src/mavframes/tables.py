@@ -235,57 +235,13 @@ def concat_rows(tables: list[T]) -> T:
         v = getattr(first, f.name)
         parts = [getattr(t, f.name) for t in tables]
         if isinstance(v, np.ndarray):
-            kwargs[f.name] = _stacked(parts)
+            if all(p.ndim and not any(p.strides) for p in parts):  # broadcast fills stay so
+                n = sum(len(p) for p in parts)
+                kwargs[f.name] = np.broadcast_to(v[:1], (n, *v.shape[1:]))
+            else:
+                kwargs[f.name] = np.concatenate(parts, axis=0)
         elif _is_table(v):
             kwargs[f.name] = concat_rows(parts)
         else:
             kwargs[f.name] = getattr(tables[-1], f.name)  # e.g. the vehicle, as last known
     return type(first)(**kwargs)
-
-
-def _stacked(parts: list[np.ndarray]) -> np.ndarray:
-    """One column's parts stacked row-wise; broadcast fills (zero strides) stay one."""
-    if all(p.ndim and not any(p.strides) for p in parts):
-        n = sum(len(p) for p in parts)
-        return np.broadcast_to(parts[0][:1], (n, *parts[0].shape[1:]))
-    return np.concatenate(parts, axis=0)
-
-
-def _leaves(table: object, prefix: tuple[str, ...] = ()) -> dict[tuple[str, ...], np.ndarray]:
-    """Every array column of ``table`` (sub-tables included) by its path of field names."""
-    out: dict[tuple[str, ...], np.ndarray] = {}
-    for f in fields(table):
-        v = getattr(table, f.name)
-        if isinstance(v, np.ndarray):
-            out[(*prefix, f.name)] = v
-        elif _is_table(v):
-            out.update(_leaves(v, (*prefix, f.name)))
-    return out
-
-
-def _rebuilt(
-    template: T, columns: dict[tuple[str, ...], np.ndarray], prefix: tuple[str, ...] = ()
-) -> T:
-    """A table shaped as ``template`` with the given ``columns`` by path."""
-    kwargs = {}
-    for f in fields(template):
-        v, path = getattr(template, f.name), (*prefix, f.name)
-        if isinstance(v, np.ndarray):
-            kwargs[f.name] = columns[path]
-        elif _is_table(v):
-            kwargs[f.name] = _rebuilt(v, columns, path)
-        else:
-            kwargs[f.name] = v  # e.g. the vehicle, as last known
-    return type(template)(**kwargs)
-
-
-def concat_rows_consuming(tables: list[T]) -> T:
-    """:func:`concat_rows` of ``tables``, emptying the list as it goes: each part's column is
-    let go once it is stacked, so memory peaks at the result plus one column rather than twice
-    the rows (the end of a long live run). The parts must not be referenced elsewhere."""
-    template = tables[-1]
-    parts = [_leaves(tables.pop(0)) for _ in range(len(tables))]  # the tables themselves go
-    columns = {}
-    for path in list(parts[0]):
-        columns[path] = _stacked([p.pop(path) for p in parts])
-    return _rebuilt(template, columns)  # the template: one part's worth, besides

@@ -20,13 +20,11 @@ from mavframes.checks import check_vehicles
 from mavframes.config import Config
 from mavframes.live import LiveMonitor, LiveSession
 from mavframes.live.monitor import collect
-from mavframes.live.session import compact
 from mavframes.pipeline import enum_names
 from mavframes.report import summary
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.sinks.export import ExportStream, write_table
 from mavframes.sinks.rerun_open import open_recording
-from mavframes.tables import concat_rows_consuming, take_rows
 
 CHUNK = 100  # rows per vehicle before a chunk is stacked (small: many chunks in a short flight)
 PARTS = 4  # row groups per part file of the streamed export (small: many parts)
@@ -139,34 +137,3 @@ def test_streamed_csv_equals_the_csv_written_at_once(run, tmp_path):
     session.write_export()
     write_table(run["full"], tmp_path / "all.csv")
     assert (tmp_path / "live.csv").read_bytes() == (tmp_path / "all.csv").read_bytes()
-
-
-def _columns(table, prefix=""):
-    out = {}
-    for f in dataclasses.fields(table):
-        v = getattr(table, f.name)
-        if isinstance(v, np.ndarray):
-            out[prefix + f.name] = v
-        elif dataclasses.is_dataclass(v) and hasattr(v, "__len__"):
-            out.update(_columns(v, prefix + f.name + "."))
-    return out
-
-
-def test_stacking_at_the_end_lets_each_chunk_go_and_gives_the_same_table(run):
-    """The end of a run stacks its compact chunks without holding them twice: the list is
-    emptied, every column equals the rows it was cut from, and dropped columns stay fills."""
-    whole = run["full"][0]
-    cuts = np.linspace(0, len(whole), 8).astype(int)
-    chunks = [
-        compact(take_rows(whole, slice(a, b))) for a, b in zip(cuts[:-1], cuts[1:], strict=True)
-    ]
-    kept = compact(whole)
-    got = concat_rows_consuming(chunks)
-    assert chunks == []  # the parts are let go
-    assert len(got) == len(whole)
-    want_columns, got_columns = _columns(kept), _columns(got)
-    assert want_columns.keys() == got_columns.keys()
-    for name, want in want_columns.items():
-        np.testing.assert_array_equal(got_columns[name], want, err_msg=name)
-        assert any(got_columns[name].strides) == any(want.strides), name  # fills stay fills
-    assert got.vehicle == whole.vehicle

@@ -27,7 +27,7 @@ from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
-from mavframes.tables import Derived, concat_rows, concat_rows_consuming
+from mavframes.tables import Derived, concat_rows
 
 T = TypeVar("T")
 
@@ -187,10 +187,7 @@ class LiveSession:
         are fills), vehicles in the order first heard."""
         if self._tables is None:
             self.finish()
-            # the chunks are let go column by column as they are stacked (twice the summary's
-            # memory otherwise, at the end of a long run)
-            self._tables = [concat_rows_consuming(c) for c in self.chunks.values()]
-            self.chunks.clear()
+            self._tables = [concat_rows(c) for c in self.chunks.values()]
         return self._tables
 
     def write_export(self, metadata: dict[str, str] | None = None) -> tuple[int, int]:

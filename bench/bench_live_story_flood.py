@@ -73,6 +73,7 @@ def main() -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from mavframes.live.monitor import EVENT_BURST, EVENT_RATE_HZ
 
+    from support.proc import Running
     from support.rrd import Recording
 
     tmp = Path(tempfile.mkdtemp(prefix="mavframes-flood-"))
@@ -80,24 +81,18 @@ def main() -> int:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     exe = Path(sys.executable).parent / "mavframes"
-    mon = subprocess.Popen(
-        [str(exe), "live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", str(tmp / "f.rrd")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    mon = Running(
+        subprocess.Popen(
+            [str(exe), "live", f"udpin:127.0.0.1:{port}", "--passive", "--rrd", str(tmp / "f.rrd")],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
     )  # fmt: skip
-    ready = threading.Event()
-    err: list[str] = []
-
-    def read_err() -> None:
-        for line in mon.stderr:
-            err.append(line)
-            if "listening on" in line:
-                ready.set()
-
-    threading.Thread(target=read_err, daemon=True).start()
-    if not ready.wait(120):
-        print("the monitor did not start:", "".join(err))
+    try:
+        mon.wait_for("listening on", timeout_s=120)
+    except AssertionError as e:
+        print("the monitor did not start:", e)
         return 1
-    proc = psutil.Process(mon.pid)
+    proc = psutil.Process(mon.proc.pid)
     counts = {"hb": 0, "att": 0, "text": 0}
     sender = threading.Thread(target=send, args=(port, a.rate, a.duration, counts))
     t0 = time.monotonic()
@@ -107,11 +102,10 @@ def main() -> int:
         rss.append((time.monotonic() - t0, proc.memory_info().rss / 1e6))
         sender.join(0.5)
     cpu = proc.cpu_times()
-    mon.send_signal(signal.SIGINT)
-    out, _ = mon.communicate(timeout=300)
-    texts = [
-        c[0] for c in Recording(tmp / "f.rrd").column("/events/sys1_comp1", "TextLog:text").cells
-    ]
+    mon.signal(signal.SIGINT)
+    out, _ = mon.finish(timeout_s=300)
+    events = Recording(tmp / "f.rrd", footer=False).column("/events/sys1_comp1", "TextLog:text")
+    texts = [c[0] for c in events.cells]
     shown = sum(1 for t in texts if ": flood " in t)
     notes = [t for t in texts if "messages not shown" in t]
     counted = sum(int(t.split(": ")[1].split()[0]) for t in notes)

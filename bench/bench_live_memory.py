@@ -5,8 +5,10 @@ rates) is written to a .tlog and parsed once by pymavlink; its messages are then
 again, their boot and arrival clocks moved on by a minute each lap, straight into a
 :class:`mavframes.live.LiveSession` (no sockets) as fast as it takes them, recording to an .rrd
 file, for ``--hours`` of flight. Each run is its own process; printed: the RSS every simulated
-quarter hour, then rows, wall time, the RSS at the end (VmRSS, and the peak VmHWM), the
-export's size. The recording has no footer, as a live run's (``open_recording(footer=False)``).
+quarter hour, then rows, wall time, the RSS at the last message, after the run's summary and
+flags (what ``mavframes live`` prints at its end) and after the export (VmRSS; and the peak,
+VmHWM), the export's size. The recording has no footer, as a live run's
+(``open_recording(footer=False)``).
 Goal: RSS <= 500 MB after 10 hours.
 
 rerun-sdk cuts what was logged into chunks at each tick of its batcher, a wall-clock period;
@@ -23,6 +25,7 @@ Usage: python bench/bench_live_memory.py [--hours 10] [--export] [--tick S]   (o
 from __future__ import annotations
 
 import argparse
+import io
 import subprocess
 import sys
 import tempfile
@@ -56,8 +59,11 @@ def _lap(tmp: Path) -> list:
 
 
 def run(hours: float, export: bool, tick_s: float | None = None) -> float:
+    from rich.console import Console
+
     from mavframes.config import Config
     from mavframes.live import LiveSession
+    from mavframes.report import summary
     from mavframes.sinks.rerun_memory import FILE_FLUSH_TICK_S
     from mavframes.sinks.rerun_open import open_recording
 
@@ -94,9 +100,14 @@ def run(hours: float, export: bool, tick_s: float | None = None) -> float:
                     f" {time.perf_counter() - start:.0f} s",
                     flush=True,
                 )
+        flight = (_status_mb("VmRSS"), _status_mb("VmHWM"))
         session.finish()
         opened.close()
+        # the end of `mavframes live`: the summary and its flags, then the export
+        console = Console(file=io.StringIO(), width=120)
+        summary(console, session.tables(), session.flags(), "bench")
         rows = sum(len(d) for d in session.tables())
+        ended = _status_mb("VmRSS")
         size = ""
         if export:
             n, _ = session.write_export()
@@ -104,9 +115,10 @@ def run(hours: float, export: bool, tick_s: float | None = None) -> float:
         rss, hwm = _status_mb("VmRSS"), _status_mb("VmHWM")
         print(
             f"{hours:g} h{' --export' if export else ''}: {rows} rows in"
-            f" {time.perf_counter() - start:.0f} s; RSS {rss:.0f} MB (peak {hwm:.0f} MB;"
-            f" {base:.0f} MB before the first message, {len(msgs)} messages a lap){size};"
-            f" batcher tick {tick_s:g} s simulated"
+            f" {time.perf_counter() - start:.0f} s; RSS {flight[0]:.0f} MB at the last message"
+            f" (peak {flight[1]:.0f}), {ended:.0f} MB after the summary, {rss:.0f} MB at the end;"
+            f" peak {hwm:.0f} MB ({base:.0f} MB before the first message, {len(msgs)} messages"
+            f" a lap){size}; batcher tick {tick_s:g} s simulated"
         )
         return hwm
 

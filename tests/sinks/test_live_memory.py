@@ -72,9 +72,10 @@ def run(tmp_path_factory):
     session.finish()
     opened.close()
     parts = [pq.ParquetFile(p).num_row_groups for p in session.export._dir.glob("*.parquet")]
-    written = session.write_export({"mavframes.test": "streamed"})
+    tables, flags = session.tables(), session.flags()  # as `live` does: the summary, then
+    written = session.write_export({"mavframes.test": "streamed"})  # the export
     return dict(tmp=tmp, path=path, full=full, session=session, most_pending=most_pending,
-                written=written, cfg=cfg, parts=parts)  # fmt: skip
+                written=written, cfg=cfg, parts=parts, tables=tables, flags=flags)  # fmt: skip
 
 
 def test_retained_row_objects_stay_under_one_chunk(run):
@@ -85,7 +86,7 @@ def test_retained_row_objects_stay_under_one_chunk(run):
 
 
 def test_kept_columns_cost_a_fraction_of_the_full_rows(run):
-    (kept,) = run["session"].tables()
+    (kept,) = run["tables"]
     (full,) = run["full"]
     assert len(kept) == len(full)
     assert _stored_bytes(kept) / len(kept) < 300  # bytes a row kept for the whole flight
@@ -93,17 +94,29 @@ def test_kept_columns_cost_a_fraction_of_the_full_rows(run):
 
 
 def test_summary_and_flags_equal_those_of_every_row(run):
-    session, full, cfg = run["session"], run["full"], run["cfg"]
-    flags = session.flags()
+    full, cfg = run["full"], run["cfg"]
+    flags = run["flags"]
     assert flags == check_vehicles(full, cfg.checks)
     assert sum(len(f) for f in flags.values()) > 0  # the slips raise flags to compare
     texts = []
-    for tables, fl in ((session.tables(), flags), (full, check_vehicles(full, cfg.checks))):
+    for tables, fl in ((run["tables"], flags), (full, check_vehicles(full, cfg.checks))):
         console = Console(file=io.StringIO(), width=200)
         summary(console, tables, fl, "run")
         texts.append(console.file.getvalue())
     assert texts[0] == texts[1]
     assert "attitude samples" in texts[0]
+
+
+def test_the_export_lets_the_kept_rows_go_first(run):
+    """The export is the run's last step: the summary's kept columns are let go before its
+    parts are copied (their memory maps are closed once nothing holds them)."""
+    session = run["session"]
+    assert not session.kept
+    with pytest.raises(RuntimeError, match="let go"):
+        session.tables()
+    (kept,) = run["tables"]  # views taken before stay valid while held
+    assert len(kept) == sum(len(d) for d in run["full"])
+    assert np.isfinite(kept.aligned.t_unix_s).all()
 
 
 def test_streamed_export_equals_the_export_written_at_once(run):

@@ -21,11 +21,12 @@ import numpy as np
 
 from mavframes.checks import Flag, check_vehicles
 from mavframes.config import Config
+from mavframes.live.growing_rows import GrowingRows
 from mavframes.live.monitor import MAX_VEHICLES, MAX_WAIT_S, LiveMonitor
 from mavframes.pipeline import enum_names
 from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
-from mavframes.sinks.rerun_live import LiveLogger
+from mavframes.sinks.rerun_live import LAYOUT_VEHICLES, LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.tables import Derived, concat_rows
 
@@ -94,8 +95,9 @@ class LiveSession:
 
     Each vehicle's rows are gathered until :data:`CHUNK_ROWS`, then stacked into one table:
     written to the ``export`` (an :class:`~mavframes.sinks.export.ExportStream`: Parquet row
-    groups on disk) and kept only as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 240
-    bytes a row) for :meth:`tables` and :meth:`flags`.
+    groups on disk) and kept only as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 220
+    bytes a row), appended to the vehicle's :class:`~mavframes.live.growing_rows.GrowingRows`
+    for :meth:`tables` and :meth:`flags`.
     """
 
     def __init__(
@@ -118,15 +120,19 @@ class LiveSession:
         self._lock = threading.RLock()
         #: the last message's arrival time [s, Unix] and when it was fed [s, monotonic]
         self._clock: tuple[float, float] | None = None
-        self.logger = LiveLogger(opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s)
+        self.logger = LiveLogger(
+            opened.rec, style=cfg.view, pace_s=cfg.view.live_delay_s,
+            layout_vehicles=max(max_vehicles, LAYOUT_VEHICLES),  # those present, and recent ones
+        )  # fmt: skip
         self.export = ExportStream(export) if export is not None else None
         self.chunk_rows = chunk_rows
         #: per vehicle key: the rows not yet stacked, and their count
         self.pending: dict[str, tuple[list[Derived], int]] = {}
-        #: per vehicle key: the compact stacked chunks
-        self.chunks: dict[str, list[Derived]] = {}
+        #: per vehicle key: the compact columns of its stacked rows, the whole flight's
+        self.kept: dict[str, GrowingRows[Derived]] = {}
         self._finished = False
         self._tables: list[Derived] | None = None
+        self._released = False
 
     def _log(self, rows: list[Derived]) -> None:
         for row in rows:
@@ -148,7 +154,7 @@ class LiveSession:
         chunk = concat_rows(rows)
         if self.export is not None:
             self.export.write(chunk)
-        self.chunks.setdefault(key, []).append(compact(chunk))
+        self.kept.setdefault(key, GrowingRows()).append(compact(chunk))
 
     def feed(self, t: float, msg: Any) -> None:
         """Take one message received at ``t`` [s, Unix]; log the rows it completes."""
@@ -184,16 +190,25 @@ class LiveSession:
 
     def tables(self) -> list[Derived]:
         """The run's rows as one table per vehicle (the :data:`SUMMARY_COLUMNS`; the others
-        are fills), vehicles in the order first heard."""
+        are fills), vehicles in the order first heard. Not after :meth:`write_export`."""
+        if self._released:
+            raise RuntimeError("the run's kept rows were let go by write_export")
         if self._tables is None:
             self.finish()
-            self._tables = [concat_rows(c) for c in self.chunks.values()]
+            self._tables = [kept.table() for kept in self.kept.values()]
         return self._tables
 
     def write_export(self, metadata: dict[str, str] | None = None) -> tuple[int, int]:
-        """Complete the export (rows, columns); raises ``ExportError`` (one line)."""
+        """Complete the export (rows, columns); raises ``ExportError`` (one line).
+
+        The run's last step: the kept rows (:meth:`tables`, for the summary and the flags) are
+        let go first, so their memory is back before the export's parts are copied.
+        """
         assert self.export is not None
         self.finish()
+        self._released = True
+        self._tables = None
+        self.kept.clear()
         return self.export.finish(metadata)
 
     def flags(self) -> dict[str, list[Flag]]:

@@ -309,7 +309,11 @@ class ExportStream:
                             writer = writer or pacsv.CSVWriter(f, group.schema)
                             writer.write_table(group)
                     else:  # one row group per part: the output's metadata stays small too
-                        whole = part.read().cast(schema)
+                        whole = part.read(use_threads=False)
+                        if whole.schema.equals(schema, check_metadata=False):
+                            whole = whole.replace_schema_metadata(schema.metadata)
+                        else:
+                            whole = whole.cast(schema)
                         writer = writer or pq.ParquetWriter(f, schema)
                         writer.write_table(whole, row_group_size=max(whole.num_rows, 1))
                 writer.close()

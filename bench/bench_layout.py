@@ -2,12 +2,14 @@
 
 N simulated vehicles (``mavframes.sim``, distinct sysids, all starting together) are read,
 aligned and derived, and their rows fed to the live logger (``LiveLogger``, paced as live) in
-arrival order, into an ``.rrd``. With ``--per-vehicle`` the layout goes out for every new
-vehicle (``LAYOUT_PERIOD_S = 0``, what the live path did before); otherwise at most once per
-``LAYOUT_PERIOD_S`` (1 s). Prints the layouts sent, the ``.rrd`` size and the CPU time of
-logging, for each mode, and ``uptime``. The flights are short (1 s: 10 rows per vehicle) so that
-the layouts, not the rows, are what is measured (rows fed faster than real time also cost more
-per row with more vehicles: Rerun's batcher cuts one chunk per entity per flush).
+arrival order, into an ``.rrd``, three times: the layout sent for every new vehicle and naming
+every vehicle (``LAYOUT_PERIOD_S = 0``, what the live path did first), coalesced (at most once
+per ``LAYOUT_PERIOD_S``, 1 s) and naming every vehicle, and coalesced naming at most
+``LAYOUT_VEHICLES`` (16; the live path now). Prints the layouts sent, the ``.rrd`` size and
+the CPU time of logging, for each mode, and ``uptime``. The flights are short (1 s: 10 rows
+per vehicle) so that the layouts, not the rows, are what is measured (rows fed faster than real
+time also cost more per row with more vehicles: Rerun's batcher cuts one chunk per entity per
+flush).
 
     .venv/bin/python bench/bench_layout.py --vehicles 8
     .venv/bin/python bench/bench_layout.py --vehicles 8,32,128
@@ -41,16 +43,20 @@ def _rows(n_vehicles: int, seconds: float, folder: Path):
     return [row for _, _, row in sorted(singles, key=lambda s: (s[0], s[1]))]
 
 
-def run(rows, per_vehicle: bool, folder: Path) -> tuple[int, int, float]:
+MODES = ("per vehicle", "coalesced", "capped")
+
+
+def run(rows, mode: str, folder: Path) -> tuple[int, int, float]:
     """(layouts sent, .rrd bytes, CPU seconds of logging and closing)."""
     from mavframes.sinks import rerun_live
     from mavframes.sinks.rerun_open import open_recording
 
-    rerun_live.LAYOUT_PERIOD_S = 0.0 if per_vehicle else 1.0
-    rrd = folder / f"layout-{'per-vehicle' if per_vehicle else 'coalesced'}.rrd"
+    rerun_live.LAYOUT_PERIOD_S = 0.0 if mode == "per vehicle" else 1.0
+    listed = rerun_live.LAYOUT_VEHICLES if mode == "capped" else len(rows)
+    rrd = folder / f"layout-{mode.replace(' ', '-')}.rrd"
     cpu0 = time.process_time()
     opened = open_recording("mavframes-bench", rrd_path=rrd, overwrite=True, footer=False)
-    logger = rerun_live.LiveLogger(opened.rec, pace_s=0.35)
+    logger = rerun_live.LiveLogger(opened.rec, pace_s=0.35, layout_vehicles=listed)
     for row in rows:
         logger.log(row)
         logger.pump(float(row.aligned.t_unix_s[-1]))
@@ -68,9 +74,8 @@ def main() -> None:
         folder = Path(tmp)
         for n in [int(v) for v in args.vehicles.split(",")]:
             rows = _rows(n, args.seconds, folder)
-            for per_vehicle in (True, False):
-                sent, size, cpu = run(rows, per_vehicle, folder)
-                mode = "per vehicle" if per_vehicle else "coalesced"
+            for mode in MODES:
+                sent, size, cpu = run(rows, mode, folder)
                 print(
                     f"{n:4d} vehicles, {len(rows)} rows, {mode:11s}: {sent:4d} layouts,"
                     f" {size / 1e6:7.2f} MB .rrd, {cpu:6.2f} s CPU"

@@ -181,3 +181,41 @@ def test_vehicles_appearing_together_share_one_layout(tmp_path, read_rrd, flight
     stores = read_rrd(tmp_path / "eight.rrd").blueprints
     assert sorted(len(_trails(s)) for s in stores) == [1, 8]
     assert {f"/world/sys{k}_comp1/trail" for k in range(1, 9)} <= set().union(*map(_trails, stores))
+
+
+def test_vehicles_coming_and_going_keep_the_layout_bounded(tmp_path, read_rrd, flight1):
+    """30 vehicles one after another (each flies 2 s, then is silent): every layout lists at
+    most ``layout_vehicles``, the latest ones; the first stays in it while it is among them."""
+    import dataclasses
+
+    d = take_rows(flight1[0], slice(0, 20))
+
+    def vehicle(k: int):
+        shifted = dataclasses.replace(
+            d.aligned,
+            vehicle=dataclasses.replace(d.vehicle, sysid=k),
+            t_unix_s=d.aligned.t_unix_s + 2.0 * (k - 1),  # the next one starts as it ends
+        )
+        return dataclasses.replace(d, aligned=shifted)
+
+    cap = 5
+    opened = open_recording("mavframes-test", rrd_path=tmp_path / "many.rrd")
+    logger = LiveLogger(opened.rec, pace_s=0.35, layout_vehicles=cap)
+    layouts_with_first = 0
+    for row in _interleaved([vehicle(k) for k in range(1, 31)]):
+        logger.log(row)
+        logger.pump(float(row.aligned.t_unix_s[-1]))
+        keys = logger.layout_keys()
+        assert len(keys) <= cap
+        layouts_with_first += keys[0] == "sys1_comp1"
+    logger.flush()
+    opened.close()
+    assert len(logger.vehicle_keys) == 30
+    assert logger.layouts_sent > 20  # a layout for (nearly) every vehicle that came
+    assert logger.layout_keys() == [f"sys{k}_comp1" for k in range(26, 31)]  # the latest
+    assert 0 < layouts_with_first < 30 * len(d)  # the first listed, then left out
+    stores = read_rrd(tmp_path / "many.rrd").blueprints
+    assert len(stores) == logger.layouts_sent
+    assert max(len(_trails(s)) for s in stores) == cap  # never more than the cap
+    latest = {f"/world/sys{k}_comp1/trail" for k in range(26, 31)}
+    assert latest in [_trails(s) for s in stores]  # the last layout: the 5 latest vehicles

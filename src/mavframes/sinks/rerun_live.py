@@ -26,7 +26,9 @@ A vehicle seen for the first time gets its static styling and, unless disabled, 
 blueprint that includes it (its trail needs an entity-specific time range, the camera a target).
 The first vehicle's layout is sent at once; vehicles that appear after it are added together,
 at most once per :data:`LAYOUT_PERIOD_S` of the receive clock (and at :meth:`LiveLogger.flush`),
-so that many vehicles appearing at once cost a few layouts, not one each.
+so that many vehicles appearing at once cost a few layouts, not one each. A layout lists at most
+:data:`LAYOUT_VEHICLES` (those with the latest rows), so vehicles that come and go over a long
+run (or a sender inventing them) cannot make it grow without bound.
 """
 
 from __future__ import annotations
@@ -118,6 +120,13 @@ class LatencyHistogram:
         return (k + 1) * self.BIN_S
 
 
+def _newest_s(derived: Derived) -> float:
+    """The latest arrival time of ``derived``'s rows [s, Unix]; -inf when it has none."""
+    t = derived.aligned.t_unix_s
+    t = t[np.isfinite(t)]
+    return float(t.max()) if t.size else -np.inf
+
+
 @dataclass
 class _Vehicle:
     index: int
@@ -128,6 +137,7 @@ class _Vehicle:
     last: tuple[SceneRows, int] | None = None  # the row logged last, and the one before
     prev: tuple[SceneRows, int] | None = None
     waiting: Events | None = None  # events waiting for the row after them
+    last_t_unix_s: float = -np.inf  # arrival time of its newest row
     markers_styled: bool = False
 
 
@@ -141,6 +151,10 @@ EARLY_EVENTS = 1000
 #: The layout is sent at most this often [s, receive clock] when vehicles appear (Rerun's
 #: blueprint is sent whole: one per new vehicle would cost the square of their number).
 LAYOUT_PERIOD_S = 1.0
+#: The layout lists at most this many vehicles (those with the latest rows): vehicles come and
+#: go (an expired one frees its place), and a layout naming every vehicle ever seen would grow
+#: without bound. One left out is still drawn; only its trail and map track show less history.
+LAYOUT_VEHICLES = 16
 
 #: Live, the cross-check plots (slow quantities: 60 s estimate windows) are logged at most at
 #: this rate; everything else, every row.
@@ -192,6 +206,7 @@ class LiveLogger:
         *,
         send_blueprint: bool = True,
         pace_s: float = 0.0,
+        layout_vehicles: int = LAYOUT_VEHICLES,
     ) -> None:
         if pace_s < 0:
             raise ValueError(f"pace_s must be >= 0, got {pace_s}")
@@ -202,6 +217,7 @@ class LiveLogger:
         self.rec = rec
         self.style = style or SceneStyle()
         self.send_blueprint = send_blueprint
+        self.layout_vehicles = max(int(layout_vehicles), 1)
         self.rows_logged = 0
         #: Paced rows: how long after its arrival each was logged [s] (wall clock).
         self.latency = LatencyHistogram()
@@ -241,6 +257,7 @@ class LiveLogger:
             index = len(self._vehicles)
             v = _Vehicle(index=index, paths=paths(key), colors=arrow_colors(index, self.style))
             self._vehicles[key] = v
+            v.last_t_unix_s = _newest_s(derived)  # before its layout: it is among the latest
             early = self._early.pop(key, None)
             if early is not None:
                 v.waiting = early
@@ -253,12 +270,21 @@ class LiveLogger:
                 self._send_layout(float(derived.aligned.t_unix_s[0]))
         return v
 
+    def layout_keys(self) -> list[str]:
+        """The vehicles the layout lists: every one so far, or the :attr:`layout_vehicles`
+        with the latest rows; in order of appearance (the camera follows the first)."""
+        vehicles = list(self._vehicles.items())
+        if len(vehicles) > self.layout_vehicles:
+            latest = sorted(vehicles, key=lambda kv: kv[1].last_t_unix_s)[-self.layout_vehicles :]
+            vehicles = sorted(latest, key=lambda kv: kv[1].index)
+        return [key for key, _ in vehicles]
+
     def _send_layout(self, now_unix_s: float) -> None:
-        """Send the layout of every vehicle so far if one appeared and the period is over."""
+        """Send the layout (:meth:`layout_keys`) if a vehicle appeared and the period is over."""
         if not self._layout_due or now_unix_s < self._layout_next_s:
             return
         self.rec.send_blueprint(
-            default_blueprint(self.vehicle_keys, self._camera), make_active=True, make_default=True
+            default_blueprint(self.layout_keys(), self._camera), make_active=True, make_default=True
         )
         self._layout_due = False
         self.layouts_sent += 1
@@ -270,6 +296,7 @@ class LiveLogger:
         if len(derived) == 0:
             return
         v = self._vehicle(derived)
+        v.last_t_unix_s = max(v.last_t_unix_s, _newest_s(derived))
         rows = scene_rows(derived, self.style, v.carry)
         v.carry = rows.carry()
         arrays = _RowArrays.of(rows)

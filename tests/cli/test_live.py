@@ -55,7 +55,7 @@ def live_run(tmp_path_factory):
     port = free_udp_port()
     mon = start(
         "live", f"udpin:127.0.0.1:{port}", "--rrd", tmp / "live.rrd",
-        "--export", tmp / "live.parquet",
+        "--export", tmp / "live.parquet", env={"RUST_LOG": None},  # as a user's shell has it
     )  # fmt: skip
     mon.wait_for("listening on")  # the monitor's socket is bound and its handlers are in place
     sim = _simulate(port)  # the whole flight, then the simulator ends
@@ -73,6 +73,8 @@ def test_live_run_ends_cleanly_and_the_autopilot_heard_the_ground_station(live_r
     assert beats >= 5
     assert "0 bad frames" in out and "FIXED_WING / ARDUPILOTMEGA" in out
     assert (tmp / "live.rrd").is_file() and (tmp / "live.parquet").is_file()
+    # the footer-less live .rrd is on purpose: rerun-sdk's warning about it is not shown
+    assert "write_footer" not in err and "WARN" not in err, err
 
 
 def test_live_export_matches_the_simulators_truth(live_run):

@@ -8,8 +8,10 @@ total, paced in 10 ms ticks. The monitor (``taskset -c CORE``) records to an .rr
 
 ``--sigstop S`` stops the monitor (SIGSTOP) for S seconds halfway through, then SIGCONT.
 
-Goal: 0 frames lost between the socket and the recording - every frame sent is received (no
-kernel drop, no queue overflow, no sequence gap), and every ATTITUDE sent is a row of the export.
+Goals: 0 frames lost between the socket and the recording - every frame sent is received (no
+kernel drop, no queue overflow, no sequence gap), and every ATTITUDE sent is a row of the export;
+and (without ``--sigstop``) rows logged at most ``live_delay_s`` + 50 ms after their arrival at
+the 99th percentile (the monitor's own measure, the summary's "rows logged after arrival").
 Prints the summary, the counters, the monitor's CPU time and peak RSS, and ``uptime``.
 
     .venv/bin/python bench/bench_live_load.py --rate 5000 --duration 60 --vehicles 8
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -37,6 +40,8 @@ RATES_HZ = {
     "ATTITUDE": 25, "GLOBAL_POSITION_INT": 10, "LOCAL_POSITION_NED": 10, "VFR_HUD": 10,
     "AOA_SSA": 10, "WIND": 5, "SCALED_PRESSURE": 5,
 }  # fmt: skip
+#: Latency goal: p99 of arrival -> logged <= live_delay_s + this [ms].
+LATENCY_MARGIN_MS = 50
 FILLERS = ("RAW_IMU", "SERVO_OUTPUT_RAW", "SYS_STATUS", "RC_CHANNELS", "SCALED_IMU2")
 
 
@@ -194,7 +199,17 @@ def main() -> int:
     bad = {k: v for k, v in meta["losses"].items() if v}
     ok = not lost and not bad
     print("goal (0 frames lost between socket and recording):", "met" if ok else "NOT met")
-    return 0 if ok else 1
+    if a.sigstop > 0:  # rows arriving while it was stopped are late by design
+        return 0 if ok else 1
+    found = re.search(r"p99 (\d+) ms .*live_delay_s ([\d.]+)", latency)
+    if found is None:
+        print("goal (latency): NOT met: no rows were logged paced")
+        return 1
+    p99_ms, goal_ms = int(found[1]), float(found[2]) * 1e3 + LATENCY_MARGIN_MS
+    fast = p99_ms <= goal_ms
+    print(f"goal (p99 {p99_ms} ms <= live_delay_s + {LATENCY_MARGIN_MS} ms = {goal_ms:.0f} ms):",
+          "met" if fast else "NOT met")  # fmt: skip
+    return 0 if ok and fast else 1
 
 
 if __name__ == "__main__":

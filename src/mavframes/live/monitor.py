@@ -223,9 +223,12 @@ class LiveMonitor:
                 return out
         return out + self._due(state, t_recv_unix_s)
 
-    def tick(self, now_unix_s: float) -> list[Derived]:
+    def tick(self, now_unix_s: float, key: tuple[int, int] | None = None) -> list[Derived]:
         """The rows due by ``now_unix_s`` [s, on the clock of :meth:`feed`'s arrival times],
-        whether or not a message arrived: call it on a timer."""
+        whether or not a message arrived: call it on a timer. ``key``: of that vehicle only."""
+        if key is not None:
+            state = self.vehicles.get(key)
+            return self._due(state, now_unix_s) if state is not None else []
         out: list[Derived] = []
         for state in list(self.vehicles.values()):
             out += self._due(state, now_unix_s)

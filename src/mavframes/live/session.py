@@ -93,11 +93,12 @@ class LiveSession:
     (on a timer: :func:`run_live`) emits and logs what is due when no message arrives; ``feed``,
     ``tick`` and ``finish`` may be called from different threads.
 
-    Each vehicle's rows are gathered until :data:`CHUNK_ROWS`, then stacked into one table:
-    written to the ``export`` (an :class:`~mavframes.sinks.export.ExportStream`: Parquet row
-    groups on disk) and kept only as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 220
-    bytes a row), appended to the vehicle's :class:`~mavframes.live.growing_rows.GrowingRows`
-    for :meth:`tables` and :meth:`flags`.
+    Each vehicle's rows are gathered until :data:`CHUNK_ROWS`, then stacked into one table
+    (one vehicle per call, after the rows due are logged): written to the ``export`` (an
+    :class:`~mavframes.sinks.export.ExportStream`: Parquet row groups on disk) and kept only
+    as the :data:`SUMMARY_COLUMNS` (:func:`compact`, about 220 bytes a row), appended to the
+    vehicle's :class:`~mavframes.live.growing_rows.GrowingRows` for :meth:`tables` and
+    :meth:`flags`.
     """
 
     def __init__(
@@ -111,7 +112,7 @@ class LiveSession:
     ) -> None:
         self.cfg = cfg
         self.say = say
-        self._heard: set[str] = set()
+        self._heard: dict[str, None] = {}  # vehicle keys, in the order of their first rows
         wait_s = wait_budget_s(cfg.view.live_delay_s)
         self.monitor = LiveMonitor(
             cfg, cfg.derive, enum_names(cfg.link.dialect), batch_s=cfg.align.live_batch_s,
@@ -128,6 +129,8 @@ class LiveSession:
         self.chunk_rows = chunk_rows
         #: per vehicle key: the rows not yet stacked, and their count
         self.pending: dict[str, tuple[list[Derived], int]] = {}
+        #: vehicle keys whose pending rows reached ``chunk_rows``, stacked one per call
+        self._full: dict[str, None] = {}
         #: per vehicle key: the compact columns of its stacked rows, the whole flight's
         self.kept: dict[str, GrowingRows[Derived]] = {}
         self._finished = False
@@ -138,16 +141,17 @@ class LiveSession:
         for row in rows:
             v = row.vehicle
             if v.key not in self._heard:  # the first rows of a vehicle: say so, once
-                self._heard.add(v.key)
+                self._heard[v.key] = None
                 self.say(f"receiving {v.key}: {v.type_name} / {v.autopilot_name}")
             self.logger.log(row)
             rows, n = self.pending.get(v.key, ([], 0))
             rows.append(row)
             self.pending[v.key] = (rows, n + len(row))
             if n + len(row) >= self.chunk_rows:
-                self._stack(v.key)
+                self._full[v.key] = None
 
     def _stack(self, key: str) -> None:
+        self._full.pop(key, None)
         rows, _ = self.pending.pop(key, ([], 0))
         if not rows:
             return
@@ -155,6 +159,14 @@ class LiveSession:
         if self.export is not None:
             self.export.write(chunk)
         self.kept.setdefault(key, GrowingRows()).append(compact(chunk))
+
+    def _stack_one(self) -> None:
+        """Stack one vehicle whose chunk is full, after the logger's pump: vehicles whose
+        chunks fill in the same call (the timer emits every vehicle's batch at once) are
+        stacked one per call, so that the rows due meanwhile are not held up (8 at once held
+        them about 0.1 s)."""
+        if self._full:
+            self._stack(next(iter(self._full)))
 
     def feed(self, t: float, msg: Any) -> None:
         """Take one message received at ``t`` [s, Unix]; log the rows it completes."""
@@ -164,17 +176,28 @@ class LiveSession:
             if self.monitor.has_events:  # modes, arming, STATUSTEXT
                 self.logger.log_events(self.monitor.take_events())
             self.logger.pump(t)
+            self._stack_one()
 
     def tick(self) -> None:
         """Emit and log the rows due now, on the clock of the arrival times (the last
-        message's, moved on by the time since it was fed)."""
+        message's, moved on by the time since it was fed): vehicle after vehicle, logging the
+        rows due after each (vehicles that started together come due together, and their
+        batches at once held the rows due meanwhile about 25 ms at 8 vehicles)."""
         with self._lock:
             if self._finished or self._clock is None:
                 return
             t, fed = self._clock
-            now = t + (time.monotonic() - fed)
-            self._log(self.monitor.tick(now))
-            self.logger.pump(now)
+            now = t + (time.monotonic() - fed)  # one time for all: the order of first heard
+            keys = list(self.monitor.vehicles)
+        for key in keys:
+            with self._lock:
+                if self._finished:
+                    return
+                self._log(self.monitor.tick(now, key))
+                self.logger.pump(now)
+        with self._lock:
+            if not self._finished:
+                self._stack_one()
 
     def finish(self) -> None:
         """Emit and log what is pending (idempotent)."""
@@ -195,7 +218,7 @@ class LiveSession:
             raise RuntimeError("the run's kept rows were let go by write_export")
         if self._tables is None:
             self.finish()
-            self._tables = [kept.table() for kept in self.kept.values()]
+            self._tables = [self.kept[key].table() for key in self._heard if key in self.kept]
         return self._tables
 
     def write_export(self, metadata: dict[str, str] | None = None) -> tuple[int, int]:

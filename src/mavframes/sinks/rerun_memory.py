@@ -11,7 +11,10 @@ live run's ``.rrd`` is written without a footer (``open_recording(footer=False)`
 its memory flat.
 
 A recording written only to a file (no viewer watching it live) is also cut every
-:data:`FILE_FLUSH_TICK_S`: a few chunks per entity path a minute, a smaller file. A viewer
+:data:`FILE_FLUSH_TICK_S`: a chunk per entity path a second, five times fewer than rerun's
+default, a smaller file. Not longer: each tick cuts everything gathered since the last at once,
+a burst of work on the monitor's core that makes the rows due meanwhile late (at 5,000 msg/s a
+10 s tick held rows up to 0.25 s past ``live_delay_s``; bench/README.md). A viewer
 (``--spawn``, ``--serve``, ``--connect``) keeps rerun's default tick, so that it follows the
 flight smoothly. The ``RERUN_FLUSH_TICK_SECS`` environment variable, when set, is left to rerun.
 
@@ -29,9 +32,9 @@ from datetime import timedelta
 
 import rerun as rr
 
-#: The batcher's tick of a recording written only to files [s]: what a sudden end of the
+#: The batcher's tick of a recording written only to files [s]: also what a sudden end of the
 #: process (SIGKILL, power loss) can lose at most; the rest of the recording stays readable.
-FILE_FLUSH_TICK_S = 10.0
+FILE_FLUSH_TICK_S = 1.0
 #: What ``--serve``'s gRPC server keeps for viewers yet to connect (rerun's size syntax).
 SERVER_MEMORY_LIMIT = "200MB"
 

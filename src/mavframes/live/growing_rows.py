@@ -24,8 +24,9 @@ from mavframes.tables import _is_table
 
 T = TypeVar("T")
 
-#: Rows a new table has room for before its first growth.
-START_ROWS = 4096
+#: Rows a new table has room for at least: none ahead of its first part (a vehicle that sends
+#: one chunk and goes, as many may, costs that chunk), then twice the rows at each growth.
+START_ROWS = 1
 #: Buffers of this size [bytes] and more are memory maps of their own.
 MAP_BYTES = 1 << 18
 

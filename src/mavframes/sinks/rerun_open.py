@@ -29,6 +29,7 @@ footer and every row logged before the signal - and restores the previous handle
 
 from __future__ import annotations
 
+import collections
 import os
 import signal
 import socket
@@ -74,8 +75,9 @@ class RrdFrames:
     Rerun 0.41's stream: a 12-byte header (``RRF2``, version, options), then messages of a
     16-byte header (kind, payload length: little-endian u64) and the payload; after the end
     message (kind 0) a 32-byte footer. :attr:`end` is the offset just after the last whole
-    message (or header, or footer) fed. Bytes it cannot frame (another format) make every byte
-    count as whole (:attr:`end` follows what is fed).
+    message (or header, or footer) fed; :meth:`last_end` finds an earlier such offset. Bytes it
+    cannot frame (another format) make every byte count as whole (:attr:`end` follows what is
+    fed).
     """
 
     STREAM_HEADER = 12
@@ -86,6 +88,8 @@ class RrdFrames:
 
     def __init__(self) -> None:
         self.end = 0
+        #: the ends of the whole messages fed, from the oldest not yet forgotten (:meth:`forget`)
+        self._ends: collections.deque[int] = collections.deque()
         self._at = 0
         self._head = bytearray()
         self._want = self.STREAM_HEADER
@@ -98,7 +102,7 @@ class RrdFrames:
         while view:
             if self._part == "raw":
                 self._at += len(view)
-                self.end = self._at
+                self._mark()
                 return
             if self._part == "payload":
                 take = min(self._left, len(view))
@@ -117,7 +121,8 @@ class RrdFrames:
                 if not head.startswith(self.MAGIC):
                     self._raw()
                     continue
-                self.end, self._part, self._want = self._at, "header", self.MESSAGE_HEADER
+                self._mark()
+                self._part, self._want = "header", self.MESSAGE_HEADER
             elif self._part == "header":
                 self._kind, self._left = struct.unpack("<QQ", head)
                 if self._kind not in self.KNOWN_KINDS:
@@ -127,10 +132,29 @@ class RrdFrames:
                 if self._left == 0:
                     self._done_message()
             else:  # the footer: a next stream may follow
-                self.end, self._part, self._want = self._at, "stream", self.STREAM_HEADER
+                self._mark()
+                self._part, self._want = "stream", self.STREAM_HEADER
+
+    def _mark(self) -> None:
+        self.end = self._at
+        self._ends.append(self._at)
+
+    def last_end(self, offset: int) -> int:
+        """The end of the last whole message at or before ``offset`` (0 if none is known)."""
+        best = 0
+        for end in self._ends:
+            if end > offset:
+                break
+            best = end
+        return best
+
+    def forget(self, offset: int) -> None:
+        """Drop the message ends before ``offset`` (kept: the last one at or before it)."""
+        while len(self._ends) > 1 and self._ends[1] <= offset:
+            self._ends.popleft()
 
     def _done_message(self) -> None:
-        self.end = self._at
+        self._mark()
         if self._kind == 0:
             self._part, self._want = "footer", self.FOOTER
         else:
@@ -138,7 +162,7 @@ class RrdFrames:
 
     def _raw(self) -> None:
         self._part = "raw"
-        self.end = self._at
+        self._mark()
 
 
 class RrdWriter:
@@ -162,6 +186,7 @@ class RrdWriter:
         self.error: OSError | None = None
         self.on_error: Callable[[OSError], None] | None = None
         self.written = 0
+        self._frames = RrdFrames()  # where the messages copied end
         self._read_fd = self._write_fd = -1
         self._thread: threading.Thread | None = None
         try:
@@ -202,7 +227,7 @@ class RrdWriter:
             self._write_fd = -1
 
     def _copy(self) -> None:
-        frames = RrdFrames()
+        frames = self._frames
         pending = bytearray()  # read, not yet a whole message
         while True:
             try:
@@ -231,19 +256,24 @@ class RrdWriter:
                 return
 
     def _write(self, data: bytes) -> None:
+        """Write ``data`` (whole messages); on an error keep every whole message written."""
         done = 0
         try:
             while done < len(data):
                 done += os.write(self._fd, data[done:] if done else data)
         except OSError as e:
-            try:  # drop a message cut short: what is kept ends on a whole message
+            # drop only the message cut short: what is kept ends on the last whole message
+            kept = max(self._frames.last_end(self.written + done), self.written)
+            try:
                 if stat.S_ISREG(os.fstat(self._fd).st_mode):
-                    os.ftruncate(self._fd, self.written)
+                    os.ftruncate(self._fd, kept)
+                    self.written = kept
             except OSError:
                 pass
             self._failed(e)
             return
         self.written += len(data)
+        self._frames.forget(self.written)
 
     def _failed(self, e: OSError) -> None:
         if self.error is None:

@@ -6,7 +6,7 @@ Each intact shared log (every byte in a valid record) is written again ``--copie
 damage at known places (``tests/ingest/tlog_damage.py``: about ``--rate`` of the records each
 get bytes changed, are cut short, get random bytes in front, or a wrong timestamp), so the
 intact frames of every copy are known. For each copy the script counts the intact frames of
-``--type``, the rows ``mavframes.ingest.tlog.decode_tlog`` returns and the messages pymavlink's
+``--type``, the rows ``mavframes.ingest.logs.tlog.decode_tlog`` returns and the messages pymavlink's
 ``mavlink_connection(...).recv_match(type=...)`` returns, and checks that mavframes returned
 exactly the intact ones (exit status 1 otherwise). Not a timing benchmark.
 """
@@ -27,7 +27,7 @@ sys.path[:0] = [str(ROOT / "tests" / "ingest"), str(ROOT / "tests")]
 
 from tlog_damage import damaged_copy, records_of  # noqa: E402
 
-from mavframes.ingest.tlog import decode_tlog  # noqa: E402
+from mavframes.ingest.logs.tlog import decode_tlog  # noqa: E402
 
 from support.shared import SHARED_TLOGS  # noqa: E402
 

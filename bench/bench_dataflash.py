@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from mavframes.config import Config
-from mavframes.ingest.dataflash import read_dataflash
-from mavframes.ingest.dataflash_format import read as read_source_bin
+from mavframes.ingest.logs.dataflash import read_dataflash
+from mavframes.ingest.logs.dataflash_format import read as read_source_bin
 from mavframes.sim import SimConfig
 from mavframes.sim.dataflash import write_bin
 

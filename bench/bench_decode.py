@@ -203,7 +203,7 @@ def ensure_log(duration_s: float, seed: int) -> tuple[Path, str]:
 
 def child_decode(path: str, repeats: int) -> None:
     """Run in the child: time the decoder, then measure its memory; print one JSON line."""
-    from mavframes.ingest.tlog import decode_tlog
+    from mavframes.ingest.logs.tlog import decode_tlog
 
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     times = []
@@ -284,7 +284,7 @@ def main() -> int:
         return 0
 
     from mavframes.ingest.dialect import wanted_types
-    from mavframes.ingest.tlog import decode_tlog
+    from mavframes.ingest.logs.tlog import decode_tlog
 
     path, generator = ensure_log(args.duration_s, args.seed)
     size_mb = path.stat().st_size / 1e6

@@ -10,8 +10,8 @@ Measured, best of ``--repeats``, in this process:
 * ``pyulog (all)``: ``pyulog.ULog(path)``, every topic parsed (what ``ulog_info`` does);
 * ``pyulog (topics)``: ``pyulog.ULog(path, message_name_filter_list=TOPICS)``, the topics
   mavframes reads;
-* ``mavframes``: :func:`mavframes.ingest.ulog.read_ulog`, that parse plus the mapping into SI
-  columns in MAVLink's vocabulary (``ingest/ulog.py``);
+* ``mavframes``: :func:`mavframes.ingest.logs.ulog.read_ulog`, that parse plus the mapping into SI
+  columns in MAVLink's vocabulary (``ingest/logs/ulog.py``);
 * ``mavframes read_log``: the whole replay pipeline of the file (read, align, derive).
 
 It checks that the reader returns every vehicle_attitude sample pyulog parsed and exits non-zero
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from pyulog import ULog
 
-    from mavframes.ingest.ulog import TOPICS, read_ulog
+    from mavframes.ingest.logs.ulog import TOPICS, read_ulog
     from mavframes.pipeline import read_log
     from mavframes.sim import SimConfig
     from mavframes.sim.ulog import write_ulog

@@ -6,7 +6,7 @@ Usage: python bench/bench_link_cpu.py [--rate HZ] [--seconds S] [--transport udp
 A separate sender process (this script with ``--send``) plays an ArduPlane-like stream through
 real sockets on 127.0.0.1: ATTITUDE 50 %, VFR_HUD, GLOBAL_POSITION_INT 15 % each, WIND,
 SCALED_PRESSURE 10 % each, HEARTBEAT at 1 Hz, one frame per datagram / write. This process runs a
-default :class:`~mavframes.ingest.link.Link` (heartbeats and stream requests on) and consumes
+default :class:`~mavframes.ingest.link.link.Link` (heartbeats and stream requests on) and consumes
 every message; its CPU time (``resource.getrusage``, user + system) over the wall time is the
 figure. Exits 1 when the goal is missed or messages were lost.
 """
@@ -85,7 +85,7 @@ def send(transport: str, port: int, rate_hz: float, seconds: float) -> None:
 
 
 def measure(transport: str, rate_hz: float, seconds: float) -> int:
-    from mavframes.ingest.link import Link, LinkConfig
+    from mavframes.ingest.link.link import Link, LinkConfig
 
     kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
     port = _free_port(kind)

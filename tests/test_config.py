@@ -15,7 +15,7 @@ from mavframes.checks import CheckConfig
 from mavframes.config import DEFAULT_TOML, Config, ConfigError, from_dict, load_config
 from mavframes.derive import DeriveConfig
 from mavframes.ingest.align import AlignConfig
-from mavframes.ingest.link import LinkConfig
+from mavframes.ingest.link.link import LinkConfig
 from mavframes.settings import toml_fields
 from mavframes.sinks.style import ViewConfig
 

@@ -3,7 +3,7 @@
 =========  ==========================================  =====================================
 section    config class                                 defined in
 =========  ==========================================  =====================================
-[link]     :class:`~mavframes.ingest.link.LinkConfig`    ``ingest/link.py`` (``live``)
+[link]     :class:`~mavframes.ingest.link.link.LinkConfig`    ``ingest/link/link.py`` (``live``)
 [align]    :class:`~mavframes.ingest.align.AlignConfig`  ``ingest/align.py``
 [derive]   :class:`~mavframes.derive.DeriveConfig`       ``derive.py``
 [view]     :class:`~mavframes.sinks.style.ViewConfig`    ``sinks/style.py``
@@ -30,7 +30,7 @@ from typing import Any, get_type_hints
 from mavframes.checks import CheckConfig
 from mavframes.derive import AIRSPEED_KINDS, DeriveConfig
 from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
-from mavframes.ingest.link import LinkConfig
+from mavframes.ingest.link.link import LinkConfig
 from mavframes.settings import ConfigError, toml_fields
 from mavframes.sinks.style import ViewConfig
 

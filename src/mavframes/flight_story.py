@@ -1,10 +1,10 @@
 """The story of one flight, as ``info`` tells it: when, which firmware, modes, arming, messages,
 time in the air and distance flown.
 
-Everything comes from a log's SI columns (:class:`~mavframes.ingest.sources.SourceLog`, any
+Everything comes from a log's SI columns (:class:`~mavframes.ingest.logs.sources.SourceLog`, any
 format) and the events of :func:`mavframes.ingest.story.flight_events`; nothing here depends on
 the format. Times are on the log's wall clock (``t_unix_s``) and given in seconds from the log's
-start (:attr:`~mavframes.ingest.sources.SourceLog.t_first_s`).
+start (:attr:`~mavframes.ingest.logs.sources.SourceLog.t_first_s`).
 
 * Start date and time: the log's first record, in UTC (``"2015-07-05 00:26:43 UTC"``; ``None``
   when the log has no wall clock: its times are then seconds since boot).
@@ -30,7 +30,7 @@ import numpy as np
 
 from mavframes.ingest import firmware as fw
 from mavframes.ingest.columns import EARTH_RADIUS_M
-from mavframes.ingest.sources import PLAUSIBLE_UNIX_S, SourceLog
+from mavframes.ingest.logs.sources import PLAUSIBLE_UNIX_S, SourceLog
 from mavframes.ingest.story import SEVERITY_NAMES, Events, flight_events
 
 #: Height above home [m] above which a vehicle counts as airborne.

@@ -1,8 +1,8 @@
 """The replay pipeline, one way: read (any format) -> SI columns -> align -> derive.
 
 :func:`read_log` is what ``replay``, ``export`` and ``info`` share: it reads a log of any
-registered format through :func:`mavframes.ingest.sources.read_source`, then aligns and derives;
-sinks receive its :class:`Flight` and only present it.
+registered format through :func:`mavframes.ingest.logs.sources.read_source`, then aligns and
+derives; sinks receive its :class:`Flight` and only present it.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from mavframes.derive import derive
 from mavframes.ingest.align import align
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.dialect import load_dialect
-from mavframes.ingest.sources import SourceLog, read_source
+from mavframes.ingest.logs.sources import SourceLog, read_source
 from mavframes.ingest.story import Events, flight_events, mode_at
 from mavframes.tables import Derived
 
@@ -75,7 +75,7 @@ def read_log(
     """Read (any registered format, by content), align and derive one log.
 
     ``start_s`` / ``end_s`` cut it to seconds from the log's start. Raises
-    :class:`~mavframes.ingest.sources.SourceError` for a file that cannot be read.
+    :class:`~mavframes.ingest.logs.sources.SourceError` for a file that cannot be read.
     """
     config = config or Config()
     log = read_source(path, config, start_s=start_s, end_s=end_s, progress=progress)

@@ -15,7 +15,7 @@ from mavframes.flight_stats import vehicle_stats
 from mavframes.flight_story import FlightStory, flight_story
 from mavframes.ingest.align import is_ground_station, vehicle_of
 from mavframes.ingest.dialect import DEFAULT_DIALECT
-from mavframes.ingest.sources import DAMAGE_LABELS
+from mavframes.ingest.logs.sources import DAMAGE_LABELS
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 

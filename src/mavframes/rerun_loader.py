@@ -10,7 +10,7 @@ Installing mavframes puts two console scripts on ``PATH`` that run :func:`main`:
 Rerun runs every such executable for each file a user opens (``rerun flight.tlog``, drag and
 drop, ``rr.log_file_from_path``) and reads a recording from its standard output; exit code 66
 (``rerun.EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE``) means "not mine". The file is recognised
-by content through the source registry (:func:`mavframes.ingest.sources.sniff`: .tlog, .bin,
+by content through the source registry (:func:`mavframes.ingest.logs.sources.sniff`: .tlog, .bin,
 .ulg, whatever is registered), importing only the standard library until it is known to be a
 log, so other files are turned down in milliseconds.
 
@@ -77,7 +77,7 @@ def _defers_to_importer(argv0: str) -> bool:
 
 def _recognised(path: Path) -> bool:
     """Whether a registered format claims the file (standard library only)."""
-    from mavframes.ingest.sources import SourceError, sniff
+    from mavframes.ingest.logs.sources import SourceError, sniff
 
     try:
         return path.is_file() and sniff(path) is not None
@@ -100,7 +100,7 @@ def _load(path: Path, args: argparse.Namespace) -> int:
 
     from mavframes.checks import check_vehicles
     from mavframes.config import Config, ConfigError
-    from mavframes.ingest.sources import SourceError
+    from mavframes.ingest.logs.sources import SourceError
     from mavframes.pipeline import read_log
     from mavframes.sinks.rerun_flight import log_flight, log_flight_prefixed
 

@@ -3,7 +3,7 @@
 A part defines its own frozen dataclass next to its code (``AlignConfig`` in
 :mod:`mavframes.ingest.align`, ``DeriveConfig`` in :mod:`mavframes.derive`, ``CheckConfig`` in
 :mod:`mavframes.checks`, ``ViewConfig`` in :mod:`mavframes.sinks.style`, ``LinkConfig`` in
-:mod:`mavframes.ingest.link`) with :func:`setting` fields and calls :func:`validate` in its
+:mod:`mavframes.ingest.link.link`) with :func:`setting` fields and calls :func:`validate` in its
 ``__post_init__``; :mod:`mavframes.config` composes them into the file's sections. One check,
 one message: ``"hold_s must be >= 0, not -1.0"``; the file reader adds the file and section.
 Fields declared ``toml=False`` are run-time settings, not read from files.

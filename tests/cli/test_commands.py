@@ -7,7 +7,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from mavframes.ingest.tlog import decode_tlog
+from mavframes.ingest.logs.tlog import decode_tlog
 from mavframes.sim import Flight
 
 from support.cli import SIM, export_angle_errors_deg, mavframes

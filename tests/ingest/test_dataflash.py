@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mavframes.ingest import sources
-from mavframes.ingest.dataflash import DataFlashError, looks_like_dataflash, read_dataflash
+from mavframes.ingest.logs import sources
+from mavframes.ingest.logs.dataflash import DataFlashError, looks_like_dataflash, read_dataflash
 
 from support.dataflash import dfreader_columns, same_values, shared_bin
 from support.shared import PLANE45_BIN, PLANE47_WIND_BIN

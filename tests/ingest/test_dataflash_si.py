@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.ingest import sources
 from mavframes.ingest.align import align
 from mavframes.ingest.columns import CONVERTERS, to_si
-from mavframes.ingest.dataflash import read_dataflash
-from mavframes.ingest.dataflash_si import TYPES, messages_from_dataflash, sitl_wind_ned
 from mavframes.ingest.dialect import load_dialect
+from mavframes.ingest.logs import sources
+from mavframes.ingest.logs.dataflash import read_dataflash
+from mavframes.ingest.logs.dataflash_si import TYPES, messages_from_dataflash, sitl_wind_ned
 from mavframes.ingest.story import flight_events
 from mavframes.sim import SimConfig
 from mavframes.sim.dataflash import write_bin

@@ -16,7 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from mavframes.flight_story import flight_story
 from mavframes.ingest import firmware as fw
-from mavframes.ingest.sources import read_source
+from mavframes.ingest.logs.sources import read_source
 
 from support.cli import mavframes
 

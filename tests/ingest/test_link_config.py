@@ -9,14 +9,14 @@ import pickle
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.link import (
+from mavframes.ingest.link.link import (
     DEFAULT_STREAM_RATES_HZ,
     ConnectionStringError,
     Link,
     LinkConfig,
     parse_connection,
 )
-from mavframes.ingest.link_requests import plan_requests, request_messages
+from mavframes.ingest.link.requests import plan_requests, request_messages
 
 
 @pytest.mark.parametrize(

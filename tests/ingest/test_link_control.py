@@ -16,7 +16,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.link import Link, LinkConfig
+from mavframes.ingest.link.link import Link, LinkConfig
 
 from peers import LOCALHOST, WAIT_S, AutopilotPeer, UdpEndpoint, free_port, pump
 

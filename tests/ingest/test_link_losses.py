@@ -10,9 +10,9 @@ import threading
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.link import Link, LinkConfig, LinkOpenError
-from mavframes.ingest.link_connection import parse_connection
-from mavframes.ingest.link_transport import open_transport
+from mavframes.ingest.link.connection import parse_connection
+from mavframes.ingest.link.link import Link, LinkConfig, LinkOpenError
+from mavframes.ingest.link.transport import open_transport
 
 from peers import LOCALHOST, UdpEndpoint, free_port, pump, wait_for
 

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from mavframes.ingest.link import Link, LinkConfig
+from mavframes.ingest.link.link import Link, LinkConfig
 
 from peers import (
     LOCALHOST,
@@ -79,7 +79,7 @@ def _asked_once_per_connection(peer, target_system=None):
 
 
 def test_tcp_server_killed_and_restarted(caplog):
-    caplog.set_level(logging.INFO, logger="mavframes.ingest.link")
+    caplog.set_level(logging.INFO, logger="mavframes.ingest.link.link")
     server = TcpServerEndpoint()
     cfg = LinkConfig(f"tcp:{LOCALHOST}:{server.port}", heartbeat_hz=5.0, **FAST)
     with Link(cfg) as link, AutopilotPeer(server, sysid=3, heartbeat_hz=5.0) as peer:
@@ -97,7 +97,7 @@ def _open_failures(caplog) -> list[logging.LogRecord]:
 
 
 def test_tcp_server_not_up_yet_is_retried_until_it_is(caplog):
-    caplog.set_level(logging.DEBUG, logger="mavframes.ingest.link")
+    caplog.set_level(logging.DEBUG, logger="mavframes.ingest.link.link")
     port = free_port(socket.SOCK_STREAM)
     cfg = LinkConfig(f"tcp:{LOCALHOST}:{port}", **FAST)
     with Link(cfg) as link:
@@ -147,7 +147,7 @@ def test_serial_unplugged_and_plugged_in_again(tmp_path):
 
 
 def test_serial_device_missing_at_start_is_retried(tmp_path, caplog):
-    caplog.set_level(logging.DEBUG, logger="mavframes.ingest.link")
+    caplog.set_level(logging.DEBUG, logger="mavframes.ingest.link.link")
     device = tmp_path / "ttyAP1"
     cfg = LinkConfig(str(device), **FAST)
     with Link(cfg) as link:
@@ -175,7 +175,7 @@ class _MonotonicTimes(logging.Handler):
 
 @pytest.mark.parametrize("initial_s", [0.02, 0.05])
 def test_back_off_doubles_up_to_the_limit(initial_s):
-    logger = logging.getLogger("mavframes.ingest.link")
+    logger = logging.getLogger("mavframes.ingest.link.link")
     times = _MonotonicTimes()
     level = logger.level
     logger.addHandler(times)

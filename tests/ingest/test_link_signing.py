@@ -9,8 +9,8 @@ import socket
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.link import Link, LinkConfig
-from mavframes.ingest.link_signing import SigningKeyError, signing_key, timestamp_now
+from mavframes.ingest.link.link import Link, LinkConfig
+from mavframes.ingest.link.signing import SigningKeyError, signing_key, timestamp_now
 
 from peers import LOCALHOST, UdpEndpoint, free_port, pump
 

@@ -14,7 +14,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.link import DEFAULT_STREAM_RATES_HZ, Link, LinkConfig
+from mavframes.ingest.link.link import DEFAULT_STREAM_RATES_HZ, Link, LinkConfig
 
 from peers import (
     LOCALHOST,
@@ -303,7 +303,7 @@ def test_udpout_link_is_answered_by_the_peer():
 
 
 def test_silence_gap_is_recorded_logged_and_followed_by_new_requests(caplog):
-    caplog.set_level(logging.INFO, logger="mavframes.ingest.link")
+    caplog.set_level(logging.INFO, logger="mavframes.ingest.link.link")
     port = free_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", silence_gap_s=0.3, heartbeat_hz=5.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))

@@ -7,7 +7,7 @@ import threading
 from pymavlink import mavutil
 
 from mavframes.ingest.dialect import load_dialect
-from mavframes.ingest.playback import paced_messages
+from mavframes.ingest.logs.playback import paced_messages
 
 from support.shared import PROJECT_ROOT
 

@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from mavframes.ingest import sources
 from mavframes.ingest.columns import to_si
 from mavframes.ingest.dialect import wanted_types
-from mavframes.ingest.sources import SourceError, UnknownFormat, read_source, sniff
-from mavframes.ingest.tlog import decode_tlog
+from mavframes.ingest.logs import sources
+from mavframes.ingest.logs.sources import SourceError, UnknownFormat, read_source, sniff
+from mavframes.ingest.logs.tlog import decode_tlog
 
 from support.shared import SHARED_TLOGS
 from test_tlog_support import TlogBuilder, attitude, standard_mix
@@ -87,7 +87,7 @@ def test_sniffing_imports_no_numpy_pymavlink_or_rerun(tlog_dir, tmp_path):
     files = [str(p) for p in sorted(SHARED_DATA.glob("*/*"))] + [str(text)]
     code = (
         "import json, sys\n"
-        "from mavframes.ingest.sources import sniff\n"
+        "from mavframes.ingest.logs.sources import sniff\n"
         f"names = [getattr(sniff(p), 'name', None) for p in {files!r}]\n"
         "heavy = [m for m in ('numpy', 'pymavlink', 'rerun', 'pyulog') if m in sys.modules]\n"
         "print(json.dumps([names, heavy]))\n"

@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from mavframes.ingest.columns import to_si
 from mavframes.ingest.dialect import wanted_types
+from mavframes.ingest.logs.tlog import decode_tlog
 from mavframes.ingest.story import (
     CHUNK_CHARS,
     NOTICE,
@@ -27,7 +28,6 @@ from mavframes.ingest.story import (
     mode_at,
     mode_name,
 )
-from mavframes.ingest.tlog import decode_tlog
 
 from test_tlog_support import TlogBuilder, pymavlink_read
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pymavlink import DFReader
 
-from mavframes.ingest.tlog import TlogError, decode_tlog
+from mavframes.ingest.logs.tlog import TlogError, decode_tlog
 
 from test_tlog_support import T0_US, TlogBuilder, attitude, standard_mix
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import layouts, load_dialect
+from mavframes.ingest.logs import tlog_frames as tf
 
 from test_tlog_support import fuzzed_log
 

@@ -10,7 +10,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from mavframes.ingest.dialect import WANTED, layouts_by_name
-from mavframes.ingest.tlog import decode_tlog
+from mavframes.ingest.logs.tlog import decode_tlog
 
 from test_tlog_support import TlogBuilder, attitude, standard_mix
 

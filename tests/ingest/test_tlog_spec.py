@@ -21,8 +21,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 from tlog_damage import damaged_copy, records_of
 
 from mavframes.ingest.dialect import WANTED
-from mavframes.ingest.sources import read_source
-from mavframes.ingest.tlog import TlogError, decode_tlog
+from mavframes.ingest.logs.sources import read_source
+from mavframes.ingest.logs.tlog import TlogError, decode_tlog
 
 from support.shared import shared_tlog_names
 from test_tlog_support import (
@@ -317,7 +317,7 @@ def test_a_log_that_cannot_be_placed_in_time_is_an_error(tmp_path):
 def test_paced_playback_gives_every_intact_frame_too(tmp_path):
     import threading
 
-    from mavframes.ingest.playback import paced_messages
+    from mavframes.ingest.logs.playback import paced_messages
 
     b = TlogBuilder()
     for msg, kw in standard_mix(1500, seed=2):

@@ -16,7 +16,7 @@ from mavframes import frames
 from mavframes.derive import DeriveConfig, derive
 from mavframes.ingest.align import align
 from mavframes.ingest.columns import to_si
-from mavframes.ingest.ulog import UlogError, is_ulog, read_ulog
+from mavframes.ingest.logs.ulog import UlogError, is_ulog, read_ulog
 from mavframes.tables import Undefined
 
 from support.shared import PX4_BENCH_ULG, SHARED_ULOG, shared_log
@@ -184,7 +184,7 @@ def test_sniffing_and_bad_files(tmp_path, bench_path):
 
 
 def test_registered_by_content(tmp_path, bench_path):
-    from mavframes.ingest.sources import read_source, sniff
+    from mavframes.ingest.logs.sources import read_source, sniff
 
     misnamed = tmp_path / "flight.tlog"
     misnamed.symlink_to(bench_path)  # the name says tlog; the content is a ULog
@@ -224,7 +224,7 @@ def _records(raw: bytes):
 
 def test_damaged_timestamps_are_dropped_and_counted(tmp_path):
     """A log with known damage: the high byte of three vehicle_attitude timestamps flipped."""
-    from mavframes.ingest.sources import read_source
+    from mavframes.ingest.logs.sources import read_source
     from mavframes.sim import SimConfig
     from mavframes.sim.ulog import TOPICS, write_ulog
 
@@ -275,7 +275,7 @@ def test_cut_and_broken_files(tmp_path, bench_path):
 
 def test_firmware_from_the_version_info(bench, bench_path):
     from mavframes.flight_story import flight_story
-    from mavframes.ingest.sources import read_source
+    from mavframes.ingest.logs.sources import read_source
 
     av = bench.messages["AUTOPILOT_VERSION"]
     # ver_sw_release 0x010B0200: v1.11.2, release type 0 (dev: the log's branch is

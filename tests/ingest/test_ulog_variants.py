@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from mavframes.ingest.sources import read_source
-from mavframes.ingest.ulog import read_ulog
+from mavframes.ingest.logs.sources import read_source
+from mavframes.ingest.logs.ulog import read_ulog
 from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig
 from mavframes.sim.ulog import Topic, UlogWriter, write_ulog

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import layouts, load_dialect
+from mavframes.ingest.logs import tlog_frames as tf
 
 SIGNATURE_LEN = 13
 

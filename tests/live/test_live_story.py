@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.checks import check_vehicles
 from mavframes.config import Config
-from mavframes.ingest.playback import paced_messages
+from mavframes.ingest.logs.playback import paced_messages
 from mavframes.live.monitor import EVENT_BURST, EVENT_RATE_HZ, FLOOD_NOTE_S
 from mavframes.live.session import LiveSession
 from mavframes.pipeline import read_log

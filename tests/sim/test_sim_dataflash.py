@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.ingest.dataflash import read_dataflash
+from mavframes.ingest.logs.dataflash import read_dataflash
 from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.sim.dataflash import SECONDARY_CORE_ERROR, tlog_rates, write_bin

@@ -136,7 +136,7 @@ def test_same_derived_table_as_the_tlog_and_both_match_the_truth(both, tmp_path)
 
 
 def test_reader_columns_of_the_simulated_log(both):
-    from mavframes.ingest.ulog import read_ulog
+    from mavframes.ingest.logs.ulog import read_ulog
 
     tlog, ulog = both
     log = read_ulog(ulog.path)

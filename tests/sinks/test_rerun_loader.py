@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from mavframes.ingest.sources import FORMATS
+from mavframes.ingest.logs.sources import FORMATS
 from mavframes.rerun_loader import INCOMPATIBLE
 
 from support.rrd import Recording

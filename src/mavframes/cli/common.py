@@ -60,10 +60,10 @@ def fail(message: str) -> NoReturn:
 #: caught only once its module is loaded, which is the only way it can have been raised: so
 #: ``info`` needs neither the live link's modules nor pyarrow (the export) nor Rerun (the sinks).
 _INPUT_ERRORS = (
-    ("mavframes.ingest.sources", "SourceError"),
-    ("mavframes.ingest.link_connection", "ConnectionStringError"),
-    ("mavframes.ingest.link_signing", "SigningKeyError"),
-    ("mavframes.ingest.link_transport", "LinkOpenError"),
+    ("mavframes.ingest.logs.sources", "SourceError"),
+    ("mavframes.ingest.link.connection", "ConnectionStringError"),
+    ("mavframes.ingest.link.signing", "SigningKeyError"),
+    ("mavframes.ingest.link.transport", "LinkOpenError"),
     ("mavframes.sinks.export", "ExportError"),
     ("mavframes.sinks.rerun_open", "SinkError"),
 )

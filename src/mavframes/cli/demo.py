@@ -138,7 +138,7 @@ def _free_udp_port() -> int:
 def _live(sim_cfg, cfg: Config, sinks: Sinks, speedup: float) -> None:
     from mavframes import sim
     from mavframes.cli.live import link_config
-    from mavframes.ingest.link import Link
+    from mavframes.ingest.link.link import Link
     from mavframes.live import run_live
     from mavframes.report import summary
 

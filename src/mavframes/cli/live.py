@@ -107,8 +107,8 @@ def live(
         positive(duration, "--duration", "number of seconds")
         if max_vehicles < 1:
             raise BadInput("--max-vehicles must be at least 1")
-        from mavframes.ingest.link import Link
-        from mavframes.ingest.link_signing import signing_key as read_key
+        from mavframes.ingest.link.link import Link
+        from mavframes.ingest.link.signing import signing_key as read_key
         from mavframes.live import LiveSession, run_live
         from mavframes.report import summary
 

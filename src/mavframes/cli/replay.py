@@ -151,8 +151,8 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
 
 
 def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path | None) -> None:
-    from mavframes.ingest.playback import paced_messages
-    from mavframes.ingest.sources import format_of
+    from mavframes.ingest.logs.playback import paced_messages
+    from mavframes.ingest.logs.sources import format_of
     from mavframes.live import LiveSession, run_live
     from mavframes.report import summary
 

@@ -133,7 +133,7 @@ def simulate(
             return
         positive(speedup, "--speedup")
         conn = out_conn or sim.DEFAULT_CONNECTION
-        from mavframes.ingest.link_connection import parse_connection
+        from mavframes.ingest.link.connection import parse_connection
 
         parse_connection(conn)  # a clear error for a malformed string
         say(f"simulated autopilot on {conn} ({speedup:g}x); Ctrl-C to stop")

@@ -2,11 +2,11 @@
 
 A file named on the command line is always tried (and lands in the errors if it is not a log).
 Inside a folder, and among the matches of a glob pattern, a file is taken when a registered
-format of :mod:`mavframes.ingest.sources` recognises its first bytes, or when its name ends like
-a log (:data:`LOG_SUFFIXES`, any case) even though no format recognises it (then it lands in the
-errors with the reason). Every other file (notes, pictures, a Parquet dataset) is ignored and
-only counted. Hidden files and folders (names starting with ``.``) are skipped; symbolic links to
-files are followed, links to folders are not (no loops).
+format of :mod:`mavframes.ingest.logs.sources` recognises its first bytes, or when its name
+ends like a log (:data:`LOG_SUFFIXES`, any case) even though no format recognises it (then it
+lands in the errors with the reason). Every other file (notes, pictures, a Parquet dataset) is
+ignored and only counted. Hidden files and folders (names starting with ``.``) are skipped;
+symbolic links to files are followed, links to folders are not (no loops).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ class Found:
 
 
 def _looks_like_log(path: str) -> bool:
-    from mavframes.ingest.sources import SourceError, sniff
+    from mavframes.ingest.logs.sources import SourceError, sniff
 
     if os.path.splitext(path)[1].lower() in LOG_SUFFIXES:
         return True

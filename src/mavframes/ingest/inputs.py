@@ -125,7 +125,7 @@ def _body_y(a: np.ndarray) -> np.ndarray:
 
 
 #: Groups from ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
-#: ``STREAM_<group>_msgs[]``; see :mod:`mavframes.ingest.link_requests`.
+#: ``STREAM_<group>_msgs[]``; see :mod:`mavframes.ingest.link.requests`.
 MESSAGES: tuple[Message, ...] = (
     Message("HEARTBEAT", why="vehicle identity and modes"),
     Message("ATTITUDE", 25.0, "EXTRA1", "the rows: one per attitude sample"),

@@ -44,8 +44,8 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavframes import frames
-from mavframes.ingest.ulog import ARMING_STATE_ARMED
-from mavframes.ingest.ulog_format import ULOG_MAGIC
+from mavframes.ingest.logs.ulog import ARMING_STATE_ARMED
+from mavframes.ingest.logs.ulog_format import ULOG_MAGIC
 from mavframes.sim.autopilot import Autopilot, due_times_ms
 from mavframes.sim.config import SimConfig
 from mavframes.sim.flight import Flight, Truth

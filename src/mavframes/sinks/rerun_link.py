@@ -1,7 +1,7 @@
 """The live link's health in the recording: its loss counters as scalar series and a status text.
 
 Under ``link/``: ``link/losses/<counter>`` (one scalar series per counter of
-:meth:`~mavframes.ingest.link.LinkStats.losses`: kernel drops, queue overflow, bad CRC,
+:meth:`~mavframes.ingest.link.link.LinkStats.losses`: kernel drops, queue overflow, bad CRC,
 truncated, bad frames, sequence loss, bad signature, unsigned rejected) and ``link/status`` (a
 text entry, WARN when something was lost since the previous entry), on the ``log_time``
 timeline only (the link has no boot clock).

@@ -1,7 +1,7 @@
 """A live MAVLink link that behaves like a ground station.
 
 :class:`Link` opens a UDP, TCP or serial connection (see
-:mod:`mavframes.ingest.link_connection` for the accepted strings), and while
+:mod:`mavframes.ingest.link.connection` for the accepted strings), and while
 :meth:`Link.messages` runs it
 
 * sends a GCS ``HEARTBEAT`` (``MAV_TYPE_GCS``, ``MAV_AUTOPILOT_INVALID``) at ``heartbeat_hz``
@@ -10,7 +10,7 @@
   ``tcpin``: a connected client; otherwise at once);
 * asks every autopilot whose ``HEARTBEAT`` it sees for the configured message rates, both with
   ArduPilot's ``REQUEST_DATA_STREAM`` and with ``MAV_CMD_SET_MESSAGE_INTERVAL``
-  (:mod:`mavframes.ingest.link_requests`); again after every reconnect or silence (the autopilot
+  (:mod:`mavframes.ingest.link.requests`); again after every reconnect or silence (the autopilot
   may have rebooted), and again every ``request_retry_s`` while none of the requested messages
   arrives (a request lost on the way);
 * reopens a dropped TCP connection or unplugged serial port with exponential back-off
@@ -46,19 +46,20 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from mavframes.ingest.dialect import load_dialect
-from mavframes.ingest.link_connection import (
+from mavframes.ingest.link.connection import (
     ConnectionSpec,
     ConnectionStringError,
     parse_connection,
 )
-from mavframes.ingest.link_requests import (
+from mavframes.ingest.link.receiver import QUEUE_CAPACITY, Event, Receiver
+from mavframes.ingest.link.requests import (
     ARDUPILOT_STREAM_GROUP,
     DEFAULT_STREAM_RATES_HZ,
     normalise_rates,
     plan_requests,
     request_messages,
 )
-from mavframes.ingest.link_transport import (
+from mavframes.ingest.link.transport import (
     CLIENT_TTL_S,
     RCVBUF_BYTES,
     TCP_CONNECT_TIMEOUT_S,
@@ -67,7 +68,6 @@ from mavframes.ingest.link_transport import (
     Transport,
     open_transport,
 )
-from mavframes.ingest.receiver import QUEUE_CAPACITY, Event, Receiver
 
 __all__ = [
     "ARDUPILOT_STREAM_GROUP",
@@ -113,7 +113,7 @@ class LinkConfig:
     reconnect_max_s: float = 10.0
     silence_gap_s: float = 3.0
     request_retry_s: float = 5.0
-    #: MAVLink 2 signing: the 32-byte secret key (:func:`~mavframes.ingest.link_signing.signing_key`
+    #: MAVLink 2 signing: the 32-byte secret key (:func:`~mavframes.ingest.link.signing.signing_key`
     #: reads it from the command line), and whether unsigned frames are dropped.
     signing_key: bytes | None = field(default=None, repr=False, metadata={"toml": False})
     require_signing: bool = False
@@ -329,7 +329,7 @@ class Link:
         self._signing = None
         self._parser_class = d.MAVLink
         if config.signing_key is not None:
-            from mavframes.ingest.link_signing import signing_parser_class, signing_state
+            from mavframes.ingest.link.signing import signing_parser_class, signing_state
 
             self._signing = signing_state(d, config.signing_key, config.require_signing)
             self._parser_class = signing_parser_class(d)

@@ -37,7 +37,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from mavframes.ingest.link_connection import ConnectionSpec
+from mavframes.ingest.link.connection import ConnectionSpec
 
 #: Largest read per call [bytes] (a UDP datagram is read whole).
 READ_SIZE = 65536

@@ -16,7 +16,7 @@ from the log's start (:func:`clip`), the same for every format.
 
 Registering a format (one entry in :data:`FORMATS`)
 ---------------------------------------------------
-Write one module, e.g. ``mavframes/ingest/dataflash.py``, with
+Write one module, e.g. ``mavframes/ingest/logs/dataflash.py``, with
 
 * ``sniff(head: bytes) -> bool``: whether ``head`` (the file's first :data:`SNIFF_BYTES`, fewer
   for a short file) starts like this format. It must be cheap and exact enough not to claim
@@ -26,8 +26,8 @@ Write one module, e.g. ``mavframes/ingest/dataflash.py``, with
   :class:`SourceError` subclass with a one-line message (file, byte offset, what is wrong) for a
   file that cannot be read.
 
-and add ``Format("dataflash", "mavframes.ingest.dataflash:sniff",
-"mavframes.ingest.dataflash:read", "ArduPilot DataFlash log (.bin)")`` to :data:`FORMATS`.
+and add ``Format("dataflash", "mavframes.ingest.logs.dataflash:sniff",
+"mavframes.ingest.logs.dataflash:read", "ArduPilot DataFlash log (.bin)")`` to :data:`FORMATS`.
 The sniffer's module is imported to sniff, so it must not import numpy, pymavlink, pyulog or
 rerun at module level (a test checks this in a fresh interpreter: a Rerun data loader rejects an
 unsupported file before any of them loads). Either keep those imports inside ``read`` or point
@@ -242,20 +242,20 @@ class Format:
 FORMATS: tuple[Format, ...] = (
     Format(
         "ulog",
-        "mavframes.ingest.ulog_format:sniff",
-        "mavframes.ingest.ulog_format:read",
+        "mavframes.ingest.logs.ulog_format:sniff",
+        "mavframes.ingest.logs.ulog_format:read",
         "PX4 ULog (.ulg)",
     ),
     Format(
         "dataflash",
-        "mavframes.ingest.dataflash_format:sniff",
-        "mavframes.ingest.dataflash_format:read",
+        "mavframes.ingest.logs.dataflash_format:sniff",
+        "mavframes.ingest.logs.dataflash_format:read",
         "ArduPilot DataFlash log (.bin)",
     ),
     Format(
         "tlog",
-        "mavframes.ingest.tlog_format:sniff",
-        "mavframes.ingest.tlog_format:read",
+        "mavframes.ingest.logs.tlog_format:sniff",
+        "mavframes.ingest.logs.tlog_format:read",
         "MAVLink telemetry log (.tlog)",
     ),
 )

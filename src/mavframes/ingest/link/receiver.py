@@ -2,7 +2,7 @@
 
 Reading is kept apart from the work done on what is read (parsing, alignment, derivation,
 logging), which may lag behind: the thread only waits on the transport (``select``), reads every
-datagram or byte run waiting (:meth:`~mavframes.ingest.link_transport.Transport.drain`), stamps
+datagram or byte run waiting (:meth:`~mavframes.ingest.link.transport.Transport.drain`), stamps
 each with its receive time and appends it to a queue of at most ``capacity`` items. A datagram
 that finds the queue full is dropped and counted (:attr:`Receiver.overflow`), never silently.
 The consumer is told through a pipe (:attr:`Receiver.notify_fd`, for its own ``select``) and
@@ -23,7 +23,7 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
-from mavframes.ingest.link_transport import LinkDown, LinkOpenError, Transport
+from mavframes.ingest.link.transport import LinkDown, LinkOpenError, Transport
 
 #: Items the queue holds at most (datagrams, or byte runs of a stream).
 QUEUE_CAPACITY = 200_000

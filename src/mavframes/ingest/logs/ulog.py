@@ -66,7 +66,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from mavframes import frames
 from mavframes.ingest.columns import Columns
-from mavframes.ingest.sources import (
+from mavframes.ingest.logs.sources import (
     Damage,
     DamageCount,
     Progress,
@@ -74,7 +74,7 @@ from mavframes.ingest.sources import (
     SourceLog,
     time_span,
 )
-from mavframes.ingest.ulog_format import sniff
+from mavframes.ingest.logs.ulog_format import sniff
 
 MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4
 MAV_TYPE_FIXED_WING = mavlink.MAV_TYPE_FIXED_WING
@@ -701,7 +701,7 @@ def read_ulog(path: str | Path) -> UlogLog:
 
 
 def source_log(path: str | Path, progress: Progress | None = None) -> SourceLog:
-    """A ``.ulg`` as a :class:`~mavframes.ingest.sources.SourceLog`.
+    """A ``.ulg`` as a :class:`~mavframes.ingest.logs.sources.SourceLog`.
 
     Placed in time by ``t_unix_s`` when the log has a GPS UTC time, else by ``t_boot_s``
     (``clock_note`` says so). ``records`` counts the samples of every topic read; the damage

@@ -1,11 +1,11 @@
 """What ArduPlane logs in a DataFlash ``.bin``, as SI columns in MAVLink's vocabulary.
 
-:func:`messages_from_dataflash` turns a :class:`~mavframes.ingest.dataflash.DataFlashLog` into the
-same ``dict[str, Columns]`` a telemetry log gives (each value has exactly the keys
+:func:`messages_from_dataflash` turns a :class:`~mavframes.ingest.logs.dataflash.DataFlashLog` into
+the same ``dict[str, Columns]`` a telemetry log gives (each value has exactly the keys
 :func:`mavframes.ingest.columns.to_si` produces for that message), so alignment and everything
 downstream run unchanged. Every record type has a ``TimeUS`` boot clock, so every message has
 ``t_boot_s``; ``t_unix_s`` is ``t_boot_s`` plus the GPS clock offset
-(:meth:`~mavframes.ingest.dataflash.DataFlashLog.unix_offset_s`), NaN in a log without a GPS
+(:meth:`~mavframes.ingest.logs.dataflash.DataFlashLog.unix_offset_s`), NaN in a log without a GPS
 time (then alignment runs on the boot clock, which it prefers anyway). ``file_order`` is the
 record's byte offset. ``sysid`` is ``MAV_SYSID`` (``SYSID_THISMAV`` before 4.7; default 1),
 ``compid`` 1.
@@ -65,7 +65,7 @@ from numpy.typing import NDArray
 from mavframes import frames
 from mavframes.ingest.align import sample_interp
 from mavframes.ingest.columns import Columns
-from mavframes.ingest.dataflash import DataFlashLog
+from mavframes.ingest.logs.dataflash import DataFlashLog
 
 #: Every record type the mapping reads (the reader decodes only these).
 TYPES: tuple[str, ...] = (

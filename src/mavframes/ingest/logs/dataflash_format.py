@@ -1,10 +1,10 @@
-"""The DataFlash ``.bin`` format in the source registry (:mod:`mavframes.ingest.sources`).
+"""The DataFlash ``.bin`` format in the source registry (:mod:`mavframes.ingest.logs.sources`).
 
 :func:`sniff` recognises an ArduPilot onboard log by its first records: the header ``A3 95``
 with FMT's type id ``0x80``, and the next record ``FMT_LENGTH`` bytes on starting with ``A3 95``
 too (ArduPilot writes the FMT records first). :func:`read` decodes the file with
-:func:`mavframes.ingest.dataflash.read_dataflash` and maps it with
-:func:`mavframes.ingest.dataflash_si.messages_from_dataflash`. Only the standard library is
+:func:`mavframes.ingest.logs.dataflash.read_dataflash` and maps it with
+:func:`mavframes.ingest.logs.dataflash_si.messages_from_dataflash`. Only the standard library is
 imported at module level; the reader (numpy) loads in :func:`read`.
 
 Damage: the format has no checksum, so no record is known to be bad; ``bytes_skipped`` are the
@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mavframes.ingest.sources import (
+from mavframes.ingest.logs.sources import (
     Damage,
     DamageCount,
     Progress,
@@ -53,8 +53,8 @@ def read(path: Path, config: Config, progress: Progress | None = None) -> Source
     """Read a ``.bin`` into SI columns in MAVLink's vocabulary (see the module docstring)."""
     import math
 
-    from mavframes.ingest.dataflash import DataFlashError, read_dataflash
-    from mavframes.ingest.dataflash_si import TYPES, messages_from_dataflash
+    from mavframes.ingest.logs.dataflash import DataFlashError, read_dataflash
+    from mavframes.ingest.logs.dataflash_si import TYPES, messages_from_dataflash
 
     size = max(path.stat().st_size, 1)
     if progress is not None:

@@ -1,8 +1,8 @@
-"""The PX4 ULog (``.ulg``) format in the source registry (:mod:`mavframes.ingest.sources`).
+"""The PX4 ULog (``.ulg``) format in the source registry (:mod:`mavframes.ingest.logs.sources`).
 
 :func:`sniff` checks the ULog magic (``ULog`` 0x01 0x12 0x35) at byte 0, the way every ULog
 file starts. :func:`read` parses the file with pyulog and maps PX4's topics onto MAVLink's
-vocabulary (:mod:`mavframes.ingest.ulog`). Only the standard library is imported at module
+vocabulary (:mod:`mavframes.ingest.logs.ulog`). Only the standard library is imported at module
 level; numpy and pyulog load in :func:`read`.
 """
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mavframes.ingest.sources import Progress, SourceLog
+from mavframes.ingest.logs.sources import Progress, SourceLog
 
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
@@ -27,7 +27,7 @@ def sniff(head: bytes) -> bool:
 
 
 def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
-    """A ``.ulg`` as SI columns in MAVLink's vocabulary (:mod:`mavframes.ingest.ulog`)."""
-    from mavframes.ingest.ulog import source_log
+    """A ``.ulg`` as SI columns in MAVLink's vocabulary (:mod:`mavframes.ingest.logs.ulog`)."""
+    from mavframes.ingest.logs.ulog import source_log
 
     return source_log(path, progress)

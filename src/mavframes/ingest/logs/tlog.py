@@ -5,7 +5,7 @@ raw MAVLink 1 or MAVLink 2 frame. :func:`decode_tlog` reads the file in windows 
 :data:`SCAN_WINDOW_BYTES` and keeps, as the MAVLink specification says, every frame whose
 checksum (with the message's CRC_EXTRA from pymavlink's dialect classes) is valid; after damage
 it resynchronises on the next magic byte that starts a valid frame
-(:mod:`mavframes.ingest.tlog_frames`). **Every intact frame is returned.** What is not kept is
+(:mod:`mavframes.ingest.logs.tlog_frames`). **Every intact frame is returned.** What is not kept is
 counted in :class:`DecodeStats`: bytes skipped, frames with a bad checksum, frames of ids the
 dialect lacks, frames with unsupported incompatibility flags, a cut last record; per sender (the
 ``sysid`` / ``compid`` the damaged header claims) in :attr:`DecodeStats.damaged`, and the
@@ -47,7 +47,6 @@ from pathlib import Path
 
 import numpy as np
 
-from mavframes.ingest import tlog_frames as tf
 from mavframes.ingest.dialect import (
     DEFAULT_DIALECT,
     WANTED,
@@ -56,7 +55,8 @@ from mavframes.ingest.dialect import (
     layouts_by_name,
     load_dialect,
 )
-from mavframes.ingest.sources import (
+from mavframes.ingest.logs import tlog_frames as tf
+from mavframes.ingest.logs.sources import (
     PLAUSIBLE_UNIX_S,
     Damage,
     DamageCount,
@@ -459,7 +459,8 @@ def _assemble(names, by_name, walk: _Walk):
 
 
 def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:
-    """The decode counts in the format-neutral form of :class:`~mavframes.ingest.sources.Damage`."""
+    """The decode counts in the format-neutral form of
+    :class:`~mavframes.ingest.logs.sources.Damage`."""
     lays = layouts(dialect)
     counts = [
         DamageCount(
@@ -544,7 +545,7 @@ def source_log(
     dialect: str = DEFAULT_DIALECT,
     progress: Callable[[int, int], None] | None = None,
 ) -> SourceLog:
-    """A ``.tlog`` as a :class:`~mavframes.ingest.sources.SourceLog`.
+    """A ``.tlog`` as a :class:`~mavframes.ingest.logs.sources.SourceLog`.
 
     SI columns of every wanted type that has frames, placed in time by the record timestamps
     (``t_unix_s``; out-of-range ones are handled by :func:`_place_in_time`, whose note becomes
@@ -552,7 +553,7 @@ def source_log(
     """
     from mavframes.ingest.columns import to_si
     from mavframes.ingest.dialect import wanted_types
-    from mavframes.ingest.sources import time_span
+    from mavframes.ingest.logs.sources import time_span
 
     path = Path(path)
     log = decode_tlog(path, types=wanted_types(dialect), dialect=dialect, progress=progress)

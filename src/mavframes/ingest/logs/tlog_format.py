@@ -1,8 +1,8 @@
-"""The ``.tlog`` format in the source registry (:mod:`mavframes.ingest.sources`).
+"""The ``.tlog`` format in the source registry (:mod:`mavframes.ingest.logs.sources`).
 
 :func:`sniff` recognises a telemetry log by its structure: records of an 8-byte timestamp and a
 MAVLink frame (magic ``0xFE`` or ``0xFD``, length byte), chained back to back, within the first
-bytes. :func:`read` decodes the whole file with :func:`mavframes.ingest.tlog.decode_tlog` and
+bytes. :func:`read` decodes the whole file with :func:`mavframes.ingest.logs.tlog.decode_tlog` and
 turns every wanted message type into SI columns. Only the standard library is imported at module
 level; the decoder (numpy, pymavlink) loads in :func:`read`.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mavframes.ingest.sources import Progress, SourceLog
+from mavframes.ingest.logs.sources import Progress, SourceLog
 
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
@@ -64,6 +64,6 @@ def sniff(head: bytes) -> bool:
 
 def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
     """Decode a ``.tlog`` into SI columns of every wanted type (see the module docstring)."""
-    from mavframes.ingest.tlog import source_log
+    from mavframes.ingest.logs.tlog import source_log
 
     return source_log(path, config.link.dialect, progress)

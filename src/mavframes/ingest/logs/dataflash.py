@@ -23,7 +23,7 @@ Values (:meth:`DataFlashLog.column`) are those of pymavlink's ``DFReader``: the 
 characters' own scale factors applied (``c``/``C``/``e``/``E``: 1/100, ``L``: 1e-7, divided the
 way DFReader divides), strings decoded and cut at the first NUL; the FMTU multipliers are *not*
 applied there. :meth:`DataFlashLog.physical` applies them and returns the unit label, for the
-mapping into SI (:mod:`mavframes.ingest.dataflash_si`).
+mapping into SI (:mod:`mavframes.ingest.logs.dataflash_si`).
 """
 
 from __future__ import annotations

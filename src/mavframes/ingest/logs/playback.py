@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from mavframes.ingest.dialect import load_dialect
-from mavframes.ingest.tlog import iter_records
+from mavframes.ingest.logs.tlog import iter_records
 
 #: A jump of the record clock [s] beyond which the playback does not wait (a gap in the log, or
 #: a damaged timestamp): pacing starts again from the next message.
@@ -26,9 +26,9 @@ def paced_messages(
 ) -> Iterator[tuple[float, Any]]:
     """``(t_unix_s, message)`` of a tlog, ``speed`` times faster than recorded.
 
-    The records are the ones the decoder keeps (:func:`mavframes.ingest.tlog.iter_records`: every
-    valid frame, to the MAVLink specification); each frame becomes a pymavlink message (the live
-    path's input). ``t_unix_s`` is the record's own timestamp (the live path treats it as the
+    The records are the ones the decoder keeps (:func:`mavframes.ingest.logs.tlog.iter_records`:
+    every valid frame, to the MAVLink specification); each frame becomes a pymavlink message (the
+    live path's input). ``t_unix_s`` is the record's own timestamp (the live path treats it as the
     arrival time); setting ``stop`` ends the playback. A record clock that runs back or jumps
     ahead by more than :data:`MAX_PACED_GAP_S` is not waited for. ``start_s`` / ``end_s``:
     only the messages from / to that many seconds after the log's first message.

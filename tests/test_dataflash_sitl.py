@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.ingest.align import sample_interp
+from mavframes.ingest.resample import sample_interp
 from mavframes.pipeline import read_log
 from mavframes.tables import WIND_SOURCES
 

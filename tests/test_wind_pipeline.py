@@ -255,7 +255,7 @@ def test_plane47_bin_against_the_simulators_own_wind():
     60 m (SIM_WIND_T_ALT; the wind is weaker below) the estimate is within 0.3 m/s RMS per axis
     and better than ArduPilot's own (EKF3) wind on the same rows. Measured: 0.15 / 0.12 m/s
     (north / east) against the EKF's 0.41 / 0.72."""
-    from mavframes.ingest.align import sample_interp
+    from mavframes.ingest.resample import sample_interp
     from mavframes.pipeline import read_log
 
     from support.dataflash import shared_bin

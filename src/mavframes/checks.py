@@ -26,7 +26,7 @@ import numpy as np
 from mavframes import frames
 from mavframes.frames.wind_filter import MODE_COASTING
 from mavframes.settings import setting, validate
-from mavframes.tables import WIND_SOURCES, Derived, Undefined
+from mavframes.tables import WIND_SOURCES, Derived, Flag, Undefined
 
 #: Every kind of flag :func:`check` raises, in the order the checks run.
 FLAG_KINDS: tuple[str, ...] = (
@@ -54,24 +54,6 @@ class CheckConfig:
 
     def __post_init__(self) -> None:
         validate(self)
-
-
-@dataclass(frozen=True)
-class Flag:
-    """A span of rows during which a check failed."""
-
-    kind: str
-    sysid: int
-    compid: int
-    start_row: int
-    stop_row: int  # exclusive
-    t_start_s: float  # on the table's timeline (boot clock where known, else wall clock)
-    t_stop_s: float
-    detail: str
-
-    @property
-    def duration_s(self) -> float:
-        return self.t_stop_s - self.t_start_s
 
 
 def timeline_s(d: Derived) -> np.ndarray:

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mavframes import frames
-from mavframes.checks import FLAG_KINDS, Flag, timeline_s
+from mavframes.checks import FLAG_KINDS, timeline_s
 from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
-from mavframes.tables import WIND_SOURCES, Derived
+from mavframes.tables import WIND_SOURCES, Derived, Flag
 
 
 @dataclass(frozen=True)

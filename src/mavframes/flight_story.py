@@ -28,10 +28,11 @@ from datetime import UTC, datetime
 
 import numpy as np
 
+from mavframes.frames.geodetic import EARTH_RADIUS_M
 from mavframes.ingest import firmware as fw
-from mavframes.ingest.columns import EARTH_RADIUS_M
 from mavframes.ingest.logs.sources import PLAUSIBLE_UNIX_S, SourceLog
-from mavframes.ingest.story import SEVERITY_NAMES, Events, flight_events
+from mavframes.ingest.story import flight_events
+from mavframes.tables import SEVERITY_NAMES, Events
 
 #: Height above home [m] above which a vehicle counts as airborne.
 AIRBORNE_HEIGHT_M = 3.0

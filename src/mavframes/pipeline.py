@@ -20,8 +20,8 @@ from mavframes.ingest.align import align
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.dialect import load_dialect
 from mavframes.ingest.logs.sources import SourceLog, read_source
-from mavframes.ingest.story import Events, flight_events, mode_at
-from mavframes.tables import Derived
+from mavframes.ingest.story import flight_events, mode_at
+from mavframes.tables import Derived, Events
 
 
 @dataclass
@@ -78,7 +78,7 @@ def read_log(
     :class:`~mavframes.ingest.logs.sources.SourceError` for a file that cannot be read.
     """
     config = config or Config()
-    log = read_source(path, config, start_s=start_s, end_s=end_s, progress=progress)
+    log = read_source(path, config.link.dialect, start_s=start_s, end_s=end_s, progress=progress)
     aligned = align(
         log.messages,
         names=enum_names(config.link.dialect),

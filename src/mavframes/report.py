@@ -10,14 +10,13 @@ from rich.console import Console
 from rich.table import Table
 
 from mavframes.calibration import airspeed_calibration, params_of
-from mavframes.checks import Flag
 from mavframes.flight_stats import vehicle_stats
 from mavframes.flight_story import FlightStory, flight_story
-from mavframes.ingest.align import is_ground_station, vehicle_of
 from mavframes.ingest.dialect import DEFAULT_DIALECT
 from mavframes.ingest.logs.sources import DAMAGE_LABELS
+from mavframes.ingest.vehicles import is_ground_station, vehicle_of
 from mavframes.pipeline import Flight, enum_names
-from mavframes.tables import WIND_SOURCES, Derived, Undefined
+from mavframes.tables import WIND_SOURCES, Derived, Flag, Undefined
 
 
 def _pct(mask: np.ndarray) -> str:

@@ -193,6 +193,122 @@ class Derived:
         return len(self.aligned)
 
 
+# --------------------------------------------------------------------------------------------
+# The flight's story: events of every vehicle (made by mavframes.ingest.story)
+
+#: What an event row is: a flight-mode change, arming, disarming, or the autopilot's text.
+EVENT_KINDS: tuple[str, ...] = ("mode", "arm", "disarm", "text")
+#: MAV_SEVERITY names by value, 0..7, as the MAVLink common definition numbers them (a test holds
+#: them to pymavlink's enum).
+SEVERITY_NAMES: tuple[str, ...] = (
+    "EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG",
+)  # fmt: skip
+#: MAV_SEVERITY of the mode and arming rows: "normal but significant".
+SEVERITY_NOTICE = SEVERITY_NAMES.index("NOTICE")
+#: How far [s, wall clock] an event may be from the sender's nearest boot-clock message.
+BOOT_CLOCK_REACH_S = 5.0
+
+
+@dataclass(frozen=True)
+class Events:
+    """The events of a log, one row each, in log order; all arrays ``(N,)``.
+
+    ``kind`` is one of :data:`EVENT_KINDS`; ``text`` the mode name, ``"ARMED"`` /
+    ``"DISARMED"``, or the autopilot's message; ``severity`` its MAV_SEVERITY
+    (:data:`SEVERITY_NAMES`). Both clocks: ``t_unix_s`` the log's wall clock, ``t_boot_s`` the
+    sender's boot clock (NaN where unknown).
+    """
+
+    t_unix_s: F64  # log wall clock [s since 1970]
+    t_boot_s: F64  # sender's boot clock [s]; NaN where unknown
+    sysid: NDArray[np.uint8]
+    compid: NDArray[np.uint8]
+    kind: NDArray[np.str_]  # one of EVENT_KINDS
+    text: NDArray[np.str_]  # mode name, "ARMED" / "DISARMED", or the STATUSTEXT
+    severity: NDArray[np.uint8]  # MAV_SEVERITY
+
+    def __len__(self) -> int:
+        return int(self.t_unix_s.shape[0])
+
+    def take(self, index: NDArray[np.intp] | NDArray[np.bool_] | slice) -> Events:
+        """The same table restricted to some rows."""
+        return Events(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def of(self, sysid: int, compid: int, kinds: tuple[str, ...] = EVENT_KINDS) -> Events:
+        """The rows of one sender (and of some kinds)."""
+        return self.take(
+            (self.sysid == sysid) & (self.compid == compid) & np.isin(self.kind, kinds)
+        )
+
+    def level(self) -> list[str]:
+        """The severity names of the rows (``"NOTICE"``, ``"WARNING"``, ...)."""
+        return [SEVERITY_NAMES[s] if s < len(SEVERITY_NAMES) else "DEBUG" for s in self.severity]
+
+
+def events_of_rows(
+    rows: list[tuple[int, int, float, float, str, str, int]],
+) -> Events:
+    """An events table from rows ``(sysid, compid, t_unix_s, t_boot_s, kind, text, severity)``."""
+    if not rows:
+        return empty_events()
+    sysid, compid, t_unix, t_boot, kind, text, severity = zip(*rows, strict=True)
+    return Events(
+        t_unix_s=np.array(t_unix, dtype=np.float64),
+        t_boot_s=np.array(t_boot, dtype=np.float64),
+        sysid=np.array(sysid, dtype=np.uint8),
+        compid=np.array(compid, dtype=np.uint8),
+        kind=np.array(kind, dtype="<U6"),
+        text=np.array(text, dtype=str),
+        severity=np.array(severity, dtype=np.uint8),
+    )
+
+
+def concat_events(tables: list[Events]) -> Events:
+    """Several events tables as one, in the order given."""
+    if not tables:
+        return empty_events()
+    if len(tables) == 1:
+        return tables[0]
+    return Events(
+        **{f.name: np.concatenate([getattr(t, f.name) for t in tables]) for f in fields(Events)}
+    )
+
+
+def empty_events() -> Events:
+    """An events table without rows."""
+    return Events(
+        np.empty(0),
+        np.empty(0),
+        np.empty(0, np.uint8),
+        np.empty(0, np.uint8),
+        np.empty(0, "<U6"),
+        np.empty(0, "<U1"),
+        np.empty(0, np.uint8),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Flags: spans of rows during which a cross-check failed (made by mavframes.checks)
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A span of rows during which a check failed."""
+
+    kind: str
+    sysid: int
+    compid: int
+    start_row: int
+    stop_row: int  # exclusive
+    t_start_s: float  # on the table's timeline (boot clock where known, else wall clock)
+    t_stop_s: float
+    detail: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_stop_s - self.t_start_s
+
+
 def _is_table(v: object) -> bool:
     """A dataclass of per-row columns (a table or a typed sub-structure of one)."""
     return dataclasses.is_dataclass(v) and not isinstance(v, type) and hasattr(v, "__len__")

@@ -8,9 +8,9 @@ import pytest
 from mavframes.ingest.align import (
     align,
     attitude_segments,
-    sample_interp,
     split_vehicles,
 )
+from mavframes.ingest.resample import sample_interp
 from mavframes.tables import WIND_SOURCES, Undefined
 
 

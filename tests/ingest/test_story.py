@@ -19,7 +19,6 @@ from mavframes.ingest.dialect import wanted_types
 from mavframes.ingest.logs.tlog import decode_tlog
 from mavframes.ingest.story import (
     CHUNK_CHARS,
-    NOTICE,
     OPEN_MESSAGES,
     StoryTracker,
     armed_at,
@@ -28,6 +27,7 @@ from mavframes.ingest.story import (
     mode_at,
     mode_name,
 )
+from mavframes.tables import SEVERITY_NOTICE as NOTICE
 
 from test_tlog_support import TlogBuilder, pymavlink_read
 

@@ -16,7 +16,7 @@ import pytest
 
 from mavframes import frames
 from mavframes.derive import no_estimate
-from mavframes.ingest.columns import geodetic_from_local_ned
+from mavframes.frames.geodetic import geodetic_from_local_ned
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Sources, Undefined, Vehicle
 
 from support.rrd import Recording

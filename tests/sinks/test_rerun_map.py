@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mavframes.ingest.columns import EARTH_RADIUS_M
+from mavframes.frames.geodetic import EARTH_RADIUS_M
 from mavframes.pipeline import read_log
 from mavframes.sinks.rerun_columns import log_columns
 from mavframes.sinks.rerun_open import open_recording

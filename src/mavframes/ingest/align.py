@@ -31,6 +31,8 @@ from mavframes.ingest.input_formulas import FeedContext
 from mavframes.ingest.input_formulas import has_fix as has_fix  # re-exported
 from mavframes.ingest.input_formulas import local_origin as local_origin  # re-exported (live)
 from mavframes.ingest.inputs import INPUTS, Input, input_of
+from mavframes.ingest.resample import InterpPlan
+from mavframes.ingest.vehicles import MAV_TYPE_GCS, vehicle_of
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
 
@@ -38,28 +40,6 @@ from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle,
 STALE_S = 1.0
 #: A wall clock running backwards by more than this [s] starts a new segment.
 WALL_CLOCK_JUMP_S = 1.0
-MAV_TYPE_GCS = 6
-#: MAV_TYPE values of vehicles that do not fly, so air data is not derived for them.
-NON_FLYING_TYPES = frozenset(
-    {
-        5,  # ANTENNA_TRACKER
-        6,  # GCS
-        10,  # GROUND_ROVER
-        11,  # SURFACE_BOAT
-        12,  # SUBMARINE
-        18,  # ONBOARD_CONTROLLER
-        26,  # GIMBAL
-        27,  # ADSB
-        30,  # CAMERA
-        31,  # CHARGING_STATION
-        32,  # FLARM
-        33,  # SERVO
-        34,  # ODID
-        37,  # BATTERY
-        42,  # WINCH
-    }
-)
-
 #: The autopilot's wind messages in the order ``auto`` prefers them (the input registry's).
 AUTOPILOT_WIND_MESSAGES = tuple(c.message for c in input_of("wind_autopilot_ned").candidates)
 #: What ``[align] wind_source`` / ``--wind-source`` may be.
@@ -90,66 +70,6 @@ AIRSPEED_KIND_BY_AUTOPILOT = {3: "EAS", 12: "CAS"}  # 3 ARDUPILOTMEGA, 12 PX4
 DEFAULT_AIRSPEED_KIND = "CAS"
 
 
-@dataclass(frozen=True)
-class InterpPlan:
-    """Where and how a destination grid reads a sorted source grid (see :func:`sample_interp`).
-
-    Computed once per source and applied to each of its columns (:meth:`apply`).
-    """
-
-    m: int  # destination rows
-    left: np.ndarray  # (m,) index of the left neighbour
-    right: np.ndarray  # (m,) index of the right neighbour
-    w: np.ndarray  # (m,) weight of the right neighbour where both are fresh, else 0
-    both: np.ndarray  # (m,) both neighbours within the staleness limit: interpolate
-    only_l: np.ndarray  # (m,) only the left one: hold it
-    only_r: np.ndarray  # (m,) only the right one: hold it
-
-    @classmethod
-    def make(cls, t_src: np.ndarray, t_dst: np.ndarray, stale_s: float) -> InterpPlan:
-        n, m = len(t_src), len(t_dst)
-        if n == 0:
-            none = np.zeros(m, bool)
-            idx = np.zeros(m, np.intp)
-            return cls(m, idx, idx, np.zeros(m), none, none, none)
-        j = np.searchsorted(t_src, t_dst, side="right")
-        left, right = np.maximum(j - 1, 0), np.minimum(j, n - 1)  # (np.clip: slow when small)
-        with np.errstate(invalid="ignore"):
-            ok_l = (j >= 1) & (t_dst - t_src[left] <= stale_s)
-            ok_r = (j < n) & (t_src[right] - t_dst <= stale_s)
-        both = ok_l & ok_r
-        span = t_src[right] - t_src[left]
-        w = np.zeros(m)
-        np.divide(t_dst - t_src[left], span, out=w, where=both & (span > 0))
-        return cls(m, left, right, w, both, ok_l & ~ok_r, ok_r & ~ok_l)
-
-    def apply(self, values: np.ndarray) -> np.ndarray:
-        """``values`` ``(n,)`` or ``(n, k)`` of the source rows, at the destination rows."""
-        values = np.asarray(values, dtype=np.float64)
-        out = np.full((self.m,) + values.shape[1:], np.nan)
-        if self.both.any():
-            w = self.w.reshape((self.m,) + (1,) * (values.ndim - 1))
-            vl, vr = values[self.left], values[self.right]
-            # An exact hit takes the sample itself, so a NaN neighbour does not poison it.
-            interp = np.where(w == 0.0, vl, vl * (1.0 - w) + vr * w)
-            out[self.both] = interp[self.both]
-        out[self.only_l] = values[self.left[self.only_l]]
-        out[self.only_r] = values[self.right[self.only_r]]
-        return out
-
-
-def sample_interp(
-    t_src: np.ndarray, values: np.ndarray, t_dst: np.ndarray, stale_s: float
-) -> np.ndarray:
-    """Resampling: linear between neighbours within ``stale_s``, else hold, else NaN.
-
-    ``t_src`` must be sorted ascending; ``values`` is ``(n,)`` or ``(n, k)``. A destination time
-    whose neighbours on both sides are within ``stale_s`` is interpolated; one with a single
-    neighbour that near takes that neighbour's value; one with neither is NaN.
-    """
-    return InterpPlan.make(t_src, t_dst, stale_s).apply(values)
-
-
 def _order(cols: Columns) -> np.ndarray:
     """File / receive order of rows: the decoder's file order, a receive counter, else the clock."""
     for k in ("file_order", "seq"):
@@ -168,38 +88,6 @@ def attitude_segments(t_boot_s: np.ndarray, t_unix_s: np.ndarray) -> np.ndarray:
 
 def _take(cols: Columns, mask: np.ndarray) -> Columns:
     return {k: v[mask] for k, v in cols.items()}
-
-
-def identify(
-    sysid: int, compid: int, mav_type: int | None, autopilot: int | None, names
-) -> Vehicle:
-    """The :class:`Vehicle` a sender is, from its HEARTBEAT's type and autopilot (None: unseen).
-
-    The one place a vehicle's identity is worked out: replay (from the most common HEARTBEAT,
-    :func:`vehicle_of`), live (from the latest) and the report's senders all call it.
-    ``names(mav_type, autopilot)`` gives the enums' display names.
-    """
-    if mav_type is None or autopilot is None:
-        return Vehicle(sysid, compid)
-    type_name, ap_name = names(mav_type, autopilot)
-    return Vehicle(
-        sysid, compid, int(mav_type), int(autopilot), type_name, ap_name,
-        flies=int(mav_type) not in NON_FLYING_TYPES,
-    )  # fmt: skip
-
-
-def vehicle_of(sysid: int, compid: int, heartbeat: Columns | None, names) -> Vehicle:
-    """:func:`identify` from a sender's HEARTBEAT columns: its most common type and autopilot."""
-    if heartbeat is None or len(heartbeat["type"]) == 0:
-        return Vehicle(sysid, compid)
-    types, counts = np.unique(heartbeat["type"], return_counts=True)
-    mav_type = int(types[np.argmax(counts)])
-    aps, counts = np.unique(heartbeat["autopilot"], return_counts=True)
-    return identify(sysid, compid, mav_type, int(aps[np.argmax(counts)]), names)
-
-
-def is_ground_station(vehicle: Vehicle) -> bool:
-    return vehicle.mav_type == MAV_TYPE_GCS
 
 
 def airspeed_kind_of(vehicle: Vehicle, configured: str = "auto") -> str:

@@ -121,8 +121,7 @@ def from_autopilot_version(
     sent a version, else of the first other sender whose HEARTBEAT says it is an autopilot (a
     camera or ground station may send one too); named by that sender's HEARTBEAT (its most
     common autopilot and type, as the vehicle's identity is worked out everywhere)."""
-    from mavframes.ingest.align import vehicle_of
-    from mavframes.ingest.story import is_autopilot
+    from mavframes.ingest.vehicles import is_autopilot, vehicle_of
 
     def identity(s: int, c: int):
         beats = None

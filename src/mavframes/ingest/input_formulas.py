@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mavframes.ingest.columns import Columns, local_ned_from_geodetic
+from mavframes.frames.geodetic import local_ned_from_geodetic
+from mavframes.ingest.columns import Columns
 
 #: Latitude and longitude both closer to 0 than this [deg] (about 1 km) mean no GPS fix.
 NULL_ISLAND_DEG = 0.01

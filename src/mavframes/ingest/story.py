@@ -3,8 +3,8 @@
 Input is a log's SI columns (message name -> :data:`~mavframes.ingest.columns.Columns`, as
 :func:`~mavframes.ingest.columns.to_si` gives them): ``HEARTBEAT`` (``type``, ``autopilot``,
 ``base_mode``, ``custom_mode``) and ``STATUSTEXT`` (``text``, ``severity``, ``id``,
-``chunk_seq``). Output is an :class:`Events` table, one row per event, in the order the log
-has them:
+``chunk_seq``). Output is an :class:`~mavframes.tables.Events` table, one row per event, in the
+order the log has them:
 
 * ``mode``: the flight mode of an autopilot changed (or was first seen); ``text`` is its name;
 * ``arm`` / ``disarm``: ``MAV_MODE_FLAG_SAFETY_ARMED`` of ``base_mode`` changed (an autopilot
@@ -30,13 +30,13 @@ Both clocks: ``t_unix_s`` is the log's (receive) wall clock. HEARTBEAT and STATU
 boot clock, so ``t_boot_s`` is read off the same sender's messages that do (its ATTITUDE, else
 any): the boot time of the message before it in the log plus the wall time since, never beyond
 the boot time of the message after it; NaN where the sender has no boot
-clock within :data:`BOOT_CLOCK_REACH_S` of the event (the rule is
+clock within :data:`~mavframes.tables.BOOT_CLOCK_REACH_S` of the event (the rule is
 :func:`boot_from_references`, which the live path applies to the ATTITUDE samples around an
 event as they arrive). A format whose events carry a boot
 clock (e.g. DataFlash's ``TimeUS``) keeps its own.
 
-Mode, arm and disarm rows have severity :data:`NOTICE` (5, "normal but significant"); text rows
-the severity the autopilot sent (``MAV_SEVERITY``, 0 emergency .. 7 debug).
+Mode, arm and disarm rows have severity :data:`~mavframes.tables.SEVERITY_NOTICE` (5, "normal but
+significant"); text rows the severity the autopilot sent (``MAV_SEVERITY``, 0 emergency .. 7 debug).
 """
 
 from __future__ import annotations
@@ -51,93 +51,18 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # the decoder's; common's superset
 
 from mavframes.ingest.columns import Columns
+from mavframes.ingest.vehicles import is_autopilot
+from mavframes.tables import (
+    BOOT_CLOCK_REACH_S,
+    SEVERITY_NOTICE,
+    Events,
+    empty_events,
+)
 
 F64 = NDArray[np.float64]
 
-KINDS: tuple[str, ...] = ("mode", "arm", "disarm", "text")
-#: MAV_SEVERITY of the mode and arming rows: "normal but significant".
-NOTICE = mavlink.MAV_SEVERITY_NOTICE
-#: MAV_SEVERITY names, 0..7 (``EMERGENCY`` .. ``DEBUG``), from the dialect.
-SEVERITY_NAMES: tuple[str, ...] = tuple(
-    mavlink.enums["MAV_SEVERITY"][i].name.removeprefix("MAV_SEVERITY_") for i in range(8)
-)
-#: How far [s, wall clock] an event may be from the sender's nearest boot-clock message.
-BOOT_CLOCK_REACH_S = 5.0
-
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _CUSTOM = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-
-
-@dataclass(frozen=True)
-class Events:
-    """The events of a log, one row each (see the module docstring); all arrays ``(N,)``."""
-
-    t_unix_s: F64  # log wall clock [s since 1970]
-    t_boot_s: F64  # sender's boot clock [s]; NaN where unknown
-    sysid: NDArray[np.uint8]
-    compid: NDArray[np.uint8]
-    kind: NDArray[np.str_]  # one of KINDS
-    text: NDArray[np.str_]  # mode name, "ARMED" / "DISARMED", or the STATUSTEXT
-    severity: NDArray[np.uint8]  # MAV_SEVERITY
-
-    def __len__(self) -> int:
-        return int(self.t_unix_s.shape[0])
-
-    def take(self, index: NDArray[np.intp] | NDArray[np.bool_] | slice) -> Events:
-        """The same table restricted to some rows."""
-        return Events(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
-
-    def of(self, sysid: int, compid: int, kinds: tuple[str, ...] = KINDS) -> Events:
-        """The rows of one sender (and of some kinds)."""
-        return self.take(
-            (self.sysid == sysid) & (self.compid == compid) & np.isin(self.kind, kinds)
-        )
-
-    def level(self) -> list[str]:
-        """The severity names of the rows (``"NOTICE"``, ``"WARNING"``, ...)."""
-        return [SEVERITY_NAMES[s] if s < len(SEVERITY_NAMES) else "DEBUG" for s in self.severity]
-
-
-def events_of_rows(
-    rows: list[tuple[int, int, float, float, str, str, int]],
-) -> Events:
-    """An events table from rows ``(sysid, compid, t_unix_s, t_boot_s, kind, text, severity)``."""
-    if not rows:
-        return empty_events()
-    sysid, compid, t_unix, t_boot, kind, text, severity = zip(*rows, strict=True)
-    return Events(
-        t_unix_s=np.array(t_unix, dtype=np.float64),
-        t_boot_s=np.array(t_boot, dtype=np.float64),
-        sysid=np.array(sysid, dtype=np.uint8),
-        compid=np.array(compid, dtype=np.uint8),
-        kind=np.array(kind, dtype="<U6"),
-        text=np.array(text, dtype=str),
-        severity=np.array(severity, dtype=np.uint8),
-    )
-
-
-def concat_events(tables: list[Events]) -> Events:
-    """Several events tables as one, in the order given."""
-    if not tables:
-        return empty_events()
-    if len(tables) == 1:
-        return tables[0]
-    return Events(
-        **{f.name: np.concatenate([getattr(t, f.name) for t in tables]) for f in fields(Events)}
-    )
-
-
-def empty_events() -> Events:
-    """An events table without rows."""
-    return Events(
-        np.empty(0),
-        np.empty(0),
-        np.empty(0, np.uint8),
-        np.empty(0, np.uint8),
-        np.empty(0, "<U6"),
-        np.empty(0, "<U1"),
-        np.empty(0, np.uint8),
-    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -171,13 +96,6 @@ def mode_name(autopilot: int, mav_type: int, base_mode: int, custom_mode: int) -
         return f"Mode(0x{base_mode:08x})"
     table = mavutil.mode_mapping_bynumber(mav_type) or {}
     return table.get(custom_mode, f"Mode({custom_mode})")
-
-
-def is_autopilot(autopilot: int, mav_type: int) -> bool:
-    """Whether a HEARTBEAT's sender makes mode and arming events: not ``MAV_AUTOPILOT_INVALID``
-    (cameras, gimbals, companions) and not ``MAV_TYPE_GCS`` (some ground stations say
-    ``ARDUPILOTMEGA``)."""
-    return autopilot != mavlink.MAV_AUTOPILOT_INVALID and mav_type != mavlink.MAV_TYPE_GCS
 
 
 # --------------------------------------------------------------------------------------------
@@ -344,12 +262,14 @@ class StoryTracker:
         out: list[Event] = []
         mode = mode_name(autopilot, mav_type, base_mode, custom_mode)
         if mode != s.mode:
-            out.append((when, "mode", mode, NOTICE))
+            out.append((when, "mode", mode, SEVERITY_NOTICE))
             s.mode = mode
         armed = bool(base_mode & _ARMED)
         if armed != s.armed and (s.armed is not None or armed):
             out.append(
-                (when, "arm", "ARMED", NOTICE) if armed else (when, "disarm", "DISARMED", NOTICE)
+                (when, "arm", "ARMED", SEVERITY_NOTICE)
+                if armed
+                else (when, "disarm", "DISARMED", SEVERITY_NOTICE)
             )
         s.armed = armed
         return out

@@ -27,7 +27,7 @@ vehicle's HEARTBEATs and STATUSTEXTs go through :class:`~mavframes.ingest.story.
 the rules replay's :func:`~mavframes.ingest.story.flight_events` runs, and an event gets its
 boot time by the same rule (:func:`~mavframes.ingest.story.boot_from_references`) from the
 vehicle's ATTITUDE samples around it, in order of arrival: it waits for the next one (at most
-:data:`~mavframes.ingest.story.BOOT_CLOCK_REACH_S` of receive time). A vehicle's events are
+:data:`~mavframes.tables.BOOT_CLOCK_REACH_S` of receive time). A vehicle's events are
 limited to :data:`EVENT_BURST` at once and :data:`EVENT_RATE_HZ` after that (a flooding
 sender), messages and mode changes apart (a flood of one does not hide the other); the others
 are counted (:attr:`LiveMonitor.events_not_shown`), and a warning in the story says how many,
@@ -49,16 +49,18 @@ from mavframes.derive import DeriveConfig, derive, online_estimate, online_estim
 from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
 from mavframes.frames.wind_filter import WindFilterEstimate
-from mavframes.ingest.align import MAV_TYPE_GCS, align_vehicle, identify, local_origin
+from mavframes.ingest.align import align_vehicle, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
-from mavframes.ingest.story import (
+from mavframes.ingest.story import StoryTracker, boot_from_references
+from mavframes.ingest.vehicles import MAV_TYPE_GCS, identify
+from mavframes.tables import (
     BOOT_CLOCK_REACH_S,
+    Derived,
     Events,
-    StoryTracker,
-    boot_from_references,
+    Vehicle,
+    concat_rows,
     events_of_rows,
 )
-from mavframes.tables import Derived, Vehicle, concat_rows
 
 #: Samples of each source kept per vehicle: enough to bracket every pending attitude sample.
 HISTORY = 8

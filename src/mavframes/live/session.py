@@ -19,7 +19,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from mavframes.checks import Flag, check_vehicles
+from mavframes.checks import check_vehicles
 from mavframes.config import Config
 from mavframes.live.growing_rows import GrowingRows
 from mavframes.live.monitor import MAX_VEHICLES, MAX_WAIT_S, LiveMonitor
@@ -28,7 +28,7 @@ from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LAYOUT_VEHICLES, LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
-from mavframes.tables import Derived, concat_rows
+from mavframes.tables import Derived, Flag, concat_rows
 
 T = TypeVar("T")
 

@@ -44,14 +44,18 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavframes import frames
-from mavframes.ingest.logs.ulog import ARMING_STATE_ARMED
-from mavframes.ingest.logs.ulog_format import ULOG_MAGIC
 from mavframes.sim.autopilot import Autopilot, due_times_ms
 from mavframes.sim.config import SimConfig
 from mavframes.sim.flight import Flight, Truth
 from mavframes.sim.tlog import SimResult, _configs
 
+#: The file header as PX4's logger writes it (the ULog file format, "Definition: header"): the
+#: magic, the version byte, then the start time [us]. Written here from the format's definition,
+#: not taken from the reader, so that reading the simulator's log back tests the reader.
+ULOG_MAGIC = b"ULog\x01\x12\x35"
 ULOG_VERSION = 1
+#: vehicle_status.arming_state of an armed vehicle (PX4's ``ARMING_STATE_ARMED``).
+ARMING_STATE_ARMED = 2
 SYNC_BYTES = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
 #: Logged-string levels: syslog numbers as ASCII digits (MAV_SEVERITY uses the same numbers).
 LEVEL_INFO, LEVEL_NOTICE = ord("6"), ord("5")

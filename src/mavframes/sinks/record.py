@@ -5,12 +5,10 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
-from mavframes.checks import Flag
-from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_flight import log_flight, log_flights
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
 from mavframes.sinks.style import SceneStyle
-from mavframes.tables import Derived
+from mavframes.tables import Derived, Events, Flag
 
 
 def serve_until_stopped(stop: threading.Event, say: Callable[[str], None]) -> None:

@@ -1,6 +1,6 @@
 """The flight's story on the timelines: text-log entries and a marker on every plot.
 
-Each row of the :class:`~mavframes.ingest.story.Events` table of a vehicle (flight-mode changes,
+Each row of the :class:`~mavframes.tables.Events` table of a vehicle (flight-mode changes,
 arming and disarming, STATUSTEXT) becomes
 
 * an entry in the vehicle's event log (``/events/<vehicle>``), at the level of its
@@ -25,7 +25,6 @@ from collections.abc import Sequence
 import numpy as np
 import rerun as rr
 
-from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_rows import SceneRows, ns_from_s, scene_rows
 from mavframes.sinks.rerun_scene import (
     PLOT_SPECS,
@@ -36,7 +35,7 @@ from mavframes.sinks.rerun_scene import (
     vehicle_rgb,
 )
 from mavframes.sinks.style import SceneStyle
-from mavframes.tables import Derived, concat_rows, take_rows
+from mavframes.tables import Derived, Events, concat_rows, take_rows
 
 #: Marker groups: event kinds, marker shape, size and colour.
 GROUPS: dict[str, tuple[tuple[str, ...], str, float, tuple[int, int, int]]] = {

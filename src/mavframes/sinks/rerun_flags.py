@@ -1,6 +1,6 @@
 """The cross-check flags in the recording: warnings in the event log and markers on the plots.
 
-Each :class:`~mavframes.checks.Flag` (spans of one kind close together are already one, see
+Each :class:`~mavframes.tables.Flag` (spans of one kind close together are already one, see
 :attr:`~mavframes.checks.CheckConfig.merge_gap_s`) becomes a ``WARN`` text entry at its start,
 with its span on both clocks (:func:`span_clocks`) and its detail, in the vehicle's event log,
 and two markers (start, end) on the plot it concerns, ``/plots/<plot>/<vehicle>/flags/<KIND>``,
@@ -14,10 +14,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import rerun as rr
 
-from mavframes.checks import Flag
 from mavframes.sinks.rerun_rows import ns_from_s
 from mavframes.sinks.rerun_scene import PLOTS, TIMELINE_BOOT, TIMELINE_LOG, paths
-from mavframes.tables import Derived
+from mavframes.tables import Derived, Flag
 
 #: Plot of each flag kind, and the per-row value (plot units) its markers sit on.
 FLAG_PLOTS = {

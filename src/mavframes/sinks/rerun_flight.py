@@ -21,15 +21,13 @@ from pathlib import Path
 
 import rerun as rr
 
-from mavframes.checks import Flag
-from mavframes.ingest.story import Events
 from mavframes.sinks.rerun_blueprint import default_blueprint
 from mavframes.sinks.rerun_columns import log_columns
 from mavframes.sinks.rerun_events import log_events
 from mavframes.sinks.rerun_flags import log_flags
 from mavframes.sinks.rerun_scene import chase_camera, vehicle_keys
 from mavframes.sinks.style import SceneStyle
-from mavframes.tables import Derived
+from mavframes.tables import Derived, Events, Flag
 
 
 def log_flight(

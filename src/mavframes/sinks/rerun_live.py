@@ -42,7 +42,6 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
-from mavframes.ingest.story import BOOT_CLOCK_REACH_S, Events, concat_events
 from mavframes.sinks.rerun_arrow import (
     QUATERNION,
     SCALARS,
@@ -83,7 +82,7 @@ from mavframes.sinks.rerun_scene import (
     log_world,
     paths,
 )
-from mavframes.tables import Derived, Vehicle
+from mavframes.tables import BOOT_CLOCK_REACH_S, Derived, Events, Vehicle, concat_events
 
 _NO_POINTS = np.empty((0, 3), dtype=np.float32)
 _STRIPS = rr.LineStrips3D.descriptor_strips()

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mavframes import frames
-from mavframes.ingest.columns import geodetic_from_local_ned
+from mavframes.frames.geodetic import geodetic_from_local_ned
 from mavframes.sinks import registry
 from mavframes.sinks.rerun_scene import ARROWS, MAP_WIND_ARROW_S, SERIES_SOURCES, SceneStyle
 from mavframes.tables import WIND_SOURCES, Derived, Undefined

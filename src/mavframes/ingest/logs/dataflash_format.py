@@ -16,7 +16,6 @@ record type that preceded a resynchronisation (no sender: DataFlash has none).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from mavframes.ingest.logs.sources import (
     Damage,
@@ -26,9 +25,6 @@ from mavframes.ingest.logs.sources import (
     SourceLog,
     time_span,
 )
-
-if TYPE_CHECKING:  # pragma: no cover
-    from mavframes.config import Config
 
 FORMAT = "dataflash"
 _HEAD = b"\xa3\x95\x80"
@@ -49,7 +45,7 @@ def sniff(head: bytes) -> bool:
     return nxt == _HEAD[:2] or len(head) == at + _FMT_LENGTH
 
 
-def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
+def read(path: Path, dialect: str, progress: Progress | None = None) -> SourceLog:
     """Read a ``.bin`` into SI columns in MAVLink's vocabulary (see the module docstring)."""
     import math
 

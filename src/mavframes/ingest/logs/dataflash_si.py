@@ -63,9 +63,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mavframes import frames
-from mavframes.ingest.align import sample_interp
 from mavframes.ingest.columns import Columns
 from mavframes.ingest.logs.dataflash import DataFlashLog
+from mavframes.ingest.resample import sample_interp
 
 #: Every record type the mapping reads (the reader decodes only these).
 TYPES: tuple[str, ...] = (

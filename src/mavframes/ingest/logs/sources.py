@@ -21,7 +21,8 @@ Write one module, e.g. ``mavframes/ingest/logs/dataflash.py``, with
 * ``sniff(head: bytes) -> bool``: whether ``head`` (the file's first :data:`SNIFF_BYTES`, fewer
   for a short file) starts like this format. It must be cheap and exact enough not to claim
   another format's files (the tests sniff every shared log against every format);
-* ``read(path: Path, config: Config, progress) -> SourceLog``: the whole file, with
+* ``read(path: Path, dialect: str, progress) -> SourceLog``: the whole file (``dialect`` names
+  the MAVLink dialect of ``pymavlink.dialects.v20`` to decode MAVLink frames with), with
   ``progress(done, total)`` called now and then (any unit; ``done == total`` at the end). Raise a
   :class:`SourceError` subclass with a one-line message (file, byte offset, what is wrong) for a
   file that cannot be read.
@@ -46,7 +47,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mavframes.config import Config
     from mavframes.ingest.columns import Columns
 
 #: Bytes of the file's start given to every sniffer.
@@ -311,7 +311,7 @@ def format_of(path: str | Path) -> Format:
 
 def read_source(
     path: str | Path,
-    config: Config | None = None,
+    dialect: str | None = None,
     start_s: float | None = None,
     end_s: float | None = None,
     progress: Progress | None = None,
@@ -322,8 +322,10 @@ def read_source(
     ----------
     path
         The log file.
-    config
-        Settings (the MAVLink dialect among them); default :class:`~mavframes.config.Config`.
+    dialect
+        The MAVLink dialect (a module of ``pymavlink.dialects.v20``) MAVLink frames are decoded
+        with; default :data:`~mavframes.ingest.dialect.DEFAULT_DIALECT` (the settings'
+        ``[link] dialect``).
     start_s, end_s
         Keep only rows from ``start_s`` to ``end_s`` seconds after the log's first record (on
         the log's clock, :attr:`SourceLog.clock`); ``None``: from the start / to the end.
@@ -341,11 +343,9 @@ def read_source(
         raise SourceError(f"--start must not be negative, not {start_s:g} s")
     path = Path(path)
     fmt = format_of(path)
-    if config is None:
-        from mavframes.config import Config
-
-        config = Config()
-    log = fmt.reader()(path, config, progress)
+    if dialect is None:
+        from mavframes.ingest.dialect import DEFAULT_DIALECT as dialect
+    log = fmt.reader()(path, dialect, progress)
     if start_s is not None or end_s is not None:
         log = clip(log, start_s, end_s)
     return log

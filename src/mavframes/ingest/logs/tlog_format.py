@@ -10,12 +10,8 @@ level; the decoder (numpy, pymavlink) loads in :func:`read`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from mavframes.ingest.logs.sources import Progress, SourceLog
-
-if TYPE_CHECKING:  # pragma: no cover
-    from mavframes.config import Config
 
 FORMAT = "tlog"
 
@@ -62,8 +58,8 @@ def sniff(head: bytes) -> bool:
             return True  # a short file whose records end exactly at its end
 
 
-def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
+def read(path: Path, dialect: str, progress: Progress | None = None) -> SourceLog:
     """Decode a ``.tlog`` into SI columns of every wanted type (see the module docstring)."""
     from mavframes.ingest.logs.tlog import source_log
 
-    return source_log(path, config.link.dialect, progress)
+    return source_log(path, dialect, progress)

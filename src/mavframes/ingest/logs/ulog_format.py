@@ -9,12 +9,8 @@ level; numpy and pyulog load in :func:`read`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from mavframes.ingest.logs.sources import Progress, SourceLog
-
-if TYPE_CHECKING:  # pragma: no cover
-    from mavframes.config import Config
 
 FORMAT = "ulog"
 #: The first 7 bytes of every ULog file (then a version byte and the start timestamp [us]).
@@ -26,7 +22,7 @@ def sniff(head: bytes) -> bool:
     return head[: len(ULOG_MAGIC)] == ULOG_MAGIC
 
 
-def read(path: Path, config: Config, progress: Progress | None = None) -> SourceLog:
+def read(path: Path, dialect: str, progress: Progress | None = None) -> SourceLog:
     """A ``.ulg`` as SI columns in MAVLink's vocabulary (:mod:`mavframes.ingest.logs.ulog`)."""
     from mavframes.ingest.logs.ulog import source_log
 

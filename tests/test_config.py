@@ -73,7 +73,8 @@ def test_a_partial_file_keeps_the_other_defaults():
         ({"link": {"heartbeat_hz": 0.0}}, "link.heartbeat_hz must be a finite number > 0"),
         ({"checks": {"hold_s": -1}}, "checks.hold_s must be >= 0, not -1.0"),
         ({"align": {"stale_s": 0}}, "align.stale_s must be > 0, not 0.0"),
-        ({"derive": {"estimate_min_heading_spread_deg": 400}}, "must be >= 0 and <= 360"),
+        ({"derive": {"estimate_rate_hz": 60}}, "derive.estimate_rate_hz must be > 0 and <= 50"),
+        ({"derive": {"estimator": "window"}}, "derive.estimator: retired"),
         ({"view": {"trail_rgb": [0, 0, 256]}}, "view.trail_rgb must be >= 0 and <= 255"),
         ({"link": {"connection": "bogus:1"}}, "[link] bad connection 'bogus:1'"),
         ({"derive": {"chunk_rows": 5}}, "unknown key derive.chunk_rows"),  # not a file setting

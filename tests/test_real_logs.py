@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.frames.wind_filter import MODE_SMOOTHED
+from mavframes.frames.wind_filter import WindEstimateMode
 from mavframes.pipeline import read_tlog
 from mavframes.tables import WIND_SOURCES, Undefined
 
@@ -54,7 +54,7 @@ def test_plane47_wind_from_270_is_blowing_east(flight):
     rms_ap = np.sqrt(np.mean((ap[rows] - truth) ** 2, axis=0))
     assert np.all(rms_est <= 0.3), rms_est
     assert np.all(rms_est < rms_ap), (rms_est, rms_ap)
-    assert (d.wind_estimate.mode[rows] == MODE_SMOOTHED).mean() > 0.8
+    assert (d.wind_estimate.mode[rows] == WindEstimateMode.SMOOTHED).mean() > 0.8
 
 
 @pytest.mark.parametrize(

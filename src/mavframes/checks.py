@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.frames.wind_filter import MODE_COASTING
+from mavframes.frames.wind_filter import WindEstimateMode
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Derived, Flag, Undefined
 
@@ -176,7 +176,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         use = "the wind in use" if in_use[s].any() else "a cross-check only"
         return f"the wind estimate ({use}) predicts only; sigma up to {worst:.2f} m/s"
 
-    flags += _flags("WIND_COASTING", d, est.mode == MODE_COASTING, cfg, _coast_detail)
+    flags += _flags("WIND_COASTING", d, est.mode == WindEstimateMode.COASTING, cfg, _coast_detail)
     needed = Undefined.STALE_VELOCITY | Undefined.STALE_WIND
     stale = (d.undefined & np.uint32(needed)) != 0
     flags += _flags(

@@ -89,9 +89,27 @@ def _coerce(value: Any, typ: Any, where: str) -> Any:
     raise ConfigError(f"{where}: unsupported setting type {typ!r}")  # pragma: no cover
 
 
+#: Keys of earlier versions that are no longer read, and why: a file that still gives one is
+#: told so (instead of "unknown key").
+RETIRED_KEYS: dict[tuple[str, str], str] = {
+    ("derive", key): "the sliding-window wind estimator was retired; the wind filter is the only"
+    " estimator (delete the key)"
+    for key in (
+        "estimator",
+        "estimate_window_s",
+        "estimate_trim_alpha_deg",
+        "estimate_min_heading_spread_deg",
+        "estimate_hold_s",
+    )
+}
+
+
 def _section(cls: type, default: Any, data: dict[str, Any], source: str, name: str) -> Any:
     hints = get_type_hints(cls)
     names = {f.name for f in toml_fields(cls)}
+    for key in sorted(data):
+        if (name, key) in RETIRED_KEYS:
+            raise ConfigError(f"{source}: {name}.{key}: retired: {RETIRED_KEYS[(name, key)]}")
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(

@@ -19,12 +19,10 @@ Choices stated once:
   to ``wind_estimate`` for the cross-check. The wind used and its source per row are
   ``Derived.wind_ned`` / ``wind_source``; ``Aligned`` keeps the autopilot's own. It is fed the
   reported airspeed converted to TAS, the attitude and the body rates, never the autopilot's own
-  wind or AOA_SSA, so that it stays an independent witness. The default estimator is the
-  recursive filter of :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters
-  causally; rows where it coasts get ``WIND_COASTING``); ``estimator = "window"`` selects the
-  sliding fit of :mod:`mavframes.frames.wind_estimate` (replay centres its window, live is
-  causal). Either is kept as a :class:`~mavframes.frames.wind_filter.WindFilterEstimate`: the
-  window estimator has no sigmas (NaN), the filter no heading spread (NaN).
+  wind or AOA_SSA, so that it stays an independent witness. The estimator is the recursive
+  filter of :mod:`mavframes.frames.wind_filter` (replay smooths it, live filters causally; rows
+  where it coasts get ``WIND_COASTING``), kept as its own typed
+  :class:`~mavframes.frames.wind_filter.WindFilterEstimate`.
 """
 
 from __future__ import annotations
@@ -38,15 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
 
 #: What ``[derive] airspeed_kind`` may be (auto: from the autopilot type).
 AIRSPEED_KINDS = ("auto", "EAS", "CAS", "TAS")
-#: What ``[derive] estimator`` may be.
-ESTIMATORS = ("filter", "window")
 
 
 @dataclass(frozen=True)
@@ -63,19 +58,9 @@ class DeriveConfig:
     #: Below it course (horizontal) and gamma (3D) are undefined [m/s].
     min_groundspeed_mps: float = setting(frames.MIN_GROUNDSPEED_MPS, gt=0)
     airspeed_kind: str = setting("auto", choices=AIRSPEED_KINDS)
-    #: The wind estimator: filter (recursive, smoothed in replay) | window (the sliding
-    #: least-squares fit of earlier versions); the filter's rate [Hz] and how fast it lets the
-    #: wind wander [m/s per sqrt(s)].
-    estimator: str = setting("filter", choices=ESTIMATORS)
+    #: The wind filter: its rate [Hz] and how fast it lets the wind wander [m/s per sqrt(s)].
     estimate_rate_hz: float = setting(2.0, gt=0, le=50)
     estimate_wind_walk_mps_per_sqrt_s: float = setting(0.2, gt=0)
-    #: The wind estimate: window length [s], the trim angle of attack it assumes [deg], the
-    #: heading spread it needs before it trusts its fit [deg] (below it: the heading
-    #: approximation) and how long a fitted airspeed scale is held on straight legs [s].
-    estimate_window_s: float = setting(60.0, gt=0)
-    estimate_trim_alpha_deg: float = setting(3.0, ge=-20, le=20)
-    estimate_min_heading_spread_deg: float = setting(180.0, ge=0, le=360)
-    estimate_hold_s: float = setting(300.0, ge=0)
     estimate_centred: bool = setting(True, toml=False)  # replay; the live path is causal
     chunk_rows: int = setting(65536, ge=1, toml=False)
     workers: int = setting(max(1, min(4, os.cpu_count() or 1)), ge=1, toml=False)
@@ -202,56 +187,24 @@ def estimate_wind(aligned: Aligned, tas: np.ndarray, cfg: DeriveConfig) -> wf.Wi
         rows = np.flatnonzero(aligned.segment == seg)
         tt = t[rows]
         order = rows[np.argsort(tt, kind="stable")] if np.any(np.diff(tt) < 0) else rows
-        if cfg.estimator == "filter":
-            est = wf.filter_wind(
-                *filter_inputs(aligned, tas, order), smooth=cfg.estimate_centred, config=fcfg
-            )
-        else:
-            window = we.estimate_wind(
-                t[order],
-                aligned.v_ground_ned[order],
-                tas[order],
-                roll=aligned.roll[order],
-                pitch=aligned.pitch[order],
-                yaw=aligned.yaw[order],
-                alpha=np.deg2rad(cfg.estimate_trim_alpha_deg),
-                window_s=cfg.estimate_window_s,
-                centred=cfg.estimate_centred,
-                min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
-                min_airspeed=cfg.min_airspeed_mps,
-                hold_s=cfg.estimate_hold_s,
-            )
-            est = wf.from_window_estimate(window, aligned.v_ground_ned[order], tas[order])
+        est = wf.filter_wind(
+            *filter_inputs(aligned, tas, order), smooth=cfg.estimate_centred, config=fcfg
+        )
         for name, arr in cols.items():
             arr[order] = getattr(est, name)
     return wf.WindFilterEstimate(**cols)
 
 
-def online_estimator(cfg: DeriveConfig) -> we.OnlineWindEstimator | wf.OnlineWindFilter:
-    """The live path's causal estimator with the same settings as :func:`estimate_wind`."""
-    if cfg.estimator == "filter":
-        return wf.OnlineWindFilter(filter_config(cfg))
-    return we.OnlineWindEstimator(
-        window_s=cfg.estimate_window_s,
-        min_heading_spread_deg=cfg.estimate_min_heading_spread_deg,
-        min_airspeed=cfg.min_airspeed_mps,
-        hold_s=cfg.estimate_hold_s,
-    )
+def online_estimator(cfg: DeriveConfig) -> wf.OnlineWindFilter:
+    """The live path's causal filter with the same settings as :func:`estimate_wind`."""
+    return wf.OnlineWindFilter(filter_config(cfg))
 
 
 def online_estimate(
-    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter,
-    aligned: Aligned,
-    tas: np.ndarray,
-    cfg: DeriveConfig,
+    estimator: wf.OnlineWindFilter, aligned: Aligned, tas: np.ndarray
 ) -> wf.WindFilterEstimate:
-    """The next rows of a live, causal estimate (in order), in the typed form."""
-    if isinstance(estimator, wf.OnlineWindFilter):
-        return estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
-    R = frames.rot_body_from_ned(aligned.roll, aligned.pitch, aligned.yaw)
-    alpha = np.deg2rad(cfg.estimate_trim_alpha_deg)
-    window = estimator.update_many(aligned.t_boot_s, aligned.v_ground_ned, tas, R, alpha=alpha)
-    return wf.from_window_estimate(window, aligned.v_ground_ned, tas)
+    """The next rows of a live, causal estimate (in order)."""
+    return estimator.update_many(*filter_inputs(aligned, tas, slice(None)))
 
 
 def no_estimate(n: int) -> wf.WindFilterEstimate:
@@ -266,8 +219,7 @@ def wind_used(
 
     ``auto``: the autopilot's where it has one, else the estimate; ``WIND`` / ``WIND_COV``: that
     message's; ``estimate``: the estimate everywhere; ``none``: none. Rows the estimate fills
-    lose ``NO_WIND`` / ``STALE_WIND``; heading-approximation rows get ``WIND_APPROXIMATE``,
-    rows where the filter coasts ``WIND_COASTING``.
+    lose ``NO_WIND`` / ``STALE_WIND``; rows where the filter coasts get ``WIND_COASTING``.
     """
     choice = aligned.sources.wind_choice
     use_messages = choice == "auto" or choice in ("WIND", "WIND_COV")
@@ -283,14 +235,11 @@ def wind_used(
         fill = source == 0
     else:
         return wind, source, undefined
-    fill &= est.mode != we.MODE_NONE
+    fill &= est.mode != wf.WindEstimateMode.NONE
     wind[fill] = est.wind_ned[fill]
-    approx = est.mode == we.MODE_HEADING_APPROX
-    coasting = est.mode == wf.MODE_COASTING
-    source[fill & ~approx] = WIND_SOURCES.index("estimate")
-    source[fill & approx] = WIND_SOURCES.index("heading_approx")
+    coasting = est.mode == wf.WindEstimateMode.COASTING
+    source[fill] = WIND_SOURCES.index("estimate")
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
-    undefined[fill & approx] |= np.uint32(Undefined.WIND_APPROXIMATE)
     undefined[fill & coasting] |= np.uint32(Undefined.WIND_COASTING)
     return wind, source, undefined
 

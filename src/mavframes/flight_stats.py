@@ -12,12 +12,12 @@ is NaN (or ``None`` for text), never a made-up number:
   (:func:`mavframes.frames.meteo_from_wind_ned`), the largest horizontal speed, and the source
   most rows used;
 * airspeed scale: the median of the wind estimate's fitted scale ``k`` (``V_a = k V_reported``)
-  over the rows where it was fitted (the window estimator's mode FIT, the filter's FILTER or
-  SMOOTHED), with the number of such rows;
+  over the rows where it was fitted (the filter's modes FILTER and SMOOTHED), with the number
+  of such rows;
 * residuals: for alpha - AOA, beta - SSA, ``|V_g - V_w| - TAS`` and ``|estimate - autopilot
   wind|``, the signed median, the median and 95th percentile of the magnitude, and the number of
-  rows where the residual is defined (the estimate-vs-autopilot one over fitted or held-scale
-  rows only, where the estimate is well posed, and not where the filter coasts);
+  rows where the residual is defined (the estimate-vs-autopilot one over fitted rows only, not
+  where the filter coasts);
 * flags: per kind of :data:`mavframes.checks.FLAG_KINDS`, how many spans and their total
   duration [s].
 """
@@ -30,7 +30,6 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.checks import FLAG_KINDS, timeline_s
-from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
 from mavframes.tables import WIND_SOURCES, Derived, Flag
 
@@ -113,9 +112,9 @@ def vehicle_stats(d: Derived, flags: list[Flag]) -> VehicleStats:
     speed, from_deg = frames.meteo_from_wind_ned(np.array([mean[0], mean[1], 0.0]))
     counts = np.bincount(d.wind_source, minlength=len(WIND_SOURCES)) if len(d) else None
     source = WIND_SOURCES[int(np.argmax(counts))] if counts is not None else "none"
-    fit_modes = (we.MODE_FIT, wf.MODE_FILTER, wf.MODE_SMOOTHED)
+    fit_modes = (wf.WindEstimateMode.FILTER, wf.WindEstimateMode.SMOOTHED)
     fitted = np.isin(est.mode, fit_modes) & np.isfinite(est.airspeed_scale)
-    posed = np.isin(est.mode, (*fit_modes, we.MODE_HELD_SCALE))
+    posed = np.isin(est.mode, fit_modes)
     totals: dict[str, FlagTotal] = {k: FlagTotal() for k in FLAG_KINDS}
     for f in flags:
         t = totals.get(f.kind, FlagTotal())

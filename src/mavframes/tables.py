@@ -38,7 +38,7 @@ class Undefined(enum.IntFlag):
     NOT_AIRCRAFT = 1 << 8  # the vehicle does not fly (rover, boat, submarine): no air data
     NO_POSITION = 1 << 9  # no position message (or stale)
     NO_AOA_SSA = 1 << 10  # the autopilot sent no AOA_SSA (or it is stale)
-    WIND_APPROXIMATE = 1 << 11  # wind from the heading approximation (not NaN: a caveat)
+    # 1 << 11 is not used (it was the heading approximation of a retired wind estimator)
     WIND_COASTING = 1 << 12  # wind estimate coasting: a measurement not fused (not NaN: a caveat)
 
     @classmethod
@@ -48,7 +48,7 @@ class Undefined(enum.IntFlag):
 
 
 #: Codes of ``wind_source`` columns (int8) and the names the export writes for them.
-WIND_SOURCES: tuple[str, ...] = ("none", "WIND", "WIND_COV", "estimate", "heading_approx")
+WIND_SOURCES: tuple[str, ...] = ("none", "WIND", "WIND_COV", "estimate")
 
 
 @dataclass(frozen=True)

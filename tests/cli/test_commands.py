@@ -123,8 +123,7 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     assert np.nanmax(np.abs(t["beta_minus_ssa_deg"])) < 0.01
     assert np.nanmax(np.abs(t["airspeed_residual_mps"])) < 0.02
     # The independent wind estimate (replay: smoothed), and its quality figures: the error is
-    # within 3 of its own sigmas on nearly every row; the heading spread is the window
-    # estimator's and NaN here.
+    # within 3 of its own sigmas on nearly every row.
     mode = np.asarray(t["wind_estimate_mode"])
     assert set(mode) <= {"none", "smoothed", "coasting"} and (mode == "smoothed").mean() > 0.5
     est = np.stack([t["wind_estimate_n_mps"], t["wind_estimate_e_mps"]], axis=1)
@@ -133,7 +132,7 @@ def test_export_has_the_columns_and_the_simulators_truth(sim_log, tmp_path):
     err = np.abs(est - truth.wind_ned[:, :2])[used]
     assert np.median(np.linalg.norm(err, axis=1)) < 0.5
     assert np.mean(err <= 3.0 * sig[used]) > 0.95
-    assert np.isnan(np.asarray(t["wind_estimate_heading_spread_deg"])).all()
+    assert "wind_estimate_heading_spread_deg" not in table.column_names  # a retired estimator's
     # The same table as CSV.
     csv = tmp_path / "flight.csv"
     assert mavframes("export", path, "--out", csv).returncode == 0
@@ -152,7 +151,7 @@ def test_wind_source_flag_switches_between_the_message_and_the_estimate(sim_log,
     out = tmp_path / "estimate.parquet"
     assert mavframes("export", path, "--out", out, "--wind-source", "estimate").returncode == 0
     sources = set(pq.read_table(out).column("wind_source").to_pylist())
-    assert "WIND" not in sources and sources <= {"estimate", "heading_approx", "none"}
+    assert "WIND" not in sources and sources <= {"estimate", "none"}
     assert "estimate" in sources
     out = tmp_path / "none.parquet"
     assert mavframes("export", path, "--out", out, "--wind-source", "none").returncode == 0

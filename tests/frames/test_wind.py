@@ -82,19 +82,3 @@ def test_textbook_triangle_hand_worked():
     # Rising air (w_d = -1 m/s) lifts the ground path: gamma_a < gamma for the same climb.
     _, _, gamma_a = fr.solve_wind_triangle(20.0, 1.0, np.deg2rad(5.0), np.array([0, 0, -1.0]))
     assert gamma_a < np.deg2rad(5.0)
-
-
-def test_heading_approximation_inverse():
-    # Exact when the air velocity really lies along the heading and there is no vertical wind.
-    wind = fr.wind_ned_from_meteo(8.0, 300.0)
-    psi, va = np.deg2rad(40.0), 22.0
-    v_ground = fr.v_air_ned_along_heading(va, psi, 0.0) + wind
-    np.testing.assert_allclose(fr.wind_ned_from_heading_approx(v_ground, psi, va), wind, atol=1e-12)
-    # Climbing: the horizontal airspeed is sqrt(V_a^2 - v_d^2), still exact without vertical wind.
-    v_ground = fr.v_air_ned_along_heading(va, psi, np.deg2rad(8.0)) + wind
-    np.testing.assert_allclose(fr.wind_ned_from_heading_approx(v_ground, psi, va), wind, atol=1e-12)
-    # A sideslip beta shows up as a wind error of about V_a sin(beta) across the heading.
-    beta = np.deg2rad(5.0)
-    v_ground = fr.v_air_ned_along_heading(va, psi + beta, 0.0) + wind
-    err = fr.wind_ned_from_heading_approx(v_ground, psi, va) - wind
-    assert np.linalg.norm(err) == pytest.approx(2 * va * np.sin(beta / 2), rel=1e-9)

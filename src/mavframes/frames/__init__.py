@@ -54,7 +54,6 @@ from mavframes.frames.wind import (
     meteo_from_wind_ned,
     solve_wind_triangle,
     v_air_ned_along_heading,
-    wind_ned_from_heading_approx,
     wind_ned_from_meteo,
 )
 
@@ -99,7 +98,6 @@ __all__ = [
     "speed",
     "transpose",
     "v_air_ned_along_heading",
-    "wind_ned_from_heading_approx",
     "wind_ned_from_meteo",
     "wrap_180_deg",
     "wrap_2pi",

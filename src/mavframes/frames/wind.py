@@ -119,24 +119,3 @@ def solve_wind_triangle(
         gamma_a = safe_asin((vg * np.sin(gam) + w[..., 2]) / va)
         psi = wrap_pi(np.arctan2(va_ned[..., 1], va_ned[..., 0]))
     return vg, psi, np.where(np.isfinite(vg), gamma_a, np.nan)
-
-
-def wind_ned_from_heading_approx(
-    v_ground_ned: ArrayLike, heading: ArrayLike, airspeed: ArrayLike
-) -> NDArray[np.float64]:
-    """Approximate horizontal wind (toward, NED) from ground velocity, heading psi and airspeed.
-
-    An **approximation**: it assumes the air velocity's horizontal part points along the heading
-    (no sideslip, no crab of the air velocity off the nose) and no vertical wind, so the
-    horizontal airspeed is ``sqrt(V_a^2 - v_d^2)``; then
-    ``w = v_ground_horizontal - V_a,h (cos psi, sin psi)`` and ``w_d = 0``. Its error is about
-    ``V_a * beta`` across the heading, and it cannot separate a wind from an airspeed scale error;
-    the wind estimator fits both once the heading has varied.
-    """
-    vg = _f(v_ground_ned)
-    va, psi = _f(airspeed), _f(heading)
-    with np.errstate(invalid="ignore"):
-        va_h = np.sqrt(np.maximum(va**2 - vg[..., 2] ** 2, 0.0))
-    wn = vg[..., 0] - va_h * np.cos(psi)
-    we = vg[..., 1] - va_h * np.sin(psi)
-    return np.stack(np.broadcast_arrays(wn, we, np.zeros_like(wn)), axis=-1)

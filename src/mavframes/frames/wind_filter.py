@@ -58,6 +58,7 @@ sample is the Rauch-Tung-Striebel smoothed state of its own bin, from the same f
 
 from __future__ import annotations
 
+import enum
 import math
 from array import array
 from dataclasses import dataclass
@@ -73,13 +74,19 @@ F64 = NDArray[np.float64]
 #: Time constant [s] of the airspeed average that gives the cruise airspeed.
 TAS_TAU_S = 10.0
 
-#: ``mode`` codes (int8) of a :class:`WindFilterEstimate`; the names continue
-#: :data:`mavframes.frames.wind_estimate.WIND_ESTIMATE_MODES` (codes 0-3 are the sliding fit's).
-MODE_NONE = 0  # before the first valid bin: everything NaN
-MODE_FILTER = 4  # causal filter, both measurements fused recently
-MODE_SMOOTHED = 5  # RTS smoothed, both measurements fused recently
-MODE_COASTING = 6  # a measurement not fused for more than coast_s (filter or smoother)
-FILTER_MODES: dict[int, str] = {4: "filter", 5: "smoothed", 6: "coasting"}
+
+class WindEstimateMode(enum.IntEnum):
+    """``mode`` of a row of the wind estimate (int8 codes; the export: its name, lower case)."""
+
+    NONE = 0  # before the first valid bin: everything NaN
+    FILTER = 1  # causal filter, both measurements fused recently
+    SMOOTHED = 2  # RTS smoothed, both measurements fused recently
+    COASTING = 3  # a measurement not fused for more than coast_s (filter or smoother)
+
+
+#: The mode names by code, as the export writes them: ``none``, ``filter``, ``smoothed``,
+#: ``coasting``.
+WIND_ESTIMATE_MODES: tuple[str, ...] = tuple(m.name.lower() for m in WindEstimateMode)
 
 
 @dataclass(frozen=True)
@@ -136,8 +143,8 @@ class WindFilterConfig:
 class WindFilterEstimate:
     """Per-sample output of the filter or the smoother (N rows, one per input sample).
 
-    Also the typed form of any wind estimate in :class:`mavframes.tables.Derived` (see
-    :func:`from_window_estimate` for the window estimator's, and :func:`no_estimate`).
+    Also the wind estimate of :class:`mavframes.tables.Derived` (:func:`no_estimate` where it
+    did not run).
 
     Attributes
     ----------
@@ -153,11 +160,7 @@ class WindFilterEstimate:
         The filter step whose state the row carries was judged coordinated (the sideslip was
         fusable there).
     mode : (N,) int8
-        :data:`MODE_NONE`, :data:`MODE_FILTER`, :data:`MODE_SMOOTHED` or :data:`MODE_COASTING`
-        (or, for the window estimator's rows in this form, its own codes 1-3).
-    heading_spread_deg : (N,) float
-        The window estimator's quality figure (:mod:`mavframes.frames.wind_estimate`); NaN for
-        the filter, which has no window (its sigmas replace it).
+        A :class:`WindEstimateMode` code.
     """
 
     wind_ned: F64
@@ -167,14 +170,13 @@ class WindFilterEstimate:
     residual_mps: F64
     coordinated: NDArray[np.bool_]
     mode: NDArray[np.int8]
-    heading_spread_deg: F64
 
     def __len__(self) -> int:
         return int(self.mode.shape[0])
 
     @property
     def coasting(self) -> NDArray[np.bool_]:
-        return self.mode == MODE_COASTING
+        return self.mode == WindEstimateMode.COASTING
 
 
 @dataclass(frozen=True)
@@ -569,11 +571,11 @@ def _per_sample(
             sig[started, 1] = np.sqrt(np.maximum(Ps[started, 3], 0.0))
             k[started] = xs[started, 2]
             sk[started] = np.sqrt(np.maximum(Ps[started, 5], 0.0))
-            mode[started] = np.where(coast_b[ti][started], MODE_COASTING, mode_ok)
+            mode[started] = np.where(coast_b[ti][started], WindEstimateMode.COASTING, mode_ok)
             coord[started] = coord_b[ti][started]
     with np.errstate(invalid="ignore"):
         residual = np.linalg.norm(v_ground_ned - wind, axis=1) - k * tas_mps
-    return WindFilterEstimate(wind, sig, k, sk, residual, coord, mode, np.full(n, np.nan))
+    return WindFilterEstimate(wind, sig, k, sk, residual, coord, mode)
 
 
 def _inputs(t_s, v_ground_ned, tas_mps, R_body_from_ned, imbalance, lateral_accel, roll_rate):
@@ -657,8 +659,8 @@ def filter_wind(
     coast, coord = (flags & 1) != 0, (flags & 2) != 0
     if smooth:
         x_s, P_s = _smooth(x_f, P_f, P_pred)
-        return _per_sample(x_s, P_s, coast, coord, sample_bin, v, tas, MODE_SMOOTHED)
-    return _per_sample(x_f, P_f, coast, coord, sample_bin - 1, v, tas, MODE_FILTER)
+        return _per_sample(x_s, P_s, coast, coord, sample_bin, v, tas, WindEstimateMode.SMOOTHED)
+    return _per_sample(x_f, P_f, coast, coord, sample_bin - 1, v, tas, WindEstimateMode.FILTER)
 
 
 class OnlineWindFilter:
@@ -748,7 +750,7 @@ class OnlineWindFilter:
             self._open = tuple(c[nc:] for c in allc)
         return _per_sample(
             x_rows, P_rows, (flag_rows & 1) != 0, (flag_rows & 2) != 0, np.arange(m),
-            cols[1], cols[2], MODE_FILTER,
+            cols[1], cols[2], WindEstimateMode.FILTER,
         )  # fmt: skip
 
 
@@ -757,24 +759,7 @@ def no_estimate(n: int) -> WindFilterEstimate:
     nan3 = np.full((n, 3), np.nan)
     nan = np.full(n, np.nan)
     return WindFilterEstimate(
-        nan3, nan3.copy(), nan, nan.copy(), nan.copy(), np.zeros(n, bool), np.zeros(n, np.int8),
-        nan.copy(),
-    )  # fmt: skip
-
-
-def from_window_estimate(est, v_ground_ned: ArrayLike, tas_mps: ArrayLike) -> WindFilterEstimate:
-    """The window estimator's output (:class:`mavframes.frames.wind_estimate.WindEstimate`) in
-    this form: no covariance (sigmas NaN), no coordination test (False), the residual
-    ``|V_g - w| - k TAS`` of each row, its mode codes (1-3) and heading spread kept."""
-    n = len(est)
-    with np.errstate(invalid="ignore"):
-        residual = np.linalg.norm(np.asarray(v_ground_ned) - est.wind_ned, axis=1) - (
-            est.airspeed_scale * np.asarray(tas_mps)
-        )
-    nan = np.full(n, np.nan)
-    return WindFilterEstimate(
-        est.wind_ned, np.full((n, 3), np.nan), est.airspeed_scale, nan, residual,
-        np.zeros(n, bool), est.mode, est.heading_spread_deg,
+        nan3, nan3.copy(), nan, nan.copy(), nan.copy(), np.zeros(n, bool), np.zeros(n, np.int8)
     )  # fmt: skip
 
 

@@ -46,7 +46,6 @@ import numpy as np
 
 from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive, online_estimate, online_estimator
-from mavframes.frames import wind_estimate as we
 from mavframes.frames import wind_filter as wf
 from mavframes.frames.wind_filter import WindFilterEstimate
 from mavframes.ingest.align import align_vehicle, local_origin
@@ -135,7 +134,7 @@ class _VehicleState:
     pending: list[Columns] = field(default_factory=list)  # attitude samples not yet emitted
     segment: int = 0
     origin: tuple[float, float, float] | None = None
-    estimator: we.OnlineWindEstimator | wf.OnlineWindFilter | None = None
+    estimator: wf.OnlineWindFilter | None = None
     #: (arrival, t_recv_unix_s, t_boot_s) of the latest ATTITUDE samples: the events' clock
     references: deque[tuple[float, float, float]] = field(
         default_factory=lambda: deque(maxlen=EVENT_REFERENCES)
@@ -444,7 +443,7 @@ class LiveMonitor:
 
     def _estimate(self, state: _VehicleState, aligned, tas: np.ndarray) -> WindFilterEstimate:
         """The online (causal) wind estimate of the rows, in order."""
-        return online_estimate(state.estimator, aligned, tas, self.dcfg)
+        return online_estimate(state.estimator, aligned, tas)
 
 
 def collect(rows: list[Derived]) -> list[Derived]:

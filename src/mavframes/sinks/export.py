@@ -13,14 +13,10 @@ tables) the flight ``mode``.
 
 The estimate's columns: ``wind_estimate_n_mps`` / ``_e_mps``; ``wind_estimate_mode`` (the
 filter's ``filter`` live, ``smoothed`` in replay, ``coasting`` where a measurement has not been
-fused for a while, ``none`` before it starts; the window estimator's ``fit``,
-``heading_approx``, ``held_scale``); ``wind_estimate_heading_spread_deg`` (the window
-estimator's quality figure; NaN with the filter, which has no window: its sigmas replace it);
-``wind_estimate_residual_mps`` (``|V_g - V_w,estimate| - k TAS`` of the row, for both
-estimators; it was the window's RMS fit residual before the filter);
-``wind_estimate_airspeed_scale`` ``k``; then, after ``wind_estimate_minus_autopilot_mps``, the
-filter's: ``wind_estimate_sigma_n_mps`` / ``_sigma_e_mps`` (1 sigma per axis from its
-covariance; NaN with the window estimator), ``wind_estimate_airspeed_scale_sigma``, and
+fused for a while, ``none`` before it starts); ``wind_estimate_residual_mps``
+(``|V_g - V_w,estimate| - k TAS`` of the row); ``wind_estimate_airspeed_scale`` ``k``; then,
+after ``wind_estimate_minus_autopilot_mps``, ``wind_estimate_sigma_n_mps`` / ``_sigma_e_mps`` (1
+sigma per axis from the filter's covariance), ``wind_estimate_airspeed_scale_sigma``, and
 ``wind_estimate_coordinated`` (the sideslip could be fused: no slip, skid or roll seen).
 After ``undefined``: ``groundspeed_reported_mps`` (VFR_HUD's), ``wind_estimate_speed_mps`` and
 ``wind_estimate_from_deg`` (the estimate as speed and direction from, as plotted).

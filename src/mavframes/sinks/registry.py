@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mavframes import frames
-from mavframes.frames.wind_estimate import WIND_ESTIMATE_MODES
+from mavframes.frames.wind_filter import WIND_ESTIMATE_MODES
 from mavframes.tables import WIND_SOURCES, Derived, Undefined
 
 RGB = tuple[int, int, int]
@@ -36,7 +36,6 @@ WIND_RGB: dict[str, RGB] = {
     "WIND": (80, 170, 255),
     "WIND_COV": (170, 120, 255),
     "estimate": (90, 220, 200),
-    "heading_approx": (255, 150, 200),
 }
 
 
@@ -193,8 +192,6 @@ OUTPUT_COLUMNS: tuple[OutputColumn, ...] = (
       lambda d: d.wind_estimate.wind_ned[:, 1]),
     C("wind_estimate_mode", "", "", "the estimate's mode (filter, smoothed, coasting, fit, ...)",
       lambda d: _names(WIND_ESTIMATE_MODES, d.wind_estimate.mode)),
-    C("wind_estimate_heading_spread_deg", "deg", "", "window estimator: heading spread",
-      lambda d: d.wind_estimate.heading_spread_deg),
     C("wind_estimate_residual_mps", "m/s", "", "|V_g - V_w,estimate| - k TAS",
       lambda d: d.wind_estimate.residual_mps,
       S("checks", "estimate |V_g - V_w| - k TAS", (200, 200, 200), _REPORTED_W)),

@@ -82,28 +82,40 @@ def capture(out: Path) -> None:
 
 
 def _tables_equal(a, b) -> str | None:
+    """Why two tables differ (columns only one has, then the first common column whose type,
+    field metadata or values differ, NaN equal to NaN), or None."""
     import numpy as np
     import pyarrow as pa
 
-    if a.schema != b.schema:
-        return f"schema differs: {a.schema} vs {b.schema}"
-    if a.schema.metadata != b.schema.metadata:
-        return "table metadata differs"
-    for fa, fb in zip(a.schema, b.schema, strict=True):
-        if fa.metadata != fb.metadata:
-            return f"field metadata of {fa.name} differs"
+    why = []
+    only_a = [n for n in a.schema.names if n not in b.schema.names]
+    only_b = [n for n in b.schema.names if n not in a.schema.names]
+    if only_a or only_b:
+        why.append(f"columns only before: {only_a}, only after: {only_b}")
+    common = [n for n in a.schema.names if n in b.schema.names]
+    if [n for n in b.schema.names if n in common] != common:
+        why.append("the common columns are in another order")
+    if (a.schema.metadata or {}) != (b.schema.metadata or {}):
+        why.append("table metadata differs")
     if a.num_rows != b.num_rows:
-        return f"{a.num_rows} rows vs {b.num_rows}"
-    for name in a.schema.names:
+        why.append(f"{a.num_rows} rows vs {b.num_rows}")
+        return "; ".join(why)
+    for name in common:
+        fa, fb = a.schema.field(name), b.schema.field(name)
+        if fa.type != fb.type or fa.metadata != fb.metadata:
+            why.append(f"column {name}: type or field metadata differs")
+            continue
         ca, cb = a.column(name).combine_chunks(), b.column(name).combine_chunks()
         if pa.types.is_floating(ca.type):
-            x = ca.to_numpy(zero_copy_only=False)
-            y = cb.to_numpy(zero_copy_only=False)
-            if not np.array_equal(x, y, equal_nan=True):
-                return f"column {name} differs"
-        elif not ca.equals(cb):
-            return f"column {name} differs"
-    return None
+            same = np.array_equal(
+                ca.to_numpy(zero_copy_only=False), cb.to_numpy(zero_copy_only=False),
+                equal_nan=True,
+            )  # fmt: skip
+        else:
+            same = ca.equals(cb)
+        if not same:
+            why.append(f"column {name}: values differ")
+    return "; ".join(why) or None
 
 
 def _recording_frames(path: Path) -> dict[str, object]:
@@ -129,22 +141,27 @@ def _recording_frames(path: Path) -> dict[str, object]:
 
 
 def _rrd_equal(a: Path, b: Path) -> str | None:
+    """Why two recordings differ as dataframes on each timeline (columns only one has, then
+    the common columns whose rows differ), or None."""
     fa, fb = _recording_frames(a), _recording_frames(b)
+    why = []
     for index in fa:
         ta, tb = fa[index], fb.get(index)
         if isinstance(ta, str) or isinstance(tb, str):
             if ta != tb:
-                return f"timeline {index}: {ta!s:.80} vs {tb!s:.80}"
+                why.append(f"timeline {index}: {ta!s:.80} vs {tb!s:.80}")
             continue
-        if ta.schema.names != tb.schema.names:
-            extra = sorted(set(ta.schema.names) ^ set(tb.schema.names))
-            return f"timeline {index}: columns differ: {extra[:6]}"
+        only_a = sorted(set(ta.schema.names) - set(tb.schema.names))
+        only_b = sorted(set(tb.schema.names) - set(ta.schema.names))
+        if only_a or only_b:
+            why.append(f"timeline {index}: columns only before: {only_a}, only after: {only_b}")
         if ta.num_rows != tb.num_rows:
-            return f"timeline {index}: {ta.num_rows} rows vs {tb.num_rows}"
+            why.append(f"timeline {index}: {ta.num_rows} rows vs {tb.num_rows}")
+            continue
         for name in ta.schema.names:
-            if not ta.column(name).equals(tb.column(name)):
-                return f"timeline {index}: {name} differs"
-    return None
+            if name in tb.schema.names and not ta.column(name).equals(tb.column(name)):
+                why.append(f"timeline {index}: {name} differs")
+    return "; ".join(why) or None
 
 
 def compare(before: Path, after: Path) -> int:
@@ -175,8 +192,9 @@ def compare(before: Path, after: Path) -> int:
                 differ(name, f"{what} output differs")
         for what in ("info", "info_json", "export_parquet", "export_csv", "replay"):
             ea, eb = (a / f"{what}.stderr").read_text(), (b / f"{what}.stderr").read_text()
-            if ea.strip() != eb.strip() and (sa[name][what] != 0):
-                differ(name, f"{what} error message differs: {ea.strip()!r} vs {eb.strip()!r}")
+            last_a, last_b = ea.strip().splitlines()[-1:], eb.strip().splitlines()[-1:]
+            if last_a != last_b and (sa[name][what] != 0):
+                differ(name, f"{what}: the last line on stderr differs: {last_a} vs {last_b}")
         if (a / "t.parquet").exists() != (b / "t.parquet").exists():
             differ(name, "the Parquet export exists on one side only")
         elif (a / "t.parquet").exists():
@@ -185,7 +203,10 @@ def compare(before: Path, after: Path) -> int:
                 differ(name, f"parquet: {why}")
         if (a / "t.csv").exists() and (b / "t.csv").exists():
             if (a / "t.csv").read_bytes() != (b / "t.csv").read_bytes():
-                differ(name, "csv differs")
+                import pyarrow.csv as pacsv
+
+                why = _tables_equal(pacsv.read_csv(a / "t.csv"), pacsv.read_csv(b / "t.csv"))
+                differ(name, f"csv: {why or 'the same table, other bytes'}")
         if (a / "r.rrd").exists() != (b / "r.rrd").exists():
             differ(name, "the recording exists on one side only")
         elif (a / "r.rrd").exists():

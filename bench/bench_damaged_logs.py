@@ -3,7 +3,7 @@
 Usage: python bench/bench_damaged_logs.py [--copies 5] [--rate 0.01] [--type ATTITUDE]
 
 Each intact shared log (every byte in a valid record) is written again ``--copies`` times with
-damage at known places (``tests/ingest/tlog_damage.py``: about ``--rate`` of the records each
+damage at known places (``tests/support/tlog_damage.py``: about ``--rate`` of the records each
 get bytes changed, are cut short, get random bytes in front, or a wrong timestamp), so the
 intact frames of every copy are known. For each copy the script counts the intact frames of
 ``--type``, the rows ``mavframes.ingest.logs.tlog.decode_tlog`` returns and the messages pymavlink's
@@ -23,13 +23,12 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "tests" / "ingest"), str(ROOT / "tests")]
-
-from tlog_damage import damaged_copy, records_of  # noqa: E402
+sys.path.insert(0, str(ROOT / "tests"))  # its helpers (support.*)
 
 from mavframes.ingest.logs.tlog import decode_tlog  # noqa: E402
 
 from support.shared import SHARED_TLOGS  # noqa: E402
+from support.tlog_damage import damaged_copy, records_of  # noqa: E402
 
 INTACT = [
     "ap_plane36_sitl_mavlink1.tlog",

@@ -12,13 +12,12 @@ Run: ``.venv/bin/python bench/bench_rerun_sink.py [--rows 144000] [--live-rows 3
    process (rerun-sdk's encoder and writer threads included) per row, and what that is at 50
    attitude rows/s (the top of 200 messages/s of telemetry) as a share of one core.
 
-The flight is the synthetic one of ``tests/sinks/conftest.py`` (built with the frames core).
+The flight is the synthetic one of ``tests/support/flights.py`` (built with the frames core).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 import tempfile
 import time
@@ -39,15 +38,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _flights():
+    """The tests' synthetic flights (``tests/support/flights.py``)."""
     sys.path.insert(0, str(ROOT / "tests"))  # its helpers (support.*)
-    spec = importlib.util.spec_from_file_location(
-        "sinks_conftest", ROOT / "tests" / "sinks" / "conftest.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
+    from support import flights
+
+    return flights
 
 
 def _file_recording(path: Path) -> rr.RecordingStream:
@@ -102,9 +97,9 @@ def bench_transforms(n: int, tmp: Path) -> None:
 
 
 def bench_replay(n: int, tmp: Path) -> None:
-    conftest = _flights()
+    flights = _flights()
     dt = 3600.0 / n
-    derived, _ = conftest.synthetic_flight(1, n, dt=dt)
+    derived, _ = flights.synthetic_flight(1, n, dt=dt)
     path = tmp / "replay.rrd"
     t0 = time.perf_counter()
     scene_rows(derived, SceneStyle())
@@ -124,8 +119,8 @@ def bench_replay(n: int, tmp: Path) -> None:
 
 
 def bench_live(n: int, tmp: Path) -> None:
-    conftest = _flights()
-    derived, _ = conftest.synthetic_flight(1, n, dt=0.025)
+    flights = _flights()
+    derived, _ = flights.synthetic_flight(1, n, dt=0.025)
     singles = [take_rows(derived, slice(i, i + 1)) for i in range(n)]
     print(
         f"3. live: LiveLogger.log of {n - 1} single rows (CPU of the whole process per row; "

@@ -13,7 +13,13 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+from mavframes.sim import write_tlog
+
+from support.cli import SIM
 from support.shared import SHARED_TLOGS
+
+#: Fixtures kept beside their helpers: the synthetic flights and the .rrd reader.
+pytest_plugins = ["support.flights"]
 
 # Property tests count examples, never time them: on a busy 2-core machine one example can take
 # far longer than Hypothesis' default 200 ms deadline without anything being wrong.
@@ -43,3 +49,10 @@ def shared_tlog(tlog_dir: Path):
         return p
 
     return get
+
+
+@pytest.fixture(scope="session")
+def sim_log(tmp_path_factory):
+    """(path, SimResult) of a small simulated tlog, written once per session."""
+    path = tmp_path_factory.mktemp("cli") / "flight.tlog"
+    return path, write_tlog(path, config=SIM, extra_streams=True)

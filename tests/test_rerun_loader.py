@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -21,6 +20,7 @@ import pytest
 from mavframes.ingest.logs.sources import FORMATS
 from mavframes.rerun_loader import INCOMPATIBLE
 
+from support.ports import free_tcp_port
 from support.rrd import Recording
 from support.shared import SHARED_TLOGS
 
@@ -210,19 +210,13 @@ def test_rerun_save_opens_a_log_through_the_loader(tmp_path):
     assert {"Frames (NED)", "Map"} <= {v["name"] for v in rec.views()}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
     """``rerun flight.tlog`` with the viewer's UI offscreen: one recording, both timelines,
     and the views of the embedded layout."""
     _scripts()
     from rerun.experimental import ViewerClient
 
-    port = _free_port()
+    port = free_tcp_port()
     env = {**_rerun_env(), "HOME": str(tmp_path), "XDG_DATA_HOME": str(tmp_path / "data")}
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)

@@ -26,14 +26,8 @@ import pytest
 from mavframes import frames
 from mavframes.sim import Flight, SimConfig
 
-from support.cli import (
-    export_angle_errors_deg,
-    free_tcp_port,
-    free_udp_port,
-    mavframes,
-    spawn,
-    start,
-)
+from support.cli import export_angle_errors_deg, mavframes, spawn, start
+from support.ports import free_tcp_port, free_udp_port
 from support.proc import READY_TIMEOUT_S, accepts, wait_until
 from support.rrd import Recording, rows_saved
 

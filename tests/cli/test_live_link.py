@@ -12,7 +12,8 @@ import pyarrow.parquet as pq
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from support.cli import free_udp_port, mavframes, start
+from support.cli import mavframes, start
+from support.ports import free_udp_port
 from support.rrd import Recording
 
 PRECIOUS = b"an earlier flight's recording, not to be lost"

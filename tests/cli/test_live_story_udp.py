@@ -21,7 +21,8 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.sinks.rerun_events import PANELS, marker_path
 
-from support.cli import free_udp_port, mavframes, start
+from support.cli import mavframes, start
+from support.ports import free_udp_port
 from support.rrd import Recording
 
 KEY = "sys1_comp1"

@@ -14,7 +14,8 @@ import numpy as np
 import pyarrow.parquet as pq
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from support.cli import free_udp_port, start
+from support.cli import start
+from support.ports import free_udp_port
 from support.rrd import Recording
 
 BODY = "/world/sys1_comp1/vehicle/v1/v2/body"

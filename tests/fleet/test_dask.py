@@ -11,6 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from support.fleet import files_under, mavframes_batch
+from support.ports import free_tcp_port
 
 distributed = pytest.importorskip("distributed")
 
@@ -63,11 +64,7 @@ def test_a_cluster_writes_the_same_dataset_as_the_local_pool(
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, fleet_logs):
-    import socket
-
-    with socket.socket() as s:  # a port nobody listens on
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_tcp_port()  # nobody listens on it
     done = mavframes_batch(
         fleet_logs / "calm.tlog", "--out", tmp_path / "f", "--scheduler", f"tcp://127.0.0.1:{port}"
     )

@@ -4,7 +4,7 @@ The flights are the built-in kinematic simulator's (``mavframes.sim.flight``), w
 attitude and airspeed are exact by construction, sampled at 25 Hz and fed to the filter directly
 (no telemetry rounding) with seeded noise: 0.1 m/s per axis on the ground velocity (a GPS's
 velocity noise) and 0.2 m/s on the airspeed, whose scale is off by a known factor. The
-whole-pipeline tests (tlog -> derive) are in ``tests/test_wind_pipeline.py``.
+whole-pipeline tests (tlog -> derive) are in ``tests/test_pipeline_wind.py``.
 
 Tolerances (the issue's goals, after the first 120 s, per horizontal axis):
 

@@ -29,7 +29,7 @@ from mavframes.ingest.story import (
 )
 from mavframes.tables import SEVERITY_NOTICE as NOTICE
 
-from test_tlog_support import TlogBuilder, pymavlink_read
+from support.tlog import TlogBuilder, pymavlink_read
 
 ARDUPILOT, PX4, INVALID = 3, 12, 8
 FIXED_WING, QUAD, GCS, ROVER, SUB, VTOL_TILT = 1, 2, 6, 10, 12, 21

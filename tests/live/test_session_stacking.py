@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import time
 
-from test_monitor import ARDUPILOT, FIXED_WING, Sender, flight, heartbeat
-
 from mavframes.config import Config
 from mavframes.live.monitor import BATCH_ROWS
 from mavframes.live.session import LiveSession
 from mavframes.sinks.rerun_open import open_recording
+
+from support.vehicle_frames import ARDUPILOT, FIXED_WING, Sender, flight, heartbeat
 
 VEHICLES = 4
 ROWS = BATCH_ROWS - 2  # fewer than a batch: held until the batch is due, for every vehicle

@@ -12,11 +12,12 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
-from sim_support import free_port, read_tlog
 
 from mavframes.sim import ServeResult, SimConfig, serve
 
+from support.ports import free_tcp_port, free_udp_port
 from support.proc import READY_TIMEOUT_S, bound, wait_until
+from support.sim import read_tlog
 
 
 class Gcs:
@@ -46,7 +47,7 @@ def _run(**kwargs) -> tuple[threading.Thread, dict]:
 
 
 def test_udp_stream_and_set_message_interval(tmp_path: Path):
-    port = free_port()
+    port = free_udp_port()
     gcs = Gcs(f"udpin:127.0.0.1:{port}")
     stop = threading.Event()
     th, out = _run(
@@ -129,7 +130,7 @@ def test_udp_stream_and_set_message_interval(tmp_path: Path):
 
 
 def test_request_data_stream_changes_a_group_rate():
-    port = free_port()
+    port = free_udp_port()
     gcs = Gcs(f"udpin:127.0.0.1:{port}")
     th, out = _run(connection=f"udpout:127.0.0.1:{port}", speedup=5.0, duration_s=8.0)
     requested_at = None
@@ -160,7 +161,7 @@ def test_request_data_stream_changes_a_group_rate():
 
 
 def test_udpin_waits_for_the_gcs_to_talk_first():
-    port = free_port()
+    port = free_udp_port()
     stop = threading.Event()
     th, out = _run(connection=f"udpin:127.0.0.1:{port}", speedup=5.0, stop_event=stop)
     wait_until(lambda: bound(port), f"the autopilot's socket on port {port}")
@@ -185,7 +186,7 @@ def test_udpin_waits_for_the_gcs_to_talk_first():
 
 
 def test_tcpin_serves_a_connecting_gcs():
-    port = free_port(kind=socket.SOCK_STREAM)
+    port = free_tcp_port()
     stop = threading.Event()
     th, out = _run(
         connection=f"tcpin:127.0.0.1:{port}",
@@ -214,7 +215,7 @@ def test_tcpin_serves_a_connecting_gcs():
 
 
 def test_serve_is_cheap_and_stops_promptly():
-    port = free_port()
+    port = free_udp_port()
     stop = threading.Event()
     gcs = Gcs(f"udpin:127.0.0.1:{port}")
     th, out = _run(connection=f"udpout:127.0.0.1:{port}", speedup=1.0, stop_event=stop)
@@ -239,7 +240,7 @@ def test_serve_is_cheap_and_stops_promptly():
 
 
 def test_ctrl_c_ends_the_run_cleanly(tmp_path: Path):
-    port = free_port()
+    port = free_udp_port()
     gcs = Gcs(f"udpin:127.0.0.1:{port}")
     heard: list = []
 

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sim_support import read_tlog
 
 from mavframes import frames
 from mavframes.sim import (
@@ -20,6 +19,8 @@ from mavframes.sim import (
     write_replay_logs,
     write_tlog,
 )
+
+from support.sim import read_tlog
 
 DURATION_S = 60.0
 

@@ -15,6 +15,8 @@ from mavframes.sinks.rerun_columns import log_columns
 from mavframes.sinks.rerun_open import open_recording
 from mavframes.sinks.rerun_scene import PLOT_SPECS, SceneStyle, paths
 
+from support.ports import free_tcp_port
+
 STYLE = SceneStyle(triangle_m_per_mps=1.5)
 
 
@@ -294,15 +296,11 @@ def test_bad_chunk_size_is_refused(flight1):
 def test_a_sink_that_does_not_drain_is_waited_for_once(monkeypatch, flight1):
     # A viewer address where nothing listens: the first wait between chunks times out, the
     # later ones are skipped (left to the final flush), and every chunk is still sent.
-    import socket
-
     import rerun as rr
 
     from mavframes.sinks import rerun_columns
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_tcp_port()
     rec = rr.RecordingStream("mavframes-test-stalled")
     rec.set_sinks(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
     monkeypatch.setattr(rerun_columns, "FLUSH_WAIT_S", 0.2)

@@ -26,6 +26,7 @@ from mavframes.sinks.rerun_open import (
 )
 from mavframes.sinks.rerun_scene import paths
 
+from support.ports import free_tcp_port
 from support.proc import accepts, wait_until
 from support.rrd import rows_saved
 
@@ -125,9 +126,7 @@ def test_spawn_without_display_uses_the_given_file(tmp_path, monkeypatch):
     assert str(path) in err.getvalue() and path.is_file()
 
 
-def test_serve_binds_loopback_and_a_real_viewer_receives(
-    tmp_path, flight1, read_rrd, free_tcp_port
-):
+def test_serve_binds_loopback_and_a_real_viewer_receives(tmp_path, flight1, read_rrd):
     grpc_port, web_port, client_port = free_tcp_port(), free_tcp_port(), free_tcp_port()
     opened = open_recording("mavframes-test", serve=True, grpc_port=grpc_port, web_port=web_port)
     client = None
@@ -176,7 +175,7 @@ def test_serve_refuses_a_busy_port():
             open_recording("mavframes-test", serve=True, grpc_port=port, web_port=None)
 
 
-def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_rrd, free_tcp_port):
+def test_connect_to_a_running_viewer_and_a_file_at_once(tmp_path, flight1, read_rrd):
     port = free_tcp_port()
     saved = tmp_path / "viewer.rrd"
     viewer = _start(
@@ -211,7 +210,7 @@ def test_bad_sinks_are_one_line_errors(kwargs, message):
     assert "\n" not in str(info.value)
 
 
-def test_connect_to_nothing_is_refused_at_once(free_tcp_port):
+def test_connect_to_nothing_is_refused_at_once():
     port = free_tcp_port()
     started = time.monotonic()
     with pytest.raises(SinkError, match=f"no Rerun viewer or server at .*:{port}"):

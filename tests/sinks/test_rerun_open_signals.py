@@ -6,6 +6,7 @@ prints each row's index once logged; the test signals it part-way, then reads th
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -20,8 +21,7 @@ from mavframes.sinks.rerun_scene import paths
 
 CHILD = """
 import sys, time
-sys.path[:0] = [{tests!r}, {tests!r} + "/.."]
-from conftest import flight_one
+from support.flights import flight_one
 from mavframes.sinks.rerun_live import LiveLogger
 from mavframes.sinks.rerun_open import StopOnSignals, open_recording
 from mavframes.tables import take_rows
@@ -69,9 +69,10 @@ class _Lines:
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_signal_flushes_and_closes(tmp_path, signum, flight1, read_rrd):
     rrd = tmp_path / "flight.rrd"
-    script = CHILD.format(tests=str(Path(__file__).parent))
+    tests = str(Path(__file__).parents[1])  # where the child finds support.flights
     proc = subprocess.Popen(
-        [sys.executable, "-c", script, str(rrd)],
+        [sys.executable, "-c", CHILD, str(rrd)],
+        env={**os.environ, "PYTHONPATH": tests},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -1,4 +1,5 @@
-"""Fixtures for the Rerun sink tests: synthetic flights as Derived tables, and an .rrd reader.
+"""Synthetic flights as Derived tables, and an .rrd reader, with their fixtures (``flight1``,
+``flight2``, ``read_rrd``, ``ns_of``: a plugin, registered in ``tests/conftest.py``).
 
 The flights are built with the frames core from chosen truths (airspeed, heading, climb, bank,
 sideslip, wind), so tests can assert on values known before anything is logged. The reader
@@ -8,7 +9,6 @@ columns as NumPy arrays.
 
 from __future__ import annotations
 
-import socket
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -230,22 +230,9 @@ def read_rrd():
 
 
 @pytest.fixture(scope="session")
-def free_tcp_port():
-    """Callable giving a free TCP port on 127.0.0.1."""
-    return free_port
-
-
-@pytest.fixture(scope="session")
 def ns_of():
     """Callable: seconds -> the int64 nanoseconds of a Rerun timeline."""
     return log_time_ns
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on (at the time of asking)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def log_time_ns(t_unix_s: np.ndarray) -> np.ndarray:

@@ -46,13 +46,6 @@ def wait_for(condition: Callable[[], bool], what: str, timeout_s: float = WAIT_S
         time.sleep(0.002)
 
 
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    """A port on 127.0.0.1 that nothing is bound to right now."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind((LOCALHOST, 0))
-        return int(s.getsockname()[1])
-
-
 class Endpoint:
     """One side of a transport, used from the peer thread and (kill/restart) the test thread."""
 

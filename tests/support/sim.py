@@ -1,18 +1,10 @@
-"""Support code of the simulator tests: free local ports, and reading a tlog with pymavlink."""
+"""Support code of the simulator tests: reading a tlog with pymavlink."""
 
 from __future__ import annotations
 
-import socket
 from pathlib import Path
 
 from pymavlink import mavutil
-
-
-def free_port(kind: int = socket.SOCK_DGRAM) -> int:
-    """A port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def read_tlog(path: Path, **match) -> list:

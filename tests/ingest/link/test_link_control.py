@@ -2,14 +2,13 @@
 
 "Promptly" is measured against the loop's own wake-up: idle, it wakes at least once a second
 (:data:`LOOP_TICK_S`), so ending sooner than that after a close or a signal shows that the close
-or the signal woke it. Everything else waits for events, with :data:`peers.WAIT_S` as the
+or the signal woke it. Everything else waits for events, with :data:`support.peers.WAIT_S` as the
 failure bound.
 """
 
 from __future__ import annotations
 
 import signal
-import socket
 import threading
 import time
 
@@ -18,14 +17,15 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.ingest.link.link import Link, LinkConfig
 
-from peers import LOCALHOST, WAIT_S, AutopilotPeer, UdpEndpoint, free_port, pump
+from support.peers import LOCALHOST, WAIT_S, AutopilotPeer, UdpEndpoint, pump
+from support.ports import free_tcp_port, free_udp_port
 
 #: An idle receive loop wakes at least this often [s] on its own (``Link._service``).
 LOOP_TICK_S = 1.0
 
 
 def _idle_link() -> Link:
-    return Link(LinkConfig(f"udpin:{LOCALHOST}:{free_port()}"))
+    return Link(LinkConfig(f"udpin:{LOCALHOST}:{free_udp_port()}"))
 
 
 def _in_thread(fn) -> threading.Event:
@@ -79,7 +79,7 @@ def test_close_from_another_thread_ends_the_iterator_promptly():
 
 
 def test_close_inside_the_loop_stops_after_the_current_message():
-    port = free_port()
+    port = free_udp_port()
     with (
         Link(LinkConfig(f"udpin:{LOCALHOST}:{port}")) as link,
         AutopilotPeer(UdpEndpoint(remote=(LOCALHOST, port)), attitude_hz=50.0),
@@ -117,7 +117,7 @@ def test_keyboard_interrupt_is_raised_promptly():
 
 
 def test_one_iterator_at_a_time():
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     mav = apm.MAVLink(None, srcSystem=1, srcComponent=1)
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
@@ -148,7 +148,7 @@ def test_bad_duration_is_refused():
 
 
 def test_a_gap_still_open_at_close_ends_at_the_close():
-    port = free_port(socket.SOCK_STREAM)  # nothing listens: the link cannot connect
+    port = free_tcp_port()  # nothing listens: the link cannot connect
     link = Link(LinkConfig(f"tcp:{LOCALHOST}:{port}", reconnect_initial_s=0.05))
     t_open = time.time()
     pump(link, lambda: bool(link.gaps), "the connect to fail")

@@ -14,7 +14,8 @@ from mavframes.ingest.link.connection import parse_connection
 from mavframes.ingest.link.link import Link, LinkConfig, LinkOpenError
 from mavframes.ingest.link.transport import open_transport
 
-from peers import LOCALHOST, UdpEndpoint, free_port, pump, wait_for
+from support.peers import LOCALHOST, UdpEndpoint, pump, wait_for
+from support.ports import free_udp_port
 
 
 def _frames(n: int, sysid: int = 1, seq0: int = 0, skip: frozenset[int] = frozenset()):
@@ -32,7 +33,7 @@ def _frames(n: int, sysid: int = 1, seq0: int = 0, skip: frozenset[int] = frozen
 
 def test_each_datagram_is_parsed_on_its_own():
     """A short datagram (half a frame) must not swallow the next datagram's frame."""
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     good = _frames(40)
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
@@ -50,7 +51,7 @@ def test_each_datagram_is_parsed_on_its_own():
 
 
 def test_sequence_gaps_are_counted_per_sender():
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     a = _frames(50, sysid=1, skip=frozenset({5, 6, 7, 30}))  # 4 missing
     b = _frames(300, sysid=2, seq0=200, skip=frozenset({100}))  # 1 missing, across the wrap
@@ -65,7 +66,7 @@ def test_sequence_gaps_are_counted_per_sender():
 
 
 def test_bad_crc_is_counted_as_such():
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     frames = _frames(10)
     bad = bytearray(frames[3])
@@ -83,7 +84,7 @@ def test_bad_crc_is_counted_as_such():
 
 def test_kernel_drops_are_read_from_the_socket():
     """Datagrams sent into a full receive buffer are dropped by the kernel and counted."""
-    spec = parse_connection(f"udpin:{LOCALHOST}:{free_port()}")
+    spec = parse_connection(f"udpin:{LOCALHOST}:{free_udp_port()}")
     transport = open_transport(spec, 255, 190, rcvbuf_bytes=4096)
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     n = 2000
@@ -103,7 +104,7 @@ def test_kernel_drops_are_read_from_the_socket():
 
 
 def test_queue_overflow_is_counted():
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True, queue_capacity=50)
     frames = _frames(121)
@@ -124,7 +125,7 @@ def test_queue_overflow_is_counted():
 
 
 def test_receive_buffer_granted_is_reported():
-    port = free_port()
+    port = free_udp_port()
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
         granted = link.stats.rcvbuf_bytes
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -160,7 +161,7 @@ def test_udpin_port_in_use_is_refused_even_with_reuseaddr():
 
 
 def test_udpin_holds_its_port_exclusively():
-    port = free_port()
+    port = free_udp_port()
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True)) as link:
         assert link.open(strict=True)
         thief = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -177,7 +178,7 @@ def test_host_that_does_not_resolve():
 
 
 def test_udpin_address_not_of_this_machine():
-    assert "not an address of this machine" in _strict_open(f"udpin:192.0.2.1:{free_port()}")
+    assert "not an address of this machine" in _strict_open(f"udpin:192.0.2.1:{free_udp_port()}")
 
 
 def test_serial_device_that_does_not_exist(tmp_path):

@@ -17,7 +17,7 @@ import pytest
 
 from mavframes.ingest.link.link import Link, LinkConfig
 
-from peers import (
+from support.peers import (
     LOCALHOST,
     AutopilotPeer,
     PtyEndpoint,
@@ -25,9 +25,9 @@ from peers import (
     TcpServerEndpoint,
     UdpEndpoint,
     attitudes,
-    free_port,
     pump,
 )
+from support.ports import free_tcp_port
 
 FAST = {"reconnect_initial_s": 0.05, "reconnect_max_s": 0.2}
 GROUPS = 6  # REQUEST_DATA_STREAM messages per request with the default rates
@@ -98,7 +98,7 @@ def _open_failures(caplog) -> list[logging.LogRecord]:
 
 def test_tcp_server_not_up_yet_is_retried_until_it_is(caplog):
     caplog.set_level(logging.DEBUG, logger="mavframes.ingest.link.link")
-    port = free_port(socket.SOCK_STREAM)
+    port = free_tcp_port()
     cfg = LinkConfig(f"tcp:{LOCALHOST}:{port}", **FAST)
     with Link(cfg) as link:
         assert not link.connected
@@ -116,7 +116,7 @@ def test_tcp_server_not_up_yet_is_retried_until_it_is(caplog):
 
 
 def test_tcpin_client_leaves_and_comes_back():
-    port = free_port(socket.SOCK_STREAM)
+    port = free_tcp_port()
     client = TcpClientEndpoint(port)
     cfg = LinkConfig(f"tcpin:{LOCALHOST}:{port}", heartbeat_hz=5.0, **FAST)
     with Link(cfg) as link:
@@ -180,7 +180,7 @@ def test_back_off_doubles_up_to_the_limit(initial_s):
     level = logger.level
     logger.addHandler(times)
     logger.setLevel(logging.DEBUG)
-    port = free_port(socket.SOCK_STREAM)
+    port = free_tcp_port()
     cfg = LinkConfig(
         f"tcp:{LOCALHOST}:{port}", reconnect_initial_s=initial_s, reconnect_max_s=4 * initial_s
     )

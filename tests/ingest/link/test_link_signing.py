@@ -12,7 +12,8 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 from mavframes.ingest.link.link import Link, LinkConfig
 from mavframes.ingest.link.signing import SigningKeyError, signing_key, timestamp_now
 
-from peers import LOCALHOST, UdpEndpoint, free_port, pump
+from support.peers import LOCALHOST, UdpEndpoint, pump
+from support.ports import free_udp_port
 
 KEY = hashlib.sha256(b"correct horse").digest()
 OTHER = hashlib.sha256(b"battery staple").digest()
@@ -38,7 +39,7 @@ def _attitudes(mav, n: int, t0_ms: int = 0) -> list[bytes]:
 
 def _run(cfg_kwargs: dict, datagrams: list[bytes]):
     """What a passive link yields of ``datagrams``, once it has read every one."""
-    port = free_port()
+    port = free_udp_port()
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     with Link(LinkConfig(f"udpin:{LOCALHOST}:{port}", passive=True, **cfg_kwargs)) as link:
         for d in datagrams:

@@ -2,7 +2,7 @@
 
 The link runs until what a test needs has happened (counts of messages, requests, heartbeats),
 never for a fixed time; what it sent is compared with what the peer got once the peer has read
-everything (:meth:`peers.AutopilotPeer.settle`).
+everything (:meth:`support.peers.AutopilotPeer.settle`).
 """
 
 from __future__ import annotations
@@ -16,16 +16,16 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from mavframes.ingest.link.link import DEFAULT_STREAM_RATES_HZ, Link, LinkConfig
 
-from peers import (
+from support.peers import (
     LOCALHOST,
     AutopilotPeer,
     TcpServerEndpoint,
     UdpEndpoint,
     attitudes,
-    free_port,
     pump,
     wait_for,
 )
+from support.ports import free_udp_port
 
 PEER_SYSID, PEER_COMPID = 7, 1
 
@@ -57,7 +57,7 @@ N_INTERVALS = sum(hz > 0 for hz in DEFAULT_STREAM_RATES_HZ.values())
 @pytest.fixture(scope="module")
 def session():
     """A default ground-station link (udpin) and a peer, until 3 GCS heartbeats reached it."""
-    port = free_port()
+    port = free_udp_port()
     link = Link(LinkConfig(f"udpin:{LOCALHOST}:{port}"))
     got: list = []
     with link:
@@ -163,7 +163,7 @@ def test_messages_arrive_intact_in_order_with_receive_times(session):
 @pytest.mark.parametrize("transport", ["udpin", "tcp"])
 def test_passive_link_sends_nothing(transport):
     if transport == "udpin":
-        port = free_port()
+        port = free_udp_port()
         endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     else:
         endpoint = TcpServerEndpoint()
@@ -188,7 +188,7 @@ def test_passive_link_sends_nothing(transport):
 
 def test_active_link_over_same_setup_does_send():
     """The counter-check of the passive test: the same peer hears an active link."""
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", heartbeat_hz=20.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     with Link(cfg) as link, AutopilotPeer(endpoint, heartbeat_hz=5.0, attitude_hz=20.0) as peer:
@@ -197,7 +197,7 @@ def test_active_link_over_same_setup_does_send():
 
 
 def test_mavlink1_switch_sends_version1_frames():
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", mavlink2=False, heartbeat_hz=10.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     got: list = []
@@ -223,7 +223,7 @@ def test_mavlink1_and_2_frames_both_parse():
     from pymavlink import mavutil
 
     before = (os.environ.get("MAVLINK20"), mavutil.current_dialect, mavutil.mavlink)
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}")
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     got: list = []
@@ -253,7 +253,7 @@ def test_mavlink1_and_2_frames_both_parse():
 
 
 def test_bad_bytes_are_counted_not_yielded():
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}")
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     mav = apm.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -304,7 +304,7 @@ def test_udpout_link_is_answered_by_the_peer():
 
 def test_silence_gap_is_recorded_logged_and_followed_by_new_requests(caplog):
     caplog.set_level(logging.INFO, logger="mavframes.ingest.link.link")
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", silence_gap_s=0.3, heartbeat_hz=5.0)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     got: list = []
@@ -345,7 +345,7 @@ def test_silence_gap_is_recorded_logged_and_followed_by_new_requests(caplog):
 
 
 def test_requests_are_repeated_while_no_requested_message_arrives():
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", request_retry_s=0.3)
     endpoint = UdpEndpoint(remote=(LOCALHOST, port))
     # heartbeats only: the autopilot never starts streaming
@@ -372,7 +372,7 @@ def test_requests_are_repeated_while_no_requested_message_arrives():
 
 
 def test_each_autopilot_is_asked_with_its_own_ids_and_ground_stations_are_not():
-    port = free_port()
+    port = free_udp_port()
     cfg = LinkConfig(f"udpin:{LOCALHOST}:{port}", stream_rates_hz={"ATTITUDE": 10.0})
     other_gcs = UdpEndpoint(remote=(LOCALHOST, port))
     mav = apm.MAVLink(None, srcSystem=254, srcComponent=190)

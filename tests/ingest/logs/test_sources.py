@@ -16,7 +16,7 @@ from mavframes.ingest.logs.sources import SourceError, UnknownFormat, read_sourc
 from mavframes.ingest.logs.tlog import decode_tlog
 
 from support.shared import SHARED_TLOGS
-from test_tlog_support import TlogBuilder, attitude, standard_mix
+from support.tlog import TlogBuilder, attitude, standard_mix
 
 SHARED_DATA = SHARED_TLOGS.parent
 

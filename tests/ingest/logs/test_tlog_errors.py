@@ -11,7 +11,7 @@ from pymavlink import DFReader
 
 from mavframes.ingest.logs.tlog import TlogError, decode_tlog
 
-from test_tlog_support import T0_US, TlogBuilder, attitude, standard_mix
+from support.tlog import T0_US, TlogBuilder, attitude, standard_mix
 
 
 def _one_line(exc: pytest.ExceptionInfo, *words: str) -> str:

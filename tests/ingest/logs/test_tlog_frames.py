@@ -9,7 +9,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 from mavframes.ingest.dialect import layouts, load_dialect
 from mavframes.ingest.logs import tlog_frames as tf
 
-from test_tlog_support import fuzzed_log
+from support.tlog import fuzzed_log
 
 
 def _scanner() -> tf.FrameScanner:

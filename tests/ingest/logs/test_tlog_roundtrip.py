@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 from mavframes.ingest.dialect import WANTED, layouts_by_name
 from mavframes.ingest.logs.tlog import decode_tlog
 
-from test_tlog_support import TlogBuilder, attitude, standard_mix
+from support.tlog import TlogBuilder, attitude, standard_mix
 
 TYPES = (*WANTED, "STATUSTEXT")
 KEY = bytes(range(32))

@@ -1,7 +1,7 @@
 """The decoder reads to the MAVLink specification: every intact frame back, damage counted.
 
 Ground truth comes from construction: logs built with pymavlink's encoder (or real logs split
-into their records) are written again with damage at known places (:mod:`tlog_damage`), so
+into their records) are written again with damage at known places (:mod:`support.tlog_damage`), so
 every intact frame is known. pymavlink is the reference only where its reader is: on intact
 logs (identical) and, on damaged logs, as a floor (mavframes keeps at least as many frames of
 every type from every sender).
@@ -18,14 +18,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
-from tlog_damage import damaged_copy, records_of
 
 from mavframes.ingest.dialect import WANTED
 from mavframes.ingest.logs.sources import read_source
 from mavframes.ingest.logs.tlog import TlogError, decode_tlog
 
 from support.shared import shared_tlog_names
-from test_tlog_support import (
+from support.tlog import (
     TlogBuilder,
     attitude,
     differences,
@@ -34,6 +33,7 @@ from test_tlog_support import (
     pymavlink_v2,
     standard_mix,
 )
+from support.tlog_damage import damaged_copy, records_of
 
 SHARED = shared_tlog_names()
 #: Shared logs in which every byte is in a valid record (pymavlink must agree exactly). Not

@@ -4,6 +4,7 @@ The contracts are in ``pyproject.toml`` (``[tool.importlinter]``): the layers of
 (``frames`` imports no other part; ``ingest`` none of config, derive, checks, sinks, live, fleet
 or cli; the sinks take shared types from ``tables``, never from ``ingest``; only the entry point
 imports the command line), the rooms inside ``ingest``, and the simulator's independence.
+At run time, ``frames`` and ``tables`` load neither pymavlink nor rerun.
 """
 
 from __future__ import annotations
@@ -46,3 +47,13 @@ def test_a_mistaken_import_breaks_the_contract(tmp_path):
     assert done.returncode != 0
     assert "BROKEN" in done.stdout
     assert "mavframes.frames.rotations -> mavframes.sinks.style" in done.stdout
+
+
+def test_frames_import_neither_mavlink_nor_rerun():
+    code = (
+        "import sys, mavframes.frames, mavframes.tables; "
+        "bad = [m for m in ('pymavlink', 'rerun') if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -15,12 +15,11 @@ import pyarrow.parquet as pq
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from support.cli import mavframes, start, unprivileged
+from support.cli import BODY, mavframes, start, unprivileged
 from support.ports import free_udp_port
 from support.rrd import Recording
 
 OLD = b"an earlier flight's output, not to be lost"
-BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
 QUAT = "Transform3D:quaternion"
 
 

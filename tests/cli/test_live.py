@@ -26,12 +26,11 @@ import pytest
 from mavframes import frames
 from mavframes.sim import Flight, SimConfig
 
-from support.cli import export_angle_errors_deg, mavframes, spawn, start
+from support.cli import BODY, export_angle_errors_deg, mavframes, spawn, start
 from support.ports import free_tcp_port, free_udp_port
 from support.proc import READY_TIMEOUT_S, accepts, wait_until
 from support.rrd import Recording, rows_saved
 
-BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
 LIVE_SIM = SimConfig(duration_s=40.0, wind_speed_mps=8.0, wind_from_deg=300.0)
 
 

@@ -14,11 +14,9 @@ import numpy as np
 import pyarrow.parquet as pq
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from support.cli import start
+from support.cli import BODY, start
 from support.ports import free_udp_port
 from support.rrd import Recording
-
-BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
 
 
 def test_a_row_whose_velocity_never_comes_is_emitted_by_the_timer(tmp_path):

@@ -109,3 +109,35 @@ def export_angle_errors_deg(t: dict, truth, rows=slice(None)) -> dict[str, float
         col: float(np.max(np.abs(frames.wrap_180_deg(np.asarray(t[col])[rows] - true[rows]))))
         for col, true in pairs.items()
     }
+
+
+def one_line_error(r) -> str:
+    """The one line a command wrote to stderr as it exited 2 (no traceback)."""
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    return lines[0]
+
+
+#: The entity of the vehicle's body frame in a recording of one vehicle (sys1_comp1).
+BODY = "/world/sys1_comp1/vehicle/v1/v2/body"
+
+
+def shared_file_log(fmt: str, which: str = "") -> Path:
+    """A shared real log of format ``bin`` or ``ulg``: ``which`` names the .bin (PLANE45_BIN
+    by default); fails in CI and skips elsewhere when it is missing."""
+    from support.dataflash import shared_bin
+    from support.shared import PLANE45_BIN, PX4_BENCH_ULG, SHARED_ULOG, shared_log
+
+    if fmt == "bin":
+        return shared_bin(which or PLANE45_BIN)
+    assert fmt == "ulg", fmt
+    return shared_log(SHARED_ULOG / PX4_BENCH_ULG)
+
+
+def json_of(r) -> dict:
+    """The JSON a command printed as it exited 0 (``info --json``)."""
+    import json
+
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)

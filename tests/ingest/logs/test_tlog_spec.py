@@ -258,9 +258,10 @@ def test_damaged_real_log_beats_pymavlink(tmp_path, shared_tlog):
     ref = pymavlink_read(path, WANTED)
     intact = np.array(copy.intact)
     n_intact = int(intact[rec_of["ATTITUDE"][rec_of["ATTITUDE"] < 20000]].sum())
-    assert len(log.messages["ATTITUDE"]["t_unix_s"]) == n_intact
-    assert len(ref["ATTITUDE"]) <= n_intact
-    assert assert_at_least_pymavlink(log, ref, WANTED) >= 0
+    assert len(log.messages["ATTITUDE"]["t_unix_s"]) == n_intact  # mavframes loses none
+    assert len(ref["ATTITUDE"]) < n_intact  # pymavlink loses some
+    # and over every type read, per sender never fewer and in all more
+    assert assert_at_least_pymavlink(log, ref, WANTED) > 0
 
 
 # --- placing a log in time ------------------------------------------------------------------

@@ -16,8 +16,10 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from mavframes.errors import UserError
 
-class ConfigError(ValueError):
+
+class ConfigError(UserError, ValueError):
     """A setting that cannot be used; the message names the key and what is allowed."""
 
 

@@ -86,7 +86,6 @@ app = typer.Typer(
     name="mavframes",
     help="Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),"
     " in the Rerun viewer.",
-    no_args_is_help=True,
     add_completion=False,
     rich_markup_mode=_MARKUP,
     context_settings={"help_option_names": ["-h", "--help"]},
@@ -101,8 +100,9 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
+@app.callback(invoke_without_command=True)
 def _options(
+    ctx: typer.Context,
     version: Annotated[
         bool,
         typer.Option(
@@ -112,6 +112,11 @@ def _options(
 ) -> None:
     """Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),
     in the Rerun viewer."""
+    if ctx.invoked_subcommand is None:  # plain `mavframes`: the help, on stderr, status 2
+        from mavframes.cli.common import err
+
+        err.print(ctx.get_help(), markup=False, highlight=False)
+        raise typer.Exit(2)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -139,20 +144,13 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def _main(argv: list[str] | None) -> None:
-    # typer carries its own click (typer._click, 0.26-0.28); its usage error is what the parser
-    # raises.
-    from typer._click.exceptions import NoArgsIsHelpError, UsageError
-
     from mavframes.cli.common import err
 
     try:
         code = app(args=argv, prog_name="mavframes", standalone_mode=False)
-    except NoArgsIsHelpError as e:  # plain `mavframes`: the help
-        err.print(e.format_message(), markup=False, highlight=False)
-        raise SystemExit(2) from None
-    except UsageError as e:
+    except typer.TyperException as e:  # the parser's usage errors (exit_code 2)
         err.print(f"mavframes: {e.format_message()}", markup=False, highlight=False)
-        raise SystemExit(2) from None
+        raise SystemExit(e.exit_code) from None
     except typer.Abort:
         code = 130
     if code == 130:  # Ctrl-C before the run had its own handlers (typer returns 130)

@@ -111,8 +111,7 @@ def batch(
     flights.parquet (one row per log and vehicle) and errors.parquet. Logs already in the
     dataset (same content) are not read again; an interrupted batch goes on where it stopped."""
     with user_errors():
-        from mavframes.fleet import DatasetError, SchedulerError, run_batch
-        from mavframes.fleet.discover import DiscoverError
+        from mavframes.fleet import run_batch
 
         cfg = settings(config, wind_source)
         if workers is not None and workers < 1:
@@ -125,8 +124,6 @@ def batch(
                 paths, out_path, cfg, workers=workers, scheduler=scheduler,
                 retry_errors=retry_errors, on_start=progress.start, on_outcome=progress.outcome,
             )  # fmt: skip
-        except (DiscoverError, DatasetError, SchedulerError) as e:
-            raise BadInput(str(e)) from None
         except KeyboardInterrupt:
             progress.stop()
             err.print("interrupted: what was committed stays; run the same command to go on")

@@ -24,7 +24,8 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import Config, ConfigError, load_config
+from mavframes.config import Config, load_config
+from mavframes.errors import UserError
 from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
 from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
@@ -45,55 +46,31 @@ out = Console(highlight=False, soft_wrap=True)
 AS_PROGRAM = False
 
 
-class BadInput(Exception):
-    """Input the user can fix: reported in one line, exit status 2."""
+class BadInput(UserError):
+    """Input the user can fix, found by the command line itself: one line, exit status 2."""
 
 
-def fail(message: str) -> NoReturn:
+def fail(message: str, code: int = 2) -> NoReturn:
     from rich.markup import escape
 
     err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
-    raise typer.Exit(2)
-
-
-#: The project's input errors outside this module, by the module that defines them. Each is
-#: caught only once its module is loaded, which is the only way it can have been raised: so
-#: ``info`` needs neither the live link's modules nor pyarrow (the export) nor Rerun (the sinks).
-_INPUT_ERRORS = (
-    ("mavframes.ingest.logs.sources", "SourceError"),
-    ("mavframes.ingest.link.connection", "ConnectionStringError"),
-    ("mavframes.ingest.link.signing", "SigningKeyError"),
-    ("mavframes.ingest.link.transport", "LinkOpenError"),
-    ("mavframes.sinks.export", "ExportError"),
-    ("mavframes.sinks.rerun_open", "SinkError"),
-)
-
-
-def _is_input_error(e: Exception) -> bool:
-    for module, name in _INPUT_ERRORS:
-        loaded = sys.modules.get(module)
-        if loaded is not None and isinstance(e, getattr(loaded, name)):
-            return True
-    return False
+    raise typer.Exit(code)
 
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the project's known input errors into one line and exit status 2."""
+    """Turn every :class:`~mavframes.errors.UserError` (and a file that is missing, a folder or
+    not readable) into one line on stderr and the error's exit status (2)."""
     try:
         yield
-    except (BadInput, ConfigError) as e:
-        fail(str(e))
+    except UserError as e:
+        fail(str(e), e.exit_code)
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
     except IsADirectoryError as e:
         fail(f"is a directory, not a file: {e.filename}")
     except PermissionError as e:
         fail(f"permission denied: {e.filename}")
-    except Exception as e:
-        if _is_input_error(e):
-            fail(str(e))
-        raise
 
 
 def say(line: str) -> None:

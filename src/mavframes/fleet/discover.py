@@ -16,13 +16,15 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mavframes.errors import UserError
+
 #: Names that look like logs: a file so named is never ignored silently.
 LOG_SUFFIXES: frozenset[str] = frozenset({".tlog", ".bin", ".ulg"})
 
 _GLOB_CHARS = frozenset("*?[")
 
 
-class DiscoverError(ValueError):
+class DiscoverError(UserError, ValueError):
     """A command-line path that names nothing (one line)."""
 
 

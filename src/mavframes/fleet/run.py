@@ -22,6 +22,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from mavframes.errors import UserError
 from mavframes.fleet.discover import find_logs
 from mavframes.fleet.store import Dataset, path_id
 from mavframes.fleet.work import ERRORS_SCHEMA, FLIGHTS_SCHEMA, Outcome, error_row, process_log
@@ -53,7 +54,7 @@ class BatchResult:
     failures: list[Outcome] = field(default_factory=list)
 
 
-class SchedulerError(ValueError):
+class SchedulerError(UserError, ValueError):
     """The Dask scheduler cannot be used (one line)."""
 
 

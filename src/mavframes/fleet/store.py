@@ -36,6 +36,8 @@ from typing import TYPE_CHECKING
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from mavframes.errors import UserError
+
 #: Version of the layout above, in ``_state/settings.json``.
 LAYOUT_VERSION = 1
 
@@ -46,7 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
 
 
-class DatasetError(ValueError):
+class DatasetError(UserError, ValueError):
     """The output folder cannot take this batch (one line)."""
 
 

@@ -37,6 +37,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from mavframes.errors import UserError
 from mavframes.sinks.output_files import writes_into
 from mavframes.sinks.registry import OUTPUT_COLUMNS
 from mavframes.tables import Derived
@@ -96,7 +97,7 @@ def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = No
     return pa.concat_tables(parts)
 
 
-class ExportError(OSError):
+class ExportError(UserError, OSError):
     """The export could not be written (one-line message); an existing file is left as it was."""
 
 

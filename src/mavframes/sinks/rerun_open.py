@@ -49,6 +49,7 @@ from urllib.parse import quote, urlparse
 
 import rerun as rr
 
+from mavframes.errors import UserError
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 from mavframes.sinks.output_files import open_new
 from mavframes.sinks.rerun_blueprint import default_blueprint
@@ -59,7 +60,7 @@ FLUSH_TIMEOUT_S = 60.0
 START_TIMEOUT_S = 10.0
 
 
-class SinkError(RuntimeError):
+class SinkError(UserError, RuntimeError):
     """A sink could not be opened or written (the message is one line, for the user)."""
 
 

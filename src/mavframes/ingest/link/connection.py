@@ -20,6 +20,8 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
+from mavframes.errors import UserError
+
 Kind = Literal["udpin", "udpout", "tcp", "tcpin", "serial"]
 
 ACCEPTED_FORMS = (
@@ -41,7 +43,7 @@ _WINDOWS_PORT = re.compile(r"^(\\\\\.\\)?COM[0-9]+$", re.IGNORECASE)
 _HOST = re.compile(r"^[A-Za-z0-9._-]+$")
 
 
-class ConnectionStringError(ValueError):
+class ConnectionStringError(UserError, ValueError):
     """A connection string that is not one of :data:`ACCEPTED_FORMS` (one-line message)."""
 
 

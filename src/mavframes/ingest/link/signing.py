@@ -27,6 +27,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from mavframes.errors import UserError
+
 #: The MAVLink signing epoch (2015-01-01T00:00:00Z) [Unix s] and the timestamp unit [s].
 SIGNING_EPOCH_UNIX_S = 1420070400
 TIMESTAMP_UNIT_S = 1e-5
@@ -38,7 +40,7 @@ MAX_STREAMS = 4096
 _HEX_KEY = re.compile(r"^[0-9a-fA-F]{64}$")
 
 
-class SigningKeyError(ValueError):
+class SigningKeyError(UserError, ValueError):
     """A ``--signing-key`` that cannot be read (one-line message)."""
 
 

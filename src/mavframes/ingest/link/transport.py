@@ -37,6 +37,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from mavframes.errors import UserError
 from mavframes.ingest.link.connection import ConnectionSpec
 
 #: Largest read per call [bytes] (a UDP datagram is read whole).
@@ -72,7 +73,7 @@ class LinkDown(Exception):
     """The transport failed or its peer went away; the message is the one-line reason."""
 
 
-class LinkOpenError(OSError):
+class LinkOpenError(UserError, OSError):
     """The transport cannot be opened; ``permanent`` when trying again cannot help."""
 
     def __init__(self, reason: str, permanent: bool) -> None:

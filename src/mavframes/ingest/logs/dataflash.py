@@ -37,6 +37,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from mavframes.errors import UserError
+
 HEAD1, HEAD2 = 0xA3, 0x95
 FMT_TYPE = 0x80
 FMT_LENGTH = 89
@@ -75,7 +77,7 @@ GPS_LEAP_S = 18
 SECONDS_PER_WEEK = 7 * 86_400
 
 
-class DataFlashError(ValueError):
+class DataFlashError(UserError, ValueError):
     """The file is not a readable DataFlash log; the message says why."""
 
 

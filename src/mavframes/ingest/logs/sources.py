@@ -46,6 +46,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from mavframes.errors import UserError
+
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.ingest.columns import Columns
 
@@ -67,7 +69,7 @@ DAMAGE_LABELS = {
 }
 
 
-class SourceError(ValueError):
+class SourceError(UserError, ValueError):
     """A file that cannot be read as a log; the message says which, why and where (one line)."""
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 import time
 
 import pytest
@@ -406,3 +407,26 @@ def test_each_autopilot_is_asked_with_its_own_ids_and_ground_stations_are_not():
     assert seen == {(1, 1), (2, 1)}  # nothing for the other ground station (254)
     assert set(link.autopilots) == {(1, 1), (2, 1)}
     assert link.stats.requests_sent == 2 * (1 + 1)  # EXTRA1 + one interval, per autopilot
+
+
+def test_a_udpin_link_listens_on_the_socket_it_is_given_and_closes_it():
+    """A socket bound to port 0 beforehand: the port is held from the bind on (nothing else can
+    take it), the link receives on that very socket, and closing the link closes it."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((LOCALHOST, 0))
+    port = sock.getsockname()[1]
+    with pytest.raises(ValueError, match="not bound to the port"):
+        Link(LinkConfig(f"udpin:{LOCALHOST}:{port + 1 if port < 65535 else port - 1}"), sock)
+    link = Link(LinkConfig(f"udpin:{LOCALHOST}:{port}"), bound=sock)
+    with link, AutopilotPeer(UdpEndpoint(remote=(LOCALHOST, port)), sysid=3, compid=1) as peer:
+        got = pump(link, lambda: len(peer.of_type("HEARTBEAT")) >= 1, "a GCS heartbeat")
+        got = pump(link, lambda: attitudes(got) >= 3, "3 attitudes", got)
+    assert {(y.msg.get_srcSystem(), y.msg.get_srcComponent()) for y in got} == {(3, 1)}
+    assert sock.fileno() == -1  # closed with the link
+
+
+def test_a_link_never_opened_closes_the_socket_it_was_given():
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((LOCALHOST, 0))
+    Link(LinkConfig(f"udpin:{LOCALHOST}:{sock.getsockname()[1]}"), bound=sock).close()
+    assert sock.fileno() == -1

@@ -91,32 +91,12 @@ def progress_bar() -> Progress:
 
 # -- options shared by several commands ------------------------------------------------------
 
-Rrd = Annotated[Path | None, typer.Option("--rrd", help="Record to this .rrd file (headless).")]
 Overwrite = Annotated[
     bool,
     typer.Option(
         "--overwrite",
         help="Replace output files that are already there (a symbolic link is replaced, never"
         " its target). Without it an existing output is refused before anything is opened.",
-    ),
-]
-Spawn = Annotated[bool, typer.Option("--spawn", help="Start the Rerun viewer and stream to it.")]
-Serve = Annotated[
-    bool, typer.Option("--serve", help="Serve Rerun's gRPC server and web viewer (see --bind).")
-]
-Bind = Annotated[
-    str, typer.Option("--bind", help="Address --serve listens on (0.0.0.0: the whole network).")
-]
-GrpcPort = Annotated[
-    int, typer.Option("--grpc-port", help="Port of --serve's gRPC server.", min=1, max=65535)
-]
-WebPort = Annotated[
-    int, typer.Option("--web-port", help="Port of --serve's web viewer.", min=1, max=65535)
-]
-Connect = Annotated[
-    str | None,
-    typer.Option(
-        "--connect", help="Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy."
     ),
 ]
 ConfigOpt = Annotated[
@@ -171,9 +151,10 @@ WindFrom = Annotated[
 ]
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class Sinks:
-    """Where a command's recording goes (the ``--rrd/--spawn/--serve/--connect`` options)."""
+    """Where a command's recording goes (the ``--rrd/--spawn/--serve/--connect`` options, see
+    :class:`~mavframes.cli.shared_options.SinkOptions`)."""
 
     rrd: Path | None = None
     spawn: bool = False

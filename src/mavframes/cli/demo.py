@@ -13,18 +13,8 @@ from typing import Annotated, Any
 import typer
 
 from mavframes.cli.common import (
-    GRPC_PORT,
-    WEB_PORT,
-    Bind,
-    ConfigOpt,
-    Connect,
-    GrpcPort,
-    Overwrite,
-    Serve,
     SimDuration,
     Sinks,
-    Spawn,
-    WebPort,
     WindFrom,
     WindSpeed,
     open_sinks,
@@ -33,11 +23,11 @@ from mavframes.cli.common import (
     print_written,
     progress_bar,
     say,
-    settings,
     sim_config,
     skip_pandas_probe,
     user_errors,
 )
+from mavframes.cli.shared_options import RunOptions, SinkOptions, shared_options
 from mavframes.config import Config
 
 EPILOG = "Examples: mavframes demo  |  mavframes demo --spawn  |  mavframes demo --serve"
@@ -52,22 +42,18 @@ def _has_display() -> bool:
     return has_display()
 
 
+@shared_options
 def demo(
     rrd: Annotated[Path | None, typer.Option("--rrd", help="Where to record.")] = None,
-    spawn: Spawn = False,
-    serve: Serve = False,
-    bind: Bind = "127.0.0.1",
-    grpc_port: GrpcPort = GRPC_PORT,
-    web_port: WebPort = WEB_PORT,
-    connect: Connect = None,
+    *,
+    recording: SinkOptions,
     duration: SimDuration = 300.0,
     wind_speed: WindSpeed = 8.0,
     wind_from: WindFrom = 300.0,
     speedup: Annotated[
         float, typer.Option("--speedup", help="Live demo: flight seconds per real second.")
     ] = 1.0,
-    overwrite: Overwrite = False,
-    config: ConfigOpt = None,
+    run: RunOptions,
 ) -> None:
     """The simulator and the monitor together. By default writes demo.rrd (a 5-minute flight;
     the demo.rrd of an earlier demo is replaced, and it says so).
@@ -76,21 +62,18 @@ def demo(
     127.0.0.1 and the monitor streams the frames to the viewer as they come.
     """
     with user_errors():
-        cfg = settings(config)
+        cfg = run.settings()
         sim_cfg = sim_config(duration, wind_speed, wind_from, 0.0, "tour", 1)
         # The default file is the demo's own: a rerun of the demo replaces it (and says so).
         # A file named with --rrd follows the rule of every output: --overwrite to replace it.
         default = Path.cwd() / DEFAULT_RRD
         fallback = rrd or default  # --spawn without a display records here
-        sinks = Sinks(
-            rrd, spawn, serve, bind, grpc_port, web_port, connect, fallback,
-            overwrite=overwrite or rrd is None,
-        )  # fmt: skip
-        recorded = not (spawn or serve or connect)
+        sinks = recording.sinks(spawn_fallback=fallback, overwrite=run.overwrite or rrd is None)
+        recorded = not (recording.spawn or recording.serve or recording.connect)
         if recorded:
             sinks = Sinks(rrd=rrd or default, overwrite=sinks.overwrite)
         sinks.check()
-        writes_default = rrd is None and (recorded or (spawn and not _has_display()))
+        writes_default = rrd is None and (recorded or (recording.spawn and not _has_display()))
         if writes_default and os.path.lexists(default):
             say(f"replacing the {DEFAULT_RRD} of an earlier demo")
         if recorded:
@@ -129,12 +112,6 @@ def _recorded(sim_cfg, cfg: Config, sinks: Sinks) -> None:
     print_written(opened)
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _live(sim_cfg, cfg: Config, sinks: Sinks, speedup: float) -> None:
     from mavframes import sim
     from mavframes.cli.live import link_config
@@ -142,12 +119,21 @@ def _live(sim_cfg, cfg: Config, sinks: Sinks, speedup: float) -> None:
     from mavframes.live import run_live
     from mavframes.report import summary
 
-    port = _free_udp_port()
-    opened = open_sinks(sinks, live=True)
+    # The monitor's socket, bound to a port the system picks and held from here on: the link
+    # listens on it (and closes it), the simulator sends to its port.
+    listening = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    listening.bind(("127.0.0.1", 0))
+    port = listening.getsockname()[1]
+    link = Link(link_config(cfg, f"udpin:127.0.0.1:{port}"), bound=listening)
+    try:
+        opened = open_sinks(sinks, live=True)
+    except BaseException:
+        link.close()
+        raise
     stop = threading.Event()
     result: dict[str, Any] = {}
 
-    with Link(link_config(cfg, f"udpin:127.0.0.1:{port}")) as link:
+    with link:
 
         def fly() -> None:
             try:

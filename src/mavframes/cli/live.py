@@ -9,20 +9,7 @@ from typing import Annotated
 import typer
 
 from mavframes.cli.common import (
-    GRPC_PORT,
-    WEB_PORT,
     BadInput,
-    Bind,
-    ConfigOpt,
-    Connect,
-    GrpcPort,
-    Overwrite,
-    Rrd,
-    Serve,
-    Sinks,
-    Spawn,
-    WebPort,
-    WindSource,
     check_table_path,
     finish_export,
     open_sinks,
@@ -31,9 +18,9 @@ from mavframes.cli.common import (
     positive,
     print_written,
     say,
-    settings,
     user_errors,
 )
+from mavframes.cli.shared_options import RunOptions, SinkOptions, shared_options
 from mavframes.config import Config
 
 EPILOG = (
@@ -42,6 +29,7 @@ EPILOG = (
 )
 
 
+@shared_options
 def live(
     connection: Annotated[
         str | None,
@@ -51,13 +39,8 @@ def live(
             show_default=False,
         ),
     ] = None,
-    rrd: Rrd = None,
-    spawn: Spawn = False,
-    serve: Serve = False,
-    bind: Bind = "127.0.0.1",
-    grpc_port: GrpcPort = GRPC_PORT,
-    web_port: WebPort = WEB_PORT,
-    connect: Connect = None,
+    *,
+    recording: SinkOptions,
     passive: Annotated[
         bool, typer.Option("--passive", help="Send nothing: listen beside another ground station.")
     ] = False,
@@ -72,9 +55,7 @@ def live(
             help="Also write the derived table (.parquet or .csv), streamed to disk as it goes.",
         ),
     ] = None,
-    overwrite: Overwrite = False,
-    config: ConfigOpt = None,
-    wind_source: WindSource = None,
+    run: RunOptions,
     signing_key: Annotated[
         str | None,
         typer.Option(
@@ -99,11 +80,11 @@ def live(
 ) -> None:
     """Monitor a live MAVLink link: heartbeats and stream requests like a ground station."""
     with user_errors():
-        cfg = settings(config, wind_source)
-        sinks = Sinks(rrd, spawn, serve, bind, grpc_port, web_port, connect, overwrite=overwrite)
+        cfg = run.settings()
+        sinks = recording.sinks(overwrite=run.overwrite)
         sinks.check()
         if export is not None:
-            check_table_path(export, "--export", overwrite)
+            check_table_path(export, "--export", run.overwrite)
         positive(duration, "--duration", "number of seconds")
         if max_vehicles < 1:
             raise BadInput("--max-vehicles must be at least 1")

@@ -8,23 +8,11 @@ from typing import Annotated
 import typer
 
 from mavframes.cli.common import (
-    GRPC_PORT,
-    WEB_PORT,
     BadInput,
-    Bind,
-    ConfigOpt,
-    Connect,
     End,
-    GrpcPort,
     Logs,
-    Overwrite,
-    Rrd,
-    Serve,
     Sinks,
-    Spawn,
     Start,
-    WebPort,
-    WindSource,
     check_logs,
     check_table_path,
     finish_export,
@@ -34,11 +22,11 @@ from mavframes.cli.common import (
     print_written,
     read_flight,
     say,
-    settings,
     skip_pandas_probe,
     user_errors,
     write_export,
 )
+from mavframes.cli.shared_options import RunOptions, SinkOptions, shared_options
 
 EPILOG = (
     "Examples: mavframes replay flight.tlog --rrd flight.rrd;"
@@ -46,15 +34,11 @@ EPILOG = (
 )
 
 
+@shared_options
 def replay(
     logs: Logs,
-    rrd: Rrd = None,
-    spawn: Spawn = False,
-    serve: Serve = False,
-    bind: Bind = "127.0.0.1",
-    grpc_port: GrpcPort = GRPC_PORT,
-    web_port: WebPort = WEB_PORT,
-    connect: Connect = None,
+    *,
+    recording: SinkOptions,
     speed: Annotated[
         float | None,
         typer.Option(
@@ -73,23 +57,19 @@ def replay(
             help="Also write the derived table (.parquet or .csv) from the same read of the log.",
         ),
     ] = None,
-    overwrite: Overwrite = False,
-    config: ConfigOpt = None,
-    wind_source: WindSource = None,
+    run: RunOptions,
 ) -> None:
     """Replay logs into the Rerun scene (several: one subtree each). With no sink named, writes
     <log name>.rrd here (several logs: flights.rrd)."""
     with user_errors():
-        cfg = settings(config, wind_source)
+        cfg = run.settings()
         check_logs(logs)
         positive(speed, "--speed")
         name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
         # Without a display --spawn records to <log name>.rrd here, as with no sink at all.
-        sinks = Sinks(
-            rrd, spawn, serve, bind, grpc_port, web_port, connect, Path.cwd() / name, overwrite
-        )
+        sinks = recording.sinks(spawn_fallback=Path.cwd() / name, overwrite=run.overwrite)
         if not sinks.any:
-            sinks = Sinks(rrd=Path.cwd() / name, overwrite=overwrite)
+            sinks = Sinks(rrd=Path.cwd() / name, overwrite=run.overwrite)
             sinks.check("the recording")
         else:
             sinks.check()
@@ -98,7 +78,7 @@ def replay(
                 raise BadInput(
                     "--export writes one log's table: use `mavframes export` for several"
                 )
-            check_table_path(export, "--export", overwrite)
+            check_table_path(export, "--export", run.overwrite)
         if speed is not None:
             if len(logs) > 1:
                 raise BadInput("--speed plays one log at a time")

@@ -39,6 +39,7 @@ import logging
 import math
 import os
 import select
+import socket
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -309,11 +310,20 @@ class Link:
     stats : LinkStats
     seq_lost_by_sender : dict
         ``(sysid, compid) -> frames`` missing from that sender's sequence numbers.
+
+    ``bound`` (``udpin``): a UDP socket the caller has bound to the connection's port already
+    (e.g. port 0, then the port it got: no other program can take the port meanwhile); the
+    first open listens on it, and the link closes it. A reopen binds the port again.
     """
 
-    def __init__(self, config: LinkConfig) -> None:
+    def __init__(self, config: LinkConfig, bound: socket.socket | None = None) -> None:
         self.config = config
         self.spec = config.spec
+        if bound is not None and (
+            self.spec.kind != "udpin" or bound.getsockname()[1] != self.spec.port
+        ):
+            raise ValueError(f"the socket given is not bound to the port of {self.spec}")
+        self._bound = bound
         self.dialect = load_dialect(config.dialect)
         self._plan = plan_requests(config.stream_rates_hz, self.dialect)
         self.gaps: list[Gap] = []
@@ -709,11 +719,13 @@ class Link:
 
     def _try_open(self, now: float, strict: bool = False) -> bool:
         cfg = self.config
+        bound, self._bound = self._bound, None  # the first open only: the transport owns it
         try:
             transport = open_transport(
                 self.spec, cfg.source_system, cfg.source_component,
                 rcvbuf_bytes=cfg.rcvbuf_bytes, client_ttl_s=cfg.client_ttl_s,
                 connect_timeout_s=cfg.connect_timeout_s, cancelled=lambda: self._closed,
+                bound=bound,
             )  # fmt: skip
         except LinkOpenError as e:
             if strict and e.permanent:
@@ -842,6 +854,9 @@ class Link:
         self.refresh_stats()
         self._stop_transport()
         self.refresh_stats()
+        if self._bound is not None:  # never opened: the socket given is closed all the same
+            self._bound.close()
+            self._bound = None
         for fd in (self._wake_r, self._wake_w):
             try:
                 os.close(fd)

@@ -191,11 +191,11 @@ def _bind_error(spec: ConnectionSpec, proto: str, e: OSError) -> LinkOpenError:
 class _Udp(Transport):
     def __init__(
         self, spec: ConnectionSpec, addr: tuple[str, int], rcvbuf_bytes: int = RCVBUF_BYTES,
-        client_ttl_s: float = CLIENT_TTL_S,
+        client_ttl_s: float = CLIENT_TTL_S, bound: socket.socket | None = None,
     ) -> None:  # fmt: skip
         super().__init__(spec)
         self.client_ttl_s = client_ttl_s
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock = bound if bound is not None else socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             sock.setblocking(False)
             self.rcvbuf_bytes = _grow_rcvbuf(sock, rcvbuf_bytes)
@@ -207,14 +207,12 @@ class _Udp(Transport):
                 except OSError:
                     pass
             self.server = spec.kind == "udpin"
-            if self.server:
+            self._dest: tuple[str, int] | None = None if self.server else addr
+            if self.server and bound is None:
                 try:
                     sock.bind(addr)  # no SO_REUSEADDR: a port in use is refused, not shared
                 except OSError as e:
                     raise _bind_error(spec, "UDP", e) from None
-                self._dest: tuple[str, int] | None = None
-            else:
-                self._dest = addr
         except BaseException:
             sock.close()
             raise
@@ -485,12 +483,14 @@ def open_transport(
     client_ttl_s: float = CLIENT_TTL_S,
     connect_timeout_s: float = TCP_CONNECT_TIMEOUT_S,
     cancelled: Callable[[], bool] | None = None,
+    bound: socket.socket | None = None,
 ) -> Transport:
     """Open ``spec`` (TCP: the connect follows in :meth:`Transport.connect`).
 
     The host's lookup (:func:`_resolve`) ends early, as a failure, once ``cancelled()`` is
-    true (e.g. the link was closed meanwhile). Raises :class:`LinkOpenError` when it cannot
-    be opened now.
+    true (e.g. the link was closed meanwhile). ``bound`` (``udpin`` only): a UDP socket already
+    bound to the spec's port, used (and closed with the transport) instead of binding it.
+    Raises :class:`LinkOpenError` when it cannot be opened now.
     """
     if spec.kind == "serial":
         return _open_serial(spec, source_system, source_component)
@@ -501,7 +501,10 @@ def open_transport(
             return _Tcp(spec, addr, timeout_s=connect_timeout_s)
         if spec.kind == "tcpin":
             return _TcpIn(spec, addr)
-        return _Udp(spec, addr, rcvbuf_bytes=rcvbuf_bytes, client_ttl_s=client_ttl_s)
+        return _Udp(
+            spec, addr, rcvbuf_bytes=rcvbuf_bytes, client_ttl_s=client_ttl_s,
+            bound=bound if spec.kind == "udpin" else None,
+        )  # fmt: skip
     except LinkOpenError:
         raise
     except OSError as e:

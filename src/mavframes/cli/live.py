@@ -91,6 +91,7 @@ def live(
         from mavframes.ingest.link.link import Link
         from mavframes.ingest.link.signing import signing_key as read_key
         from mavframes.live import LiveSession, run_live
+        from mavframes.live.link_status import LinkStatus
         from mavframes.report import summary
 
         key = read_key(signing_key) if signing_key is not None else None
@@ -114,7 +115,7 @@ def live(
             if link.stats.rcvbuf_bytes:
                 say(f"UDP receive buffer: {link.stats.rcvbuf_bytes / 1e6:.1f} MB granted")
             session = LiveSession(opened, cfg, say=say, max_vehicles=max_vehicles, export=export)
-            status = LinkStatus(link, session, opened.rec)
+            status = LinkStatus(link, session, opened.rec, say=say)
             session = run_live(
                 opened, cfg, lambda stop: status.watch(link.messages(duration_s=duration)),
                 on_stop=link.close, session=session,
@@ -145,109 +146,6 @@ def live(
         if export is not None:
             finish_export(session, export, metadata=status.metadata())
         print_written(opened)
-
-
-#: Seconds between two status lines (stderr and the recording).
-STATUS_PERIOD_S = 5.0
-
-
-class LinkStatus:
-    """The live status line: rate and every loss counter, on stderr and in the recording."""
-
-    def __init__(self, link, session, rec) -> None:
-        self.link = link
-        self.session = session
-        self.rec = rec
-        self._next_s = 0.0
-        self._count = 0
-        self._last_lost = 0
-        self._t0: float | None = None
-
-    def watch(self, messages):
-        """Pass ``messages`` through, reporting every :data:`STATUS_PERIOD_S` and at the end."""
-        t = 0.0
-        try:
-            for t, msg in messages:
-                self._count += 1
-                if t >= self._next_s:
-                    self.report(t)
-                yield t, msg
-        finally:
-            self.report(t or None, final=True)
-
-    def report(self, t: float | None, final: bool = False) -> None:
-        import time
-
-        now = time.time() if t is None else t
-        if self._t0 is None:
-            self._t0, self._next_s = now, now + STATUS_PERIOD_S
-            return
-        if not final:
-            self._next_s = now + STATUS_PERIOD_S
-        s = self.link.refresh_stats()
-        rate = self._count / max(now - self._t0, 1e-9)
-        text = f"link: {rate:.0f} msg/s; {s.summary()}" + self.vehicles_text()
-        lost = s.lost + s.bad_signature + s.unsigned_rejected
-        warn = lost > self._last_lost
-        self._last_lost = lost
-        say(text)
-        try:
-            from mavframes.sinks.rerun_link import log_link_status
-
-            log_link_status(self.rec, now, self.losses(), text, warn)
-        except Exception:  # the recording may already be closed at the very end
-            pass
-
-    def vehicles_text(self) -> str:
-        m = self.session.monitor
-        if not (m.ignored_messages or m.refused_vehicles or m.expired_vehicles):
-            return ""
-        return (
-            f"; {len(m.refused_vehicles)} vehicles refused (--max-vehicles {m.max_vehicles}),"
-            f" {m.ignored_messages} messages of no vehicle ignored,"
-            f" {m.expired_vehicles} vehicles expired"
-        )
-
-    def losses(self) -> dict[str, int]:
-        s = self.link.refresh_stats()
-        m = self.session.monitor
-        return {
-            **s.losses(),
-            "ignored_messages": m.ignored_messages,
-            "refused_vehicles": len(m.refused_vehicles),
-        }
-
-    def metadata(self) -> dict[str, str]:
-        """The export's metadata: the link and every loss counter, as JSON."""
-        import json
-
-        s = self.link.refresh_stats()
-        return {
-            "mavframes.link": json.dumps(
-                {
-                    "connection": self.link.config.connection,
-                    "received": s.received,
-                    "datagrams": s.datagrams,
-                    "rcvbuf_bytes": s.rcvbuf_bytes,
-                    "unread_at_close": s.unread_at_close,
-                    "signed_frames": s.signed_frames,
-                    "unsigned_frames": s.unsigned_frames,
-                    "losses": self.losses(),
-                    "seq_lost_by_sender": {
-                        f"{k[0]}/{k[1]}": v for k, v in self.link.seq_lost_by_sender.items()
-                    },
-                    "gaps": [
-                        {
-                            "kind": g.kind,
-                            "start_unix_s": g.start_unix_s,
-                            "end_unix_s": g.end_unix_s,
-                            "reason": g.reason,
-                        }
-                        for g in self.link.gaps
-                    ],  # fmt: skip
-                }
-            )
-        }
 
 
 def link_config(

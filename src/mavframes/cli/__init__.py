@@ -129,8 +129,14 @@ def main(argv: list[str] | None = None) -> None:
     out of the garbage collector (:func:`gc.freeze`): Python's last collection at exit would
     walk every one of them (numpy's, pymavlink's dialect, the tables), ~80 ms of a short
     ``info``. Every command has closed its outputs by then; the memory goes back with the process.
-    It also tells the commands that they own the process (:data:`mavframes.cli.common.AS_PROGRAM`).
+    It also tells the commands that they own the process (:data:`mavframes.cli.common.AS_PROGRAM`),
+    and sets rerun-sdk's log filter before any command imports it
+    (:func:`mavframes.sinks.quiet_rerun_log`: a live run's footer-less ``.rrd`` is on purpose).
     """
+    if argv is None:
+        from mavframes.sinks import quiet_rerun_log
+
+        quiet_rerun_log()
     from mavframes.cli import common
 
     common.AS_PROGRAM = argv is None

@@ -22,6 +22,7 @@ from mavframes.cli.common import (
 )
 from mavframes.cli.shared_options import RunOptions, SinkOptions, shared_options
 from mavframes.config import Config
+from mavframes.ingest.vehicles import MAX_VEHICLES
 
 EPILOG = (
     "Examples: mavframes live udpin:0.0.0.0:14550 --spawn  |  mavframes live"
@@ -76,7 +77,7 @@ def live(
             help="Vehicles shown at once; others are counted and ignored.",
             min=1,
         ),
-    ] = 8,
+    ] = MAX_VEHICLES,
 ) -> None:
     """Monitor a live MAVLink link: heartbeats and stream requests like a ground station."""
     with user_errors():

@@ -36,6 +36,9 @@ NON_FLYING_TYPES = frozenset(
 )
 #: MAV_AUTOPILOT of a sender that is no autopilot (a camera, a gimbal, a companion computer).
 MAV_AUTOPILOT_INVALID = 8
+#: Vehicles handled at once by default: those the live monitor shows (``--max-vehicles``) and
+#: the autopilots the link serves with stream requests (``[link] max_targets``).
+MAX_VEHICLES = 8
 
 
 def identify(

@@ -51,7 +51,7 @@ from mavframes.frames.wind_filter import WindFilterEstimate
 from mavframes.ingest.align import align_vehicle, local_origin
 from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
 from mavframes.ingest.story import StoryTracker, boot_from_references
-from mavframes.ingest.vehicles import MAV_TYPE_GCS, identify
+from mavframes.ingest.vehicles import MAV_TYPE_GCS, MAX_VEHICLES, identify
 from mavframes.tables import (
     BOOT_CLOCK_REACH_S,
     Derived,
@@ -71,8 +71,8 @@ BATCH_ROWS = 8
 #: long it waits at most [s] for a source that went quiet.
 COVERING = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION")
 MAX_WAIT_S = 0.3
-#: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
-MAX_VEHICLES = 8
+#: How long a vehicle whose HEARTBEAT stopped keeps its place [s] (of
+#: :data:`~mavframes.ingest.vehicles.MAX_VEHICLES` handled at once).
 VEHICLE_TTL_S = 30.0
 #: Events of one vehicle: at most this many at once, then this many a second, for its messages
 #: and, apart, for its mode and arming changes (the rest are counted, not shown); ATTITUDE

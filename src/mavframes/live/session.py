@@ -21,8 +21,9 @@ import numpy as np
 
 from mavframes.checks import check_vehicles
 from mavframes.config import Config
+from mavframes.ingest.vehicles import MAX_VEHICLES
 from mavframes.live.growing_rows import GrowingRows
-from mavframes.live.monitor import MAX_VEHICLES, MAX_WAIT_S, LiveMonitor
+from mavframes.live.monitor import MAX_WAIT_S, LiveMonitor
 from mavframes.pipeline import enum_names
 from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped

@@ -69,6 +69,7 @@ from mavframes.ingest.link.transport import (
     Transport,
     open_transport,
 )
+from mavframes.ingest.vehicles import MAX_VEHICLES
 
 __all__ = [
     "ARDUPILOT_STREAM_GROUP",
@@ -120,7 +121,7 @@ class LinkConfig:
     require_signing: bool = False
     #: Autopilots served with stream requests at once, and how long one stays served after its
     #: last message [s] (a vehicle that went quiet frees its place).
-    max_targets: int = 8
+    max_targets: int = MAX_VEHICLES
     target_ttl_s: float = 30.0
     #: The receiver: UDP receive buffer asked for [bytes], queue length [items], how long a
     #: udpin sender keeps getting our heartbeats after its last datagram [s], TCP connect

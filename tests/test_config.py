@@ -9,6 +9,7 @@ import sys
 import tomllib
 import zipfile
 
+import numpy as np
 import pytest
 
 from mavframes.checks import CheckConfig
@@ -115,6 +116,27 @@ def test_info_reports_the_configured_airspeed_kind(tmp_path):
     path.write_text('[derive]\nairspeed_kind = "TAS"\n')
     r = mavframes("info", log, "--config", path)
     assert r.returncode == 0 and "VFR_HUD (TAS)" in r.stdout and "(EAS)" not in r.stdout
+
+
+def test_derive_applies_the_configured_airspeed_kind_over_the_autopilots():
+    """align records the autopilot type's kind (ArduPilot: EAS) and reads no setting; derive
+    applies ``[derive] airspeed_kind`` and its table's sources say which kind it used."""
+    from mavframes.derive import derive
+    from mavframes.pipeline import read_log
+
+    log = PROJECT_ROOT / "replay_logs" / "calm.tlog"
+    [auto] = read_log(log).vehicles
+    assert auto.aligned.sources.airspeed_kind == "EAS"
+    aligned = auto.aligned
+    tas = derive(aligned, DeriveConfig(airspeed_kind="TAS"))
+    assert aligned.sources.airspeed_kind == "EAS"  # the aligned table given is not changed
+    assert tas.aligned.sources.airspeed_kind == "TAS"
+    np.testing.assert_array_equal(tas.airspeed_reported_tas, aligned.airspeed_reported)
+    reported = np.isfinite(aligned.airspeed_reported) & (aligned.airspeed_reported > 5)
+    assert np.all(auto.airspeed_reported_tas[reported] > aligned.airspeed_reported[reported])
+    [configured] = read_log(log, Config(derive=DeriveConfig(airspeed_kind="TAS"))).vehicles
+    np.testing.assert_array_equal(configured.airspeed_reported_tas, tas.airspeed_reported_tas)
+    assert configured.aligned.sources == tas.aligned.sources
 
 
 def test_command_line_overrides_are_validated_by_the_part():

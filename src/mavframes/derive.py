@@ -11,7 +11,9 @@ Choices stated once:
   are NaN (flag ``GIMBAL_LOCK``) and so is the crab angle, which needs a heading.
 * The airspeed of the wind triangle is ``|V_g - V_w|`` (a true airspeed, ``airspeed_tas``); the
   autopilot's own reported airspeed is shown beside it, and converted to TAS
-  (``airspeed_reported_tas``) from the kind ``align`` recorded (``sources.airspeed_kind``).
+  (``airspeed_reported_tas``) from its kind (:func:`airspeed_kind`): ``[derive] airspeed_kind``,
+  or (auto) the autopilot type's, which ``align`` recorded; the derived table's
+  ``aligned.sources.airspeed_kind`` is the kind used.
 * A vehicle that does not fly gets no air data (flag ``NOT_AIRCRAFT``), but course, ground speed
   and the wind are still derived.
 * The wind estimate runs whenever a flying vehicle reports an airspeed: it fills the rows
@@ -48,9 +50,8 @@ AIRSPEED_KINDS = ("auto", "EAS", "CAS", "TAS")
 class DeriveConfig:
     """``[derive]``: thresholds of the derived quantities and the wind estimate's settings.
 
-    ``airspeed_kind`` is what VFR_HUD.airspeed is (auto: ArduPilot EAS, PX4 CAS); ``align``
-    reads it to record the kind once. The last three fields are how derive runs, not settings
-    of a file.
+    ``airspeed_kind`` is what VFR_HUD.airspeed is (auto: the autopilot type's, ArduPilot EAS,
+    PX4 CAS). The last three fields are how derive runs, not settings of a file.
     """
 
     #: Below it alpha, beta, gamma_a are undefined [m/s] (bench pitot noise is ~3 m/s).
@@ -94,9 +95,26 @@ def map_chunks(
     return out
 
 
+def airspeed_kind(aligned: Aligned, cfg: DeriveConfig) -> str:
+    """EAS, CAS or TAS: what the reported airspeed is, ``[derive] airspeed_kind`` unless it is
+    ``auto``; then the autopilot type's, which ``align`` recorded (``sources.airspeed_kind``)."""
+    return aligned.sources.airspeed_kind if cfg.airspeed_kind == "auto" else cfg.airspeed_kind
+
+
+def with_airspeed_kind(aligned: Aligned, cfg: DeriveConfig) -> Aligned:
+    """``aligned`` whose ``sources.airspeed_kind`` is :func:`airspeed_kind` (the same object if
+    it is already; else a copy sharing the columns)."""
+    kind = airspeed_kind(aligned, cfg)
+    if kind == aligned.sources.airspeed_kind:
+        return aligned
+    sources = dataclasses.replace(aligned.sources, airspeed_kind=kind)
+    return dataclasses.replace(aligned, sources=sources)
+
+
 def true_airspeed(aligned: Aligned) -> np.ndarray:
-    """The reported airspeed as TAS [m/s], of the kind ``align`` recorded; density from
-    SCALED_PRESSURE where it is fresh, else ISA at the altitude."""
+    """The reported airspeed as TAS [m/s], of the kind in ``aligned.sources`` (see
+    :func:`with_airspeed_kind`); density from SCALED_PRESSURE where it is fresh, else ISA at
+    the altitude."""
     kind = aligned.sources.airspeed_kind
     p, t = aligned.press_abs_pa, aligned.temperature_k
     p_isa, t_isa, _ = frames.isa(aligned.alt_amsl_m)
@@ -269,6 +287,7 @@ def derive(
     estimator. ``aligned`` is not changed.
     """
     cfg = config or DeriveConfig()
+    aligned = with_airspeed_kind(aligned, cfg)
     n = len(aligned)
     tas = true_airspeed(aligned)
     if aligned.vehicle.flies and np.isfinite(tas).any():

@@ -84,7 +84,6 @@ def read_log(
         names=enum_names(config.link.dialect),
         stale_s=config.align.stale_s,
         wind_source=config.align.wind_source,
-        airspeed_kind=config.derive.airspeed_kind,
     )
     return Flight(Path(path), log, [derive(a, config.derive) for a in aligned])
 

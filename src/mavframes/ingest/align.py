@@ -90,14 +90,10 @@ def _take(cols: Columns, mask: np.ndarray) -> Columns:
     return {k: v[mask] for k, v in cols.items()}
 
 
-def airspeed_kind_of(vehicle: Vehicle, configured: str = "auto") -> str:
-    """EAS, CAS or TAS: what this vehicle's reported airspeed (VFR_HUD.airspeed) is.
-
-    ``configured`` (``[derive] airspeed_kind``) wins unless it is ``auto``; then the autopilot
-    type decides (:data:`AIRSPEED_KIND_BY_AUTOPILOT`).
-    """
-    if configured != "auto":
-        return configured
+def airspeed_kind_of(vehicle: Vehicle) -> str:
+    """EAS, CAS or TAS: what this vehicle's reported airspeed (VFR_HUD.airspeed) is by its
+    autopilot type (:data:`AIRSPEED_KIND_BY_AUTOPILOT`); ``[derive] airspeed_kind`` may say
+    otherwise (:func:`mavframes.derive.airspeed_kind`)."""
     return AIRSPEED_KIND_BY_AUTOPILOT.get(vehicle.autopilot, DEFAULT_AIRSPEED_KIND)
 
 
@@ -237,7 +233,6 @@ def align_vehicle(
     wind_source: str = "auto",
     origin: tuple[float, float, float] | None = None,
     *,
-    airspeed_kind: str = "auto",
     segment_offset: int = 0,
     inputs: tuple[Input, ...] = INPUTS,
 ) -> Aligned:
@@ -251,7 +246,7 @@ def align_vehicle(
     message named, else from all in ``auto`` order; for ``estimate`` and ``none`` the rows are
     flagged ``NO_WIND`` (derive fills in the estimate). ``origin`` (lat, lon, alt) fixes the
     local frame when LOCAL_POSITION_NED is absent; by default :func:`local_origin`.
-    ``airspeed_kind`` is ``[derive] airspeed_kind`` (see :func:`airspeed_kind_of`);
+    The reported airspeed's kind is the autopilot type's (:func:`airspeed_kind_of`);
     ``segment_offset`` numbers the segments from there (live: the reboots seen before).
     The result records its :class:`~mavframes.tables.Sources` and is read-only.
     """
@@ -281,7 +276,7 @@ def align_vehicle(
     sources = Sources(
         **provenance,
         origin=ctx.origin_used if provenance.get("position") == "GLOBAL_POSITION_INT" else None,
-        airspeed_kind=airspeed_kind_of(vehicle, airspeed_kind),
+        airspeed_kind=airspeed_kind_of(vehicle),
         density="SCALED_PRESSURE" if measured else "ISA",
         wind_choice=wind_source,
     )
@@ -333,7 +328,6 @@ def align(
     names=lambda mav_type, autopilot: ("UNKNOWN", "UNKNOWN"),
     stale_s: float = STALE_S,
     wind_source: str = "auto",
-    airspeed_kind: str = "auto",
 ) -> list[Aligned]:
     """Replay alignment of a whole log's SI columns: one :class:`Aligned` per vehicle.
 
@@ -342,9 +336,5 @@ def align(
     out = []
     for (sysid, compid), per in split_vehicles(messages).items():
         vehicle = vehicle_of(sysid, compid, per.get("HEARTBEAT"), names)
-        out.append(
-            align_vehicle(
-                vehicle, per, stale_s=stale_s, wind_source=wind_source, airspeed_kind=airspeed_kind
-            )
-        )
+        out.append(align_vehicle(vehicle, per, stale_s=stale_s, wind_source=wind_source))
     return out

@@ -432,7 +432,6 @@ class LiveMonitor:
             stale_s=self.config.align.stale_s,
             wind_source=self.config.align.wind_source,
             origin=state.origin,
-            airspeed_kind=self.config.derive.airspeed_kind,
             segment_offset=state.segment,
         )
 

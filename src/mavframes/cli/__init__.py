@@ -2,8 +2,9 @@
 
 The work is elsewhere: :mod:`mavframes.pipeline` (replay), :mod:`mavframes.live` (the live
 loop), :mod:`mavframes.sinks.record` (recording a flight), :mod:`mavframes.report` (the
-summary and ``info``). :mod:`mavframes.cli.common` holds the shared options and the one-line
-errors (exit status 2).
+summary and ``info``). :mod:`mavframes.cli.common` holds the options several commands take and
+the one-line errors (every :class:`~mavframes.errors.UserError`, exit status 2);
+:mod:`mavframes.cli.shared_options` the options ``live``, ``replay`` and ``demo`` share.
 
 A command's module is imported only when that command runs (or when help lists them all):
 ``mavframes info`` loads neither the simulator nor the live link, nor Rerun.

@@ -2,8 +2,9 @@
 
 The work is elsewhere: :mod:`mavframes.pipeline` (replay), :mod:`mavframes.live` (the live
 loop), :mod:`mavframes.sinks.record` (recording a flight), :mod:`mavframes.report` (the
-summary and ``info``). :mod:`mavframes.cli.common` holds the shared options and the one-line
-errors (exit status 2).
+summary and ``info``). :mod:`mavframes.cli.common` holds the options several commands take and
+the one-line errors (every :class:`~mavframes.errors.UserError`, exit status 2);
+:mod:`mavframes.cli.shared_options` the options ``live``, ``replay`` and ``demo`` share.
 
 A command's module is imported only when that command runs (or when help lists them all):
 ``mavframes info`` loads neither the simulator nor the live link, nor Rerun.
@@ -86,7 +87,6 @@ app = typer.Typer(
     name="mavframes",
     help="Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),"
     " in the Rerun viewer.",
-    no_args_is_help=True,
     add_completion=False,
     rich_markup_mode=_MARKUP,
     context_settings={"help_option_names": ["-h", "--help"]},
@@ -101,8 +101,9 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
+@app.callback(invoke_without_command=True)
 def _options(
+    ctx: typer.Context,
     version: Annotated[
         bool,
         typer.Option(
@@ -112,6 +113,11 @@ def _options(
 ) -> None:
     """Coordinate frames of a fixed-wing UAV from its MAVLink telemetry (Beard & McLain ch. 2),
     in the Rerun viewer."""
+    if ctx.invoked_subcommand is None:  # plain `mavframes`: the help, on stderr, status 2
+        from mavframes.cli.common import err
+
+        err.print(ctx.get_help(), markup=False, highlight=False)
+        raise typer.Exit(2)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -124,8 +130,14 @@ def main(argv: list[str] | None = None) -> None:
     out of the garbage collector (:func:`gc.freeze`): Python's last collection at exit would
     walk every one of them (numpy's, pymavlink's dialect, the tables), ~80 ms of a short
     ``info``. Every command has closed its outputs by then; the memory goes back with the process.
-    It also tells the commands that they own the process (:data:`mavframes.cli.common.AS_PROGRAM`).
+    It also tells the commands that they own the process (:data:`mavframes.cli.common.AS_PROGRAM`),
+    and sets rerun-sdk's log filter before any command imports it
+    (:func:`mavframes.sinks.quiet_rerun_log`: a live run's footer-less ``.rrd`` is on purpose).
     """
+    if argv is None:
+        from mavframes.sinks import quiet_rerun_log
+
+        quiet_rerun_log()
     from mavframes.cli import common
 
     common.AS_PROGRAM = argv is None
@@ -139,20 +151,13 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def _main(argv: list[str] | None) -> None:
-    # typer carries its own click (typer._click, 0.26-0.28); its usage error is what the parser
-    # raises.
-    from typer._click.exceptions import NoArgsIsHelpError, UsageError
-
     from mavframes.cli.common import err
 
     try:
         code = app(args=argv, prog_name="mavframes", standalone_mode=False)
-    except NoArgsIsHelpError as e:  # plain `mavframes`: the help
-        err.print(e.format_message(), markup=False, highlight=False)
-        raise SystemExit(2) from None
-    except UsageError as e:
+    except typer.TyperException as e:  # the parser's usage errors (exit_code 2)
         err.print(f"mavframes: {e.format_message()}", markup=False, highlight=False)
-        raise SystemExit(2) from None
+        raise SystemExit(e.exit_code) from None
     except typer.Abort:
         code = 130
     if code == 130:  # Ctrl-C before the run had its own handlers (typer returns 130)

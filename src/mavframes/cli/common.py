@@ -24,7 +24,8 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from mavframes.config import Config, ConfigError, load_config
+from mavframes.config import Config, load_config
+from mavframes.errors import UserError
 from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
 from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
@@ -45,55 +46,31 @@ out = Console(highlight=False, soft_wrap=True)
 AS_PROGRAM = False
 
 
-class BadInput(Exception):
-    """Input the user can fix: reported in one line, exit status 2."""
+class BadInput(UserError):
+    """Input the user can fix, found by the command line itself: one line, exit status 2."""
 
 
-def fail(message: str) -> NoReturn:
+def fail(message: str, code: int = 2) -> NoReturn:
     from rich.markup import escape
 
     err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
-    raise typer.Exit(2)
-
-
-#: The project's input errors outside this module, by the module that defines them. Each is
-#: caught only once its module is loaded, which is the only way it can have been raised: so
-#: ``info`` needs neither the live link's modules nor pyarrow (the export) nor Rerun (the sinks).
-_INPUT_ERRORS = (
-    ("mavframes.ingest.logs.sources", "SourceError"),
-    ("mavframes.ingest.link.connection", "ConnectionStringError"),
-    ("mavframes.ingest.link.signing", "SigningKeyError"),
-    ("mavframes.ingest.link.transport", "LinkOpenError"),
-    ("mavframes.sinks.export", "ExportError"),
-    ("mavframes.sinks.rerun_open", "SinkError"),
-)
-
-
-def _is_input_error(e: Exception) -> bool:
-    for module, name in _INPUT_ERRORS:
-        loaded = sys.modules.get(module)
-        if loaded is not None and isinstance(e, getattr(loaded, name)):
-            return True
-    return False
+    raise typer.Exit(code)
 
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the project's known input errors into one line and exit status 2."""
+    """Turn every :class:`~mavframes.errors.UserError` (and a file that is missing, a folder or
+    not readable) into one line on stderr and the error's exit status (2)."""
     try:
         yield
-    except (BadInput, ConfigError) as e:
-        fail(str(e))
+    except UserError as e:
+        fail(str(e), e.exit_code)
     except FileNotFoundError as e:
         fail(f"no such file: {e.filename}")
     except IsADirectoryError as e:
         fail(f"is a directory, not a file: {e.filename}")
     except PermissionError as e:
         fail(f"permission denied: {e.filename}")
-    except Exception as e:
-        if _is_input_error(e):
-            fail(str(e))
-        raise
 
 
 def say(line: str) -> None:
@@ -114,32 +91,12 @@ def progress_bar() -> Progress:
 
 # -- options shared by several commands ------------------------------------------------------
 
-Rrd = Annotated[Path | None, typer.Option("--rrd", help="Record to this .rrd file (headless).")]
 Overwrite = Annotated[
     bool,
     typer.Option(
         "--overwrite",
         help="Replace output files that are already there (a symbolic link is replaced, never"
         " its target). Without it an existing output is refused before anything is opened.",
-    ),
-]
-Spawn = Annotated[bool, typer.Option("--spawn", help="Start the Rerun viewer and stream to it.")]
-Serve = Annotated[
-    bool, typer.Option("--serve", help="Serve Rerun's gRPC server and web viewer (see --bind).")
-]
-Bind = Annotated[
-    str, typer.Option("--bind", help="Address --serve listens on (0.0.0.0: the whole network).")
-]
-GrpcPort = Annotated[
-    int, typer.Option("--grpc-port", help="Port of --serve's gRPC server.", min=1, max=65535)
-]
-WebPort = Annotated[
-    int, typer.Option("--web-port", help="Port of --serve's web viewer.", min=1, max=65535)
-]
-Connect = Annotated[
-    str | None,
-    typer.Option(
-        "--connect", help="Stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy."
     ),
 ]
 ConfigOpt = Annotated[
@@ -194,9 +151,10 @@ WindFrom = Annotated[
 ]
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class Sinks:
-    """Where a command's recording goes (the ``--rrd/--spawn/--serve/--connect`` options)."""
+    """Where a command's recording goes (the ``--rrd/--spawn/--serve/--connect`` options, see
+    :class:`~mavframes.cli.shared_options.SinkOptions`)."""
 
     rrd: Path | None = None
     spawn: bool = False

@@ -1,5 +1,5 @@
-"""Configuration: one validated config per part; the shipped file mirrors the defaults; bad keys
-and values are named in one line."""
+"""Configuration: one validated config per part; the defaults file is rendered from the classes
+(shipped in the package, kept in configs/); bad keys and values are named in one line."""
 
 from __future__ import annotations
 
@@ -12,11 +12,18 @@ import zipfile
 import pytest
 
 from mavframes.checks import CheckConfig
-from mavframes.config import DEFAULT_TOML, Config, ConfigError, from_dict, load_config
+from mavframes.config import (
+    DEFAULT_TOML,
+    Config,
+    ConfigError,
+    default_toml,
+    from_dict,
+    load_config,
+)
 from mavframes.derive import DeriveConfig
 from mavframes.ingest.align import AlignConfig
 from mavframes.ingest.link.link import LinkConfig
-from mavframes.settings import toml_fields
+from mavframes.settings import doc_of, toml_fields
 from mavframes.sinks.style import ViewConfig
 
 from support.cli import mavframes
@@ -40,6 +47,52 @@ def test_default_toml_lists_every_key_of_every_part():
         assert f.type in (cls.__name__ for cls in parts.values()), f.name
 
 
+REGENERATE = "python -m mavframes.config --write src/mavframes/default.toml configs/default.toml"
+
+
+def test_default_toml_reads_back_as_the_defaults():
+    assert from_dict(tomllib.loads(default_toml())) == Config()
+
+
+@pytest.mark.parametrize(
+    "path", [PROJECT_ROOT / "src" / "mavframes" / "default.toml", PROJECT_ROOT / "configs" /
+             "default.toml"], ids=["package", "configs"],
+)  # fmt: skip
+def test_the_defaults_files_are_the_rendered_text(path):
+    assert path.read_bytes() == default_toml().encode(), f"stale {path}: run {REGENERATE}"
+
+
+def test_the_package_reads_its_defaults_file():
+    assert DEFAULT_TOML.read_text(encoding="utf-8") == default_toml()
+
+
+def test_every_key_says_what_it_means_above_it():
+    lines = default_toml().splitlines()
+    for section in dataclasses.fields(Config):
+        assert doc_of(section), section.name
+        assert f"[{section.name}]" in lines
+        for f in toml_fields(type(getattr(Config(), section.name))):
+            assert len(doc_of(f)) > 10, f"{section.name}.{f.name}"
+            (i,) = [i for i, x in enumerate(lines)
+                    if x.startswith((f"{f.name} = ", f"[{section.name}.{f.name}]"))]  # fmt: skip
+            assert lines[i - 1].startswith("# "), f"{section.name}.{f.name}"
+    # the allowed values come from the field's declaration
+    assert "# Allowed: one of auto, WIND, WIND_COV, estimate, none." in lines
+    assert "# Allowed: > 0 and <= 50." in lines  # derive.estimate_rate_hz
+
+
+def test_the_command_prints_and_writes_the_defaults(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "mavframes.config"],
+                          capture_output=True, text=True, check=True, timeout=60)  # fmt: skip
+    assert done.stdout == default_toml() and done.stderr == ""
+    out = tmp_path / "a.toml", tmp_path / "b.toml"
+    subprocess.run([sys.executable, "-m", "mavframes.config", "--write", *map(str, out)],
+                   capture_output=True, check=True, timeout=60)  # fmt: skip
+    for path in out:
+        assert path.read_bytes() == default_toml().encode()
+        assert load_config(path) == Config()
+
+
 def test_the_wheel_ships_the_defaults(tmp_path):
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
@@ -49,7 +102,7 @@ def test_the_wheel_ships_the_defaults(tmp_path):
     (wheel,) = tmp_path.glob("mavframes-*.whl")
     with zipfile.ZipFile(wheel) as z:
         shipped = z.read("mavframes/default.toml").decode()
-    assert shipped == DEFAULT_TOML.read_text(encoding="utf-8")
+    assert shipped == default_toml()
 
 
 def test_a_partial_file_keeps_the_other_defaults():

@@ -40,17 +40,37 @@ class CheckConfig:
     """``[checks]``: thresholds of the flags (speeds m/s, angles deg, times s); a condition
     must hold for ``hold_s`` to raise its flag."""
 
-    dead_pitot_airspeed_mps: float = setting(3.0, ge=0)  # airspeed reads below this ...
-    dead_pitot_groundspeed_mps: float = setting(10.0, ge=0)  # ... while ground speed is above
-    #: | |V_g - V_w| - TAS | beyond this: the triangle does not close
-    triangle_residual_mps: float = setting(4.0, gt=0)
-    #: the autopilot's wind this far from the estimate: a reversed convention?
-    reversed_angle_deg: float = setting(150.0, gt=0, le=180)
-    reversed_min_wind_mps: float = setting(2.0, ge=0)
-    mismatch_angle_deg: float = setting(45.0, gt=0, le=180)  # velocity course vs GPS course
-    mismatch_min_groundspeed_mps: float = setting(5.0, ge=0)
-    hold_s: float = setting(5.0, ge=0)
-    merge_gap_s: float = setting(30.0, ge=0)  # flags of one kind this close are merged
+    dead_pitot_airspeed_mps: float = setting(
+        3.0, ge=0, doc="DEAD_PITOT: the airspeed reads below this [m/s] ..."
+    )
+    dead_pitot_groundspeed_mps: float = setting(
+        10.0, ge=0, doc="... while the ground speed is above this [m/s]."
+    )
+    triangle_residual_mps: float = setting(
+        4.0, gt=0, doc="TRIANGLE_OPEN: | |V_g - V_w| - TAS | beyond this [m/s]."
+    )
+    reversed_angle_deg: float = setting(
+        150.0,
+        gt=0,
+        le=180,
+        doc="WIND_REVERSED: the autopilot's wind this far from the estimate [deg] (a reversed"
+        " from/toward convention?) ...",
+    )
+    reversed_min_wind_mps: float = setting(
+        2.0, ge=0, doc="... while both winds are stronger than this [m/s]."
+    )
+    mismatch_angle_deg: float = setting(
+        45.0,
+        gt=0,
+        le=180,
+        doc="VELOCITY_MISMATCH: the velocity's course this far from the GPS's course over"
+        " ground [deg] ...",
+    )
+    mismatch_min_groundspeed_mps: float = setting(
+        5.0, ge=0, doc="... while the ground speed is above this [m/s]."
+    )
+    hold_s: float = setting(5.0, ge=0, doc="A condition must hold this long to raise its flag [s].")
+    merge_gap_s: float = setting(30.0, ge=0, doc="Spans of one flag this close are one span [s].")
 
     def __post_init__(self) -> None:
         validate(self)

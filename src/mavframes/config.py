@@ -10,19 +10,27 @@ section    config class                                 defined in
 [checks]   :class:`~mavframes.checks.CheckConfig`        ``checks.py``
 =========  ==========================================  =====================================
 
-A file may give any subset of the keys; the rest keep their defaults. The built-in defaults are
-listed, with what each key means, in the ``default.toml`` shipped inside the package
-(:data:`DEFAULT_TOML`; a test checks it against the classes). An unknown section or key, a value
-of the wrong type or outside its allowed range is a one-line :class:`ConfigError` that names the
-file, the key and what is allowed.
+A file may give any subset of the keys; the rest keep their defaults. The built-in defaults,
+with what each key means and allows, are :func:`default_toml`, rendered from the classes (each
+field's :func:`~mavframes.settings.setting` ``doc``); ``python -m mavframes.config`` prints it,
+``--write FILE...`` writes it. The package ships it as ``default.toml`` (:data:`DEFAULT_TOML`)
+and the repository keeps it as ``configs/default.toml``; tests hold both to the text. An unknown
+section or key, a value of the wrong type or outside its allowed range is a one-line
+:class:`ConfigError` that names the file, the key and what is allowed.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import json
+import math
+import re
+import sys
+import textwrap
 import tomllib
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, get_type_hints
@@ -31,7 +39,7 @@ from mavframes.checks import CheckConfig
 from mavframes.derive import AIRSPEED_KINDS, DeriveConfig
 from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
 from mavframes.ingest.link.link import LinkConfig
-from mavframes.settings import ConfigError, toml_fields
+from mavframes.settings import ConfigError, allowed, doc_of, setting, toml_fields
 from mavframes.sinks.style import ViewConfig
 
 __all__ = [
@@ -40,6 +48,7 @@ __all__ = [
     "WIND_SOURCE_CHOICES",
     "Config",
     "ConfigError",
+    "default_toml",
     "from_dict",
     "load_config",
 ]
@@ -52,11 +61,82 @@ DEFAULT_TOML = resources.files("mavframes").joinpath("default.toml")
 class Config:
     """Every setting of mavframes: one section per part."""
 
-    link: LinkConfig = field(default_factory=LinkConfig)
-    align: AlignConfig = field(default_factory=AlignConfig)
-    derive: DeriveConfig = field(default_factory=DeriveConfig)
-    view: ViewConfig = field(default_factory=ViewConfig)
-    checks: CheckConfig = field(default_factory=CheckConfig)
+    link: LinkConfig = setting(
+        default_factory=LinkConfig,
+        doc="How `mavframes live` connects and behaves as a ground station.",
+    )
+    align: AlignConfig = setting(
+        default_factory=AlignConfig, doc="Resampling the inputs onto the attitude samples."
+    )
+    derive: DeriveConfig = setting(
+        default_factory=DeriveConfig,
+        doc="Thresholds of the derived quantities, the airspeed kind and the wind filter.",
+    )
+    view: ViewConfig = setting(
+        default_factory=ViewConfig, doc="The Rerun scene, and how steadily it moves live."
+    )
+    checks: CheckConfig = setting(
+        default_factory=CheckConfig,
+        doc="The cross-checks' flags (a condition must hold for hold_s to raise its flag).",
+    )
+
+
+_HEADER = """\
+mavframes settings: the built-in defaults, with what each key means and allows. Every key is
+optional in a file given with --config: the ones left out keep these values. An unknown section
+or key, or a value of the wrong type or outside its range, is an error that names it. Each
+section is one part's own settings (mavframes/config.py). Generated from the config classes by
+`python -m mavframes.config`: do not edit, edit the classes."""
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _comment(text: str) -> list[str]:
+    return textwrap.wrap(text, width=98, initial_indent="# ", subsequent_indent="# ")
+
+
+def _value(value: Any) -> str:
+    """A value as TOML."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string: the same escapes
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r}")  # pragma: no cover
+
+
+def _key(name: str) -> str:
+    return name if _BARE_KEY.match(name) else json.dumps(name)
+
+
+def _field_doc(f: dataclasses.Field) -> list[str]:
+    rule = allowed(f)
+    return _comment(doc_of(f)) + ([] if rule == "any value" else [f"# Allowed: {rule}."])
+
+
+def default_toml() -> str:
+    """The built-in defaults as a settings file: every section and key of :class:`Config`, each
+    with what it means (and allows) as a comment above it. Reading it gives ``Config()``."""
+    defaults = Config()
+    lines = _comment(_HEADER.replace("\n", " "))
+    for section in dataclasses.fields(Config):
+        part = getattr(defaults, section.name)
+        fields = toml_fields(type(part))
+        tables = [f for f in fields if isinstance(getattr(part, f.name), Mapping)]
+        lines += ["", "", *_comment(doc_of(section)), f"[{section.name}]"]
+        for f in (f for f in fields if f not in tables):
+            lines += ["", *_field_doc(f), f"{f.name} = {_value(getattr(part, f.name))}"]
+        for f in tables:
+            lines += ["", *_field_doc(f), f"[{section.name}.{f.name}]"]
+            lines += [f"{_key(k)} = {_value(v)}" for k, v in getattr(part, f.name).items()]
+    return "\n".join(lines) + "\n"
 
 
 def _coerce(value: Any, typ: Any, where: str) -> Any:
@@ -162,3 +242,31 @@ def load_config(path: str | Path | None = None) -> Config:
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML ({e})") from None
     return from_dict(data, str(path))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m mavframes.config``: print the defaults, or ``--write`` them to files."""
+    parser = argparse.ArgumentParser(
+        prog="python -m mavframes.config",
+        description="The built-in settings as a commented TOML file (default.toml).",
+    )
+    parser.add_argument(
+        "--write",
+        nargs="+",
+        metavar="FILE",
+        help="write the defaults to these files (e.g. src/mavframes/default.toml"
+        " configs/default.toml) instead of printing them",
+    )
+    args = parser.parse_args(argv)
+    text = default_toml()
+    if not args.write:
+        sys.stdout.write(text)
+        return 0
+    for name in args.write:
+        Path(name).write_text(text, encoding="utf-8", newline="\n")
+        print(f"wrote {name}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

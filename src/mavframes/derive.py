@@ -53,14 +53,26 @@ class DeriveConfig:
     of a file.
     """
 
-    #: Below it alpha, beta, gamma_a are undefined [m/s] (bench pitot noise is ~3 m/s).
-    min_airspeed_mps: float = setting(frames.MIN_AIRSPEED_MPS, gt=0)
-    #: Below it course (horizontal) and gamma (3D) are undefined [m/s].
-    min_groundspeed_mps: float = setting(frames.MIN_GROUNDSPEED_MPS, gt=0)
-    airspeed_kind: str = setting("auto", choices=AIRSPEED_KINDS)
-    #: The wind filter: its rate [Hz] and how fast it lets the wind wander [m/s per sqrt(s)].
-    estimate_rate_hz: float = setting(2.0, gt=0, le=50)
-    estimate_wind_walk_mps_per_sqrt_s: float = setting(0.2, gt=0)
+    min_airspeed_mps: float = setting(
+        frames.MIN_AIRSPEED_MPS,
+        gt=0,
+        doc="Below it alpha, beta, gamma_a are undefined [m/s] (bench pitot noise is ~3 m/s).",
+    )
+    min_groundspeed_mps: float = setting(
+        frames.MIN_GROUNDSPEED_MPS,
+        gt=0,
+        doc="Below it course (horizontal) and gamma (3D) are undefined [m/s].",
+    )
+    airspeed_kind: str = setting(
+        "auto",
+        choices=AIRSPEED_KINDS,
+        doc="What VFR_HUD.airspeed is: auto (by the autopilot: ArduPilot EAS, PX4 CAS, others"
+        " CAS), EAS, CAS or TAS.",
+    )
+    estimate_rate_hz: float = setting(2.0, gt=0, le=50, doc="The wind filter's rate [Hz].")
+    estimate_wind_walk_mps_per_sqrt_s: float = setting(
+        0.2, gt=0, doc="How fast the wind filter lets the wind wander [m/s per sqrt(s)]."
+    )
     estimate_centred: bool = setting(True, toml=False)  # replay; the live path is causal
     chunk_rows: int = setting(65536, ge=1, toml=False)
     workers: int = setting(max(1, min(4, os.cpu_count() or 1)), ge=1, toml=False)

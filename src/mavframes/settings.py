@@ -6,7 +6,9 @@ A part defines its own frozen dataclass next to its code (``AlignConfig`` in
 :mod:`mavframes.ingest.link.link`) with :func:`setting` fields and calls :func:`validate` in its
 ``__post_init__``; :mod:`mavframes.config` composes them into the file's sections. One check,
 one message: ``"hold_s must be >= 0, not -1.0"``; the file reader adds the file and section.
-Fields declared ``toml=False`` are run-time settings, not read from files.
+Fields declared ``toml=False`` are run-time settings, not read from files. Each file setting
+says what it means (``doc``): the defaults file is rendered from these
+(:func:`mavframes.config.default_toml`).
 """
 
 from __future__ import annotations
@@ -31,9 +33,11 @@ def setting(
     le: float | None = None,
     choices: Sequence[str] | None = None,
     toml: bool = True,
+    doc: str = "",
 ) -> Any:
-    """A dataclass field with its allowed values (bounds on a number, or a set of strings)."""
-    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "toml": toml}
+    """A dataclass field with its allowed values (bounds on a number, or a set of strings) and
+    what it means (``doc``, one or two sentences, units in brackets)."""
+    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le, "choices": choices, "toml": toml, "doc": doc}
     return dataclasses.field(default=default, default_factory=default_factory, metadata=meta)
 
 
@@ -81,6 +85,11 @@ def validate(config: Any) -> None:
 def toml_fields(cls: type) -> list[dataclasses.Field]:
     """The fields of a config class that a settings file may give."""
     return [f for f in dataclasses.fields(cls) if f.metadata.get("toml", True)]
+
+
+def doc_of(f: dataclasses.Field) -> str:
+    """What a field means, as its :func:`setting` says (``""`` when it says nothing)."""
+    return (f.metadata or {}).get("doc", "")
 
 
 def field_of(cls: type, name: str) -> dataclasses.Field:

@@ -50,14 +50,23 @@ WIND_SOURCE_CHOICES = ("auto", *AUTOPILOT_WIND_MESSAGES, "estimate", "none")
 class AlignConfig:
     """``[align]``: resampling the inputs onto the attitude samples."""
 
-    #: An input older than this at a sample is undefined (NaN) there [s].
-    stale_s: float = setting(STALE_S, gt=0)
-    #: auto (the autopilot's WIND, else WIND_COV, else the estimate), WIND, WIND_COV, estimate
-    #: or none.
-    wind_source: str = setting("auto", choices=WIND_SOURCE_CHOICES)
-    #: Live: attitude samples ready within this long [s] are aligned and derived together (each
-    #: is still logged on its own); 0 handles every sample alone, at more CPU.
-    live_batch_s: float = setting(0.2, ge=0, le=5)
+    stale_s: float = setting(
+        STALE_S, gt=0, doc="An input older than this at a sample is undefined (NaN) there [s]."
+    )
+    wind_source: str = setting(
+        "auto",
+        choices=WIND_SOURCE_CHOICES,
+        doc="The wind used: auto (the autopilot's WIND, else WIND_COV, else the estimate), WIND,"
+        " WIND_COV, estimate (the wind filter's, on every row) or none.",
+    )
+    live_batch_s: float = setting(
+        0.2,
+        ge=0,
+        le=5,
+        doc="Live: attitude samples ready within this long [s] are aligned and derived together"
+        " (each is still logged on its own); 0 handles every sample alone, at more CPU. Capped at"
+        " [view] live_delay_s less 0.05 s, the longest a sample waits for its velocity.",
+    )
 
     def __post_init__(self) -> None:
         validate(self)

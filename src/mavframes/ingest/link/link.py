@@ -68,6 +68,7 @@ from mavframes.ingest.link.transport import (
     Transport,
     open_transport,
 )
+from mavframes.settings import setting
 
 __all__ = [
     "ARDUPILOT_STREAM_GROUP",
@@ -97,37 +98,70 @@ class LinkConfig:
     """How to open a link and how to behave on it. Checked on construction (``ValueError``).
 
     Times are seconds, rates Hz. ``stream_rates_hz`` maps message names (any case) to the rate to
-    ask for; 0 means "do not ask"; it is stored upper-cased and read-only.
+    ask for; 0 means "do not ask"; it is stored upper-cased and read-only. Each field's ``doc``
+    says what it means; the checks are :meth:`__post_init__`'s own.
     """
 
-    connection: str = "udpin:0.0.0.0:14550"  # ``[link] connection``: live's default link
-    baud: int = 57600
-    dialect: str = "ardupilotmega"
-    mavlink2: bool = True
-    passive: bool = False
-    source_system: int = 255
-    source_component: int = 190
-    stream_rates_hz: Mapping[str, float] = field(default_factory=lambda: DEFAULT_STREAM_RATES_HZ)
-    heartbeat_hz: float = 1.0
-    reconnect_initial_s: float = 0.5
-    reconnect_max_s: float = 10.0
-    silence_gap_s: float = 3.0
-    request_retry_s: float = 5.0
+    connection: str = setting(
+        "udpin:0.0.0.0:14550", doc="The link `mavframes live` opens when given no connection."
+    )
+    baud: int = setting(57600, doc="Serial devices' line rate [bit/s].")
+    dialect: str = setting(
+        "ardupilotmega",
+        doc="The pymavlink dialect (pymavlink.dialects.v20.<dialect>): message definitions and"
+        " CRC_EXTRA. It must define every message of stream_rates_hz.",
+    )
+    mavlink2: bool = setting(True, doc="Send MAVLink 2 (false: MAVLink 1); both are always parsed.")
+    passive: bool = setting(
+        False, doc="Send nothing at all (to listen beside another ground station)."
+    )
+    source_system: int = setting(
+        255, doc="Our HEARTBEAT's system id (1..255; 255: a ground station)."
+    )
+    source_component: int = setting(
+        190, doc="Our HEARTBEAT's component id (0..255; 190: Mission Planner's)."
+    )
+    stream_rates_hz: Mapping[str, float] = setting(
+        default_factory=lambda: DEFAULT_STREAM_RATES_HZ,
+        doc="The rate [Hz] asked for of each message, with REQUEST_DATA_STREAM and"
+        " SET_MESSAGE_INTERVAL; 0 leaves it alone. A file's entries replace these one by one."
+        " ATTITUDE_QUATERNION is used when sent; the matrix from ATTITUDE's angles is exact"
+        " anyway.",
+    )
+    heartbeat_hz: float = setting(1.0, doc="Our HEARTBEAT's rate [Hz].")
+    reconnect_initial_s: float = setting(
+        0.5,
+        doc="The first wait [s] before reopening a dropped TCP link or an unplugged serial port;"
+        " it doubles after each failed attempt ...",
+    )
+    reconnect_max_s: float = setting(10.0, doc="... up to this [s] (at least reconnect_initial_s).")
+    silence_gap_s: float = setting(
+        3.0, doc="No message for this long [s]: a silence gap is logged."
+    )
+    request_retry_s: float = setting(
+        5.0, doc="Repeat the stream requests this often [s] while nothing requested arrives."
+    )
     #: MAVLink 2 signing: the 32-byte secret key (:func:`~mavframes.ingest.link.signing.signing_key`
-    #: reads it from the command line), and whether unsigned frames are dropped.
+    #: reads it from the command line).
     signing_key: bytes | None = field(default=None, repr=False, metadata={"toml": False})
-    require_signing: bool = False
-    #: Autopilots served with stream requests at once, and how long one stays served after its
-    #: last message [s] (a vehicle that went quiet frees its place).
-    max_targets: int = 8
-    target_ttl_s: float = 30.0
-    #: The receiver: UDP receive buffer asked for [bytes], queue length [items], how long a
-    #: udpin sender keeps getting our heartbeats after its last datagram [s], TCP connect
-    #: timeout [s].
-    rcvbuf_bytes: int = RCVBUF_BYTES
-    queue_capacity: int = QUEUE_CAPACITY
-    client_ttl_s: float = CLIENT_TTL_S
-    connect_timeout_s: float = TCP_CONNECT_TIMEOUT_S
+    require_signing: bool = setting(
+        False, doc="Drop unsigned frames (needs the signing key, given on the command line)."
+    )
+    max_targets: int = setting(
+        8, doc="Autopilots served with stream requests at once (an integer >= 1) ..."
+    )
+    target_ttl_s: float = setting(
+        30.0,
+        doc="... each for this long after its last message [s] (a vehicle that went quiet frees"
+        " its place).",
+    )
+    rcvbuf_bytes: int = setting(RCVBUF_BYTES, doc="The UDP receive buffer asked for [bytes].")
+    queue_capacity: int = setting(QUEUE_CAPACITY, doc="The receiver's queue length [messages].")
+    client_ttl_s: float = setting(
+        CLIENT_TTL_S,
+        doc="udpin: a sender keeps getting our heartbeats this long after its last datagram [s].",
+    )
+    connect_timeout_s: float = setting(TCP_CONNECT_TIMEOUT_S, doc="The TCP connect timeout [s].")
 
     def __post_init__(self) -> None:
         spec = self.spec  # raises ConnectionStringError

@@ -39,6 +39,8 @@ import os
 import sys
 from pathlib import Path
 
+from mavframes.ingest.logs.sources import FORMATS
+
 #: ``rerun.EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`` (not imported: rerun is slow to load).
 INCOMPATIBLE = 66
 IMPORTER_NAME = "rerun-importer-mavframes"
@@ -50,8 +52,9 @@ def parser() -> argparse.ArgumentParser:
     """The arguments Rerun passes to an external loader (see the module docstring)."""
     p = argparse.ArgumentParser(
         prog=LOADER_NAME,
-        description="Rerun data loader for MAVLink logs (.tlog, DataFlash .bin, PX4 .ulg):"
-        " writes the mavframes recording of FILE to standard output; exit 66 if FILE is not"
+        description="Rerun data loader for "
+        + ", ".join(fmt.description for fmt in FORMATS)
+        + ": writes the mavframes recording of FILE to standard output; exit 66 if FILE is not"
         " a log it reads.",
     )
     p.add_argument("filepath", metavar="FILE")

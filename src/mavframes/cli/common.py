@@ -26,6 +26,7 @@ from rich.progress import (
 
 from mavframes.config import Config, ConfigError, load_config
 from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
+from mavframes.ingest.logs.sources import FORMATS
 from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
 
@@ -170,8 +171,9 @@ Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", s
 Logs = Annotated[
     list[Path],
     typer.Argument(
-        help="One or more logs: MAVLink .tlog, ArduPilot DataFlash .bin, PX4 .ulg (recognised"
-        " by content).",
+        help="One or more logs, recognised by content: "
+        + ", ".join(fmt.description for fmt in FORMATS)
+        + ".",
         show_default=False,
     ),
 ]

@@ -16,8 +16,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-#: Names that look like logs: a file so named is never ignored silently.
-LOG_SUFFIXES: frozenset[str] = frozenset({".tlog", ".bin", ".ulg"})
+from mavframes.ingest.logs import sources
+
+#: Names that look like logs (the registered formats' suffixes): a file so named is never
+#: ignored silently.
+LOG_SUFFIXES: frozenset[str] = frozenset(sources.SUFFIXES)
 
 _GLOB_CHARS = frozenset("*?[")
 
@@ -35,13 +38,11 @@ class Found:
 
 
 def _looks_like_log(path: str) -> bool:
-    from mavframes.ingest.logs.sources import SourceError, sniff
-
     if os.path.splitext(path)[1].lower() in LOG_SUFFIXES:
         return True
     try:
-        return sniff(path) is not None
-    except SourceError:
+        return sources.sniff(path) is not None
+    except sources.SourceError:
         return False  # unreadable and not named like a log: not ours
 
 

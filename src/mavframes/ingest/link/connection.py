@@ -20,6 +20,8 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
+from mavframes.ingest.logs import sources
+
 Kind = Literal["udpin", "udpout", "tcp", "tcpin", "serial"]
 
 ACCEPTED_FORMS = (
@@ -36,7 +38,11 @@ _NETWORK_PREFIXES: dict[str, Kind] = {
 }
 # Prefixes pymavlink knows that a ground-station frame monitor does not offer.
 _UNSUPPORTED_PREFIXES = ("udpbcast", "mcast", "uds", "unix", "ws", "wss", "wsserver", "csv")
-_LOG_SUFFIXES = (".tlog", ".rlog", ".bin", ".log", ".mavlink", ".raw", ".ulg", ".rrd")
+#: Files a user may pass by mistake as a serial device: refused with "replay it instead". The
+#: logs mavframes reads (the registry's suffixes), and files that are recordings, not devices:
+#: MAVProxy's raw byte log of a link (.rlog), a DataFlash log downloaded as text or another
+#: tool's log (.log), raw MAVLink captures (.mavlink, .raw) and a Rerun recording (.rrd).
+_LOG_SUFFIXES = (*sources.SUFFIXES, ".rlog", ".log", ".mavlink", ".raw", ".rrd")
 _WINDOWS_PORT = re.compile(r"^(\\\\\.\\)?COM[0-9]+$", re.IGNORECASE)
 _HOST = re.compile(r"^[A-Za-z0-9._-]+$")
 

@@ -28,7 +28,10 @@ Write one module, e.g. ``mavframes/ingest/logs/dataflash.py``, with
   file that cannot be read.
 
 and add ``Format("dataflash", "mavframes.ingest.logs.dataflash:sniff",
-"mavframes.ingest.logs.dataflash:read", "ArduPilot DataFlash log (.bin)")`` to :data:`FORMATS`.
+"mavframes.ingest.logs.dataflash:read", "ArduPilot DataFlash log", (".bin",))`` to
+:data:`FORMATS`. The suffixes are what its files are usually named (:data:`SUFFIXES`): the
+readers never go by them, but a batch does not pass over a file so named, and a live link
+refuses such a file as a connection.
 The sniffer's module is imported to sniff, so it must not import numpy, pymavlink, pyulog or
 rerun at module level (a test checks this in a fresh interpreter: a Rerun data loader rejects an
 unsupported file before any of them loads). Either keep those imports inside ``read`` or point
@@ -224,12 +227,20 @@ class SourceLog:
 
 @dataclass(frozen=True)
 class Format:
-    """A registered log format: ``sniff`` and ``read`` are ``"module:function"`` references."""
+    """A registered log format: ``sniff`` and ``read`` are ``"module:function"`` references;
+    ``title`` says what it is in words, ``suffixes`` how its files are usually named (lower
+    case, with the dot)."""
 
     name: str
     sniff: str
     read: str
-    description: str
+    title: str
+    suffixes: tuple[str, ...]
+
+    @property
+    def description(self) -> str:
+        """The title with the suffixes: ``"PX4 ULog (.ulg)"``."""
+        return f"{self.title} ({', '.join(self.suffixes)})"
 
     def sniffer(self) -> Callable[[bytes], bool]:
         return _resolve(self.sniff)
@@ -244,21 +255,27 @@ FORMATS: tuple[Format, ...] = (
         "ulog",
         "mavframes.ingest.logs.ulog_format:sniff",
         "mavframes.ingest.logs.ulog_format:read",
-        "PX4 ULog (.ulg)",
+        "PX4 ULog",
+        (".ulg",),
     ),
     Format(
         "dataflash",
         "mavframes.ingest.logs.dataflash_format:sniff",
         "mavframes.ingest.logs.dataflash_format:read",
-        "ArduPilot DataFlash log (.bin)",
+        "ArduPilot DataFlash log",
+        (".bin",),
     ),
     Format(
         "tlog",
         "mavframes.ingest.logs.tlog_format:sniff",
         "mavframes.ingest.logs.tlog_format:read",
-        "MAVLink telemetry log (.tlog)",
+        "MAVLink telemetry log",
+        (".tlog",),
     ),
 )
+
+#: Every registered format's file name suffixes, in :data:`FORMATS` order.
+SUFFIXES: tuple[str, ...] = tuple(s for fmt in FORMATS for s in fmt.suffixes)
 
 
 def _resolve(ref: str) -> Callable[..., Any]:

@@ -85,8 +85,9 @@ _HEADER = """\
 mavframes settings: the built-in defaults, with what each key means and allows. Every key is
 optional in a file given with --config: the ones left out keep these values. An unknown section
 or key, or a value of the wrong type or outside its range, is an error that names it. Each
-section is one part's own settings (mavframes/config.py). Generated from the config classes by
-`python -m mavframes.config`: do not edit, edit the classes."""
+section is one part's own settings (mavframes/config.py). Generated from the config classes,
+where each key is declared with its meaning: edit those, then run `python -m mavframes.config
+--write src/mavframes/default.toml configs/default.toml`."""
 
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
 
-from mavframes.ingest.columns import boot_time_s, raw_from_messages, to_si
+from mavframes.ingest.columns import boot_time_s, raw_from_messages
+from mavframes.ingest.inputs import to_si
 
 MAV = apm.MAVLink(None, srcSystem=7, srcComponent=1)
 

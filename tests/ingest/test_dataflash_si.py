@@ -9,8 +9,8 @@ import pytest
 
 from mavframes import frames
 from mavframes.ingest.align import align
-from mavframes.ingest.columns import CONVERTERS, to_si
 from mavframes.ingest.dialect import load_dialect
+from mavframes.ingest.inputs import BY_NAME, to_si
 from mavframes.ingest.logs import sources
 from mavframes.ingest.logs.dataflash import read_dataflash
 from mavframes.ingest.logs.dataflash_si import TYPES, messages_from_dataflash, sitl_wind_ned
@@ -41,7 +41,7 @@ def plane45():
 
 def test_every_mavlink_message_has_exactly_the_keys_to_si_gives(plane45):
     _, messages, provenance = plane45
-    mavlink_names = [n for n in messages if n in CONVERTERS]
+    mavlink_names = [n for n in messages if n in BY_NAME]
     assert {"ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
             "VFR_HUD", "WIND_COV", "AOA_SSA", "SCALED_PRESSURE", "SIMSTATE", "HEARTBEAT",
             "STATUSTEXT", "GPS_RAW_INT"} <= set(mavlink_names)  # fmt: skip

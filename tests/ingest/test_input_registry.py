@@ -11,8 +11,19 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mavframes.ingest import columns
 from mavframes.ingest.align import align_vehicle
-from mavframes.ingest.inputs import INPUTS, MESSAGES, Candidate, Input, Message, check, input_of
+from mavframes.ingest.inputs import (
+    BY_NAME,
+    INPUTS,
+    MESSAGES,
+    Candidate,
+    Input,
+    Message,
+    check,
+    input_of,
+    to_si,
+)
 from mavframes.tables import WIND_SOURCES, Undefined, Vehicle
 
 VEHICLE = Vehicle(1, 1)
@@ -54,7 +65,8 @@ def test_a_velocity_source_declared_only_in_the_registry_fills_the_rows_the_othe
     velocity = input_of("v_ground_ned")
     odometry = Candidate("TEST_ODOMETRY", "v_ground_ned")
     inputs = _with(dataclasses.replace(velocity, candidates=(*velocity.candidates, odometry)))
-    check(inputs, (*MESSAGES, Message("TEST_ODOMETRY")))  # a valid entry
+    odometry_message = Message("TEST_ODOMETRY", columns.local_position_ned)
+    check(inputs, (*MESSAGES, odometry_message))  # a valid entry
     msgs = {
         "ATTITUDE": _attitude(ROWS_T),
         # LOCAL_POSITION_NED covers t 0..2 (then stale), GLOBAL_POSITION_INT is not sent,
@@ -131,4 +143,38 @@ def test_a_coded_wind_source_needs_its_code():
     wind = input_of("wind_autopilot_ned")
     new = dataclasses.replace(wind, candidates=(*wind.candidates, Candidate("TEST_WIND", "w")))
     with pytest.raises(ValueError, match="no code in WIND_SOURCES"):
-        check(_with(new), (*MESSAGES, Message("TEST_WIND")))
+        check(_with(new), (*MESSAGES, Message("TEST_WIND", columns.wind_cov)))
+
+
+def test_each_message_read_names_its_converter():
+    """The converters as they were listed by hand beside the registry, written out here."""
+    c = columns
+    assert {m.name: m.convert for m in MESSAGES} == {
+        "HEARTBEAT": c.heartbeat, "ATTITUDE": c.attitude,
+        "ATTITUDE_QUATERNION": c.attitude_quaternion, "VFR_HUD": c.vfr_hud,
+        "GLOBAL_POSITION_INT": c.global_position_int, "LOCAL_POSITION_NED": c.local_position_ned,
+        "GPS_RAW_INT": c.gps_raw_int, "WIND": c.wind, "WIND_COV": c.wind_cov,
+        "AOA_SSA": c.aoa_ssa, "SCALED_PRESSURE": c.scaled_pressure,
+        "SYSTEM_TIME": c.system_time, "SIMSTATE": c.simstate, "STATUSTEXT": c.statustext,
+        "PARAM_VALUE": c.param_value, "AUTOPILOT_VERSION": c.autopilot_version,
+        "SCALED_IMU": c.imu, "RAW_IMU": c.imu,
+    }  # fmt: skip
+    assert list(BY_NAME) == [m.name for m in MESSAGES]
+
+
+def test_to_si_runs_the_entry_s_converter_and_keeps_the_identity_columns():
+    raw = {
+        "t_unix_s": np.array([1.0, 2.0]), "sysid": np.array([1, 1]), "compid": np.array([1, 1]),
+        "seq": np.array([7, 8]), "time_boot_ms": np.array([1000, 1500]),
+        "press_abs": np.array([1013.25, 1000.0]), "temperature": np.array([1500, 2000]),
+        "press_diff": np.array([0.5, 0.0]),
+    }  # fmt: skip
+    out = to_si("SCALED_PRESSURE", raw)
+    assert set(out) == {"t_unix_s", "sysid", "compid", "seq", "t_boot_s", "press_abs_pa",
+                        "temperature_k", "press_diff_pa"}  # fmt: skip
+    np.testing.assert_allclose(out["press_abs_pa"], [101325.0, 100000.0])
+    np.testing.assert_allclose(out["temperature_k"], [288.15, 293.15])
+    np.testing.assert_array_equal(out["t_boot_s"], [1.0, 1.5])
+    np.testing.assert_array_equal(out["seq"], [7, 8])
+    with pytest.raises(KeyError):
+        to_si("NOT_READ", raw)

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from mavframes.ingest.columns import to_si
 from mavframes.ingest.dialect import wanted_types
+from mavframes.ingest.inputs import to_si
 from mavframes.ingest.logs import sources
 from mavframes.ingest.logs.sources import SourceError, UnknownFormat, read_source, sniff
 from mavframes.ingest.logs.tlog import decode_tlog

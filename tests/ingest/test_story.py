@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from mavframes.ingest.columns import to_si
 from mavframes.ingest.dialect import wanted_types
+from mavframes.ingest.inputs import to_si
 from mavframes.ingest.logs.tlog import decode_tlog
 from mavframes.ingest.story import (
     CHUNK_CHARS,

@@ -15,7 +15,7 @@ from pyulog import ULog
 from mavframes import frames
 from mavframes.derive import DeriveConfig, derive
 from mavframes.ingest.align import align
-from mavframes.ingest.columns import to_si
+from mavframes.ingest.inputs import to_si
 from mavframes.ingest.logs.ulog import UlogError, is_ulog, read_ulog
 from mavframes.tables import Undefined
 
@@ -60,11 +60,11 @@ def test_same_keys_as_the_tlog_path(bench):
     """Each entry carries every key ``to_si`` gives for that message from a tlog."""
     from pymavlink.dialects.v20 import ardupilotmega as mav
 
-    from mavframes.ingest.columns import CONVERTERS
+    from mavframes.ingest.inputs import BY_NAME
 
-    assert set(bench.messages) <= set(CONVERTERS)
+    assert set(bench.messages) <= set(BY_NAME)
     for name, cols in bench.messages.items():
-        if name not in CONVERTERS:
+        if name not in BY_NAME:
             continue
         cls = mav.mavlink_map[getattr(mav, f"MAVLINK_MSG_ID_{name}")]
         raw = {f: np.zeros(2) for f in cls.fieldnames}

@@ -1,12 +1,14 @@
 """MAVLink fields -> SI columns: the one place where wire units and sentinels are converted.
 
-Input is the raw columns of one message type (as the tlog decoder gives them, or one live
+One converter per message type read (a :data:`Converter`; the message's entry in
+:data:`mavframes.ingest.inputs.MESSAGES` names it, :func:`mavframes.ingest.inputs.to_si` runs
+it). Input is the raw columns of one message type (as the tlog decoder gives them, or live
 messages turned into columns by :func:`raw_from_messages`): field name -> array, plus
 ``t_unix_s`` (the tlog / receive wall clock), ``sysid`` and ``compid``. Output is a dict of
-SI columns named by frame and unit (see :mod:`mavframes.tables`): ``t_unix_s``, ``t_boot_s``
-(NaN where the message has no boot clock), and the message's quantities. Unknown-value
-sentinels (65535 for an unknown heading, course or speed; 0x7FFF... for WIND_COV's NaN) become
-NaN. See CONVENTIONS.md for every field's sense.
+SI columns named by frame and unit (see :mod:`mavframes.tables`): ``t_boot_s`` where the
+message has a boot clock, and the message's quantities. Unknown-value sentinels (65535 for an
+unknown heading, course or speed; 0x7FFF... for WIND_COV's NaN) become NaN. See CONVENTIONS.md
+for every field's sense.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from mavframes import frames
 from mavframes.frames.atmosphere import G0
 
 Columns = dict[str, np.ndarray]
+#: A message type's converter: its raw columns -> its SI columns.
+Converter = Callable[[Mapping[str, np.ndarray]], Columns]
 
 UINT16_UNKNOWN = 65535
 #: ``time_usec`` fields carry either time since boot or UNIX time; MAVLink's rule of thumb is
@@ -50,13 +54,13 @@ def _sentinel(a: np.ndarray, scale: float, unknown: int = UINT16_UNKNOWN) -> np.
     return np.where(a == unknown, np.nan, _f(a) * scale)
 
 
-def _heartbeat(raw: Mapping[str, np.ndarray]) -> Columns:
+def heartbeat(raw: Mapping[str, np.ndarray]) -> Columns:
     # custom_mode: the autopilot's own mode number (named in mavframes.ingest.story).
     keys = ("type", "autopilot", "base_mode", "custom_mode", "system_status")
     return {k: np.asarray(raw[k]) for k in keys}
 
 
-def _statustext(raw: Mapping[str, np.ndarray]) -> Columns:
+def statustext(raw: Mapping[str, np.ndarray]) -> Columns:
     """STATUSTEXT: ``text`` as str (cut at the first NUL), ``severity`` (MAV_SEVERITY), and the
     chunking extension fields ``id`` / ``chunk_seq`` (0 when absent, as in MAVLink 1)."""
     text = np.asarray(raw["text"])
@@ -72,7 +76,7 @@ def _statustext(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
+def param_value(raw: Mapping[str, np.ndarray]) -> Columns:
     """PARAM_VALUE: ``param_id`` as str (cut at the first NUL) and ``param_value`` (float; the
     autopilot's parameters as a ground station reads them, e.g. ARSPD_RATIO)."""
     pid = np.asarray(raw["param_id"])
@@ -81,7 +85,7 @@ def _param_value(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"param_id": pid.astype(str), "param_value": _f(raw["param_value"])}
 
 
-def _autopilot_version(raw: Mapping[str, np.ndarray]) -> Columns:
+def autopilot_version(raw: Mapping[str, np.ndarray]) -> Columns:
     """AUTOPILOT_VERSION: ``flight_sw_version`` (packed major.minor.patch.type) and the 8 bytes
     of ``flight_custom_version`` ``(N, 8)``, as sent (decoded by :mod:`~mavframes.ingest.firmware`).
     """
@@ -92,7 +96,7 @@ def _autopilot_version(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _imu(raw: Mapping[str, np.ndarray]) -> Columns:
+def imu(raw: Mapping[str, np.ndarray]) -> Columns:
     """SCALED_IMU / RAW_IMU: ``accel_body_mps2`` (N, 3), the specific force in body axes from
     ``xacc, yacc, zacc`` [mG] (ArduPilot sends RAW_IMU in mG too). All three 0 (an IMU that is
     not fitted) is NaN."""
@@ -101,7 +105,7 @@ def _imu(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"accel_body_mps2": acc}
 
 
-def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
+def attitude(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
         "roll": _f(raw["roll"]),
@@ -111,7 +115,7 @@ def _attitude(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _attitude_quaternion(raw: Mapping[str, np.ndarray]) -> Columns:
+def attitude_quaternion(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
         "q_wxyz": _stack(raw, ("q1", "q2", "q3", "q4")),
@@ -119,7 +123,7 @@ def _attitude_quaternion(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _vfr_hud(raw: Mapping[str, np.ndarray]) -> Columns:
+def vfr_hud(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "airspeed_mps": _f(raw["airspeed"]),
         "groundspeed_mps": _f(raw["groundspeed"]),
@@ -129,7 +133,7 @@ def _vfr_hud(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _global_position_int(raw: Mapping[str, np.ndarray]) -> Columns:
+def global_position_int(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
         "lat_deg": _f(raw["lat"]) * 1e-7,
@@ -141,7 +145,7 @@ def _global_position_int(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _local_position_ned(raw: Mapping[str, np.ndarray]) -> Columns:
+def local_position_ned(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
         "position_ned": _stack(raw, ("x", "y", "z")),
@@ -149,7 +153,7 @@ def _local_position_ned(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _gps_raw_int(raw: Mapping[str, np.ndarray]) -> Columns:
+def gps_raw_int(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_usec(raw),
         "groundspeed_mps": _sentinel(raw["vel"], 1e-2),
@@ -158,7 +162,7 @@ def _gps_raw_int(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _wind(raw: Mapping[str, np.ndarray]) -> Columns:
+def wind(raw: Mapping[str, np.ndarray]) -> Columns:
     """WIND (ardupilotmega): direction the wind comes FROM [deg], speed, speed_z [m/s].
 
     ArduPilot fills it as ``degrees(atan2(-wind.y, -wind.x))`` (so -180..180),
@@ -173,7 +177,7 @@ def _wind(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"wind_ned": frames.wind_ned_from_meteo(horizontal, raw["direction"], down)}
 
 
-def _wind_cov(raw: Mapping[str, np.ndarray]) -> Columns:
+def wind_cov(raw: Mapping[str, np.ndarray]) -> Columns:
     # WIND_COV.wind_x/y/z: NED, toward which the air moves; NaN when unknown.
     return {
         "t_boot_s": _boot_usec(raw),
@@ -183,7 +187,7 @@ def _wind_cov(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _aoa_ssa(raw: Mapping[str, np.ndarray]) -> Columns:
+def aoa_ssa(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_usec(raw),
         "aoa": np.deg2rad(_f(raw["AOA"])),
@@ -191,7 +195,7 @@ def _aoa_ssa(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _scaled_pressure(raw: Mapping[str, np.ndarray]) -> Columns:
+def scaled_pressure(raw: Mapping[str, np.ndarray]) -> Columns:
     return {
         "t_boot_s": _boot_ms(raw),
         "press_abs_pa": _f(raw["press_abs"]) * 100.0,
@@ -200,11 +204,11 @@ def _scaled_pressure(raw: Mapping[str, np.ndarray]) -> Columns:
     }
 
 
-def _system_time(raw: Mapping[str, np.ndarray]) -> Columns:
+def system_time(raw: Mapping[str, np.ndarray]) -> Columns:
     return {"t_boot_s": _boot_ms(raw), "time_unix_s": _f(raw["time_unix_usec"]) * 1e-6}
 
 
-def _simstate(raw: Mapping[str, np.ndarray]) -> Columns:
+def simstate(raw: Mapping[str, np.ndarray]) -> Columns:
     # ardupilotmega SIMSTATE: the simulator's true attitude [rad] and position [degE7].
     return {
         "roll": _f(raw["roll"]),
@@ -213,45 +217,6 @@ def _simstate(raw: Mapping[str, np.ndarray]) -> Columns:
         "lat_deg": _f(raw["lat"]) * 1e-7,
         "lon_deg": _f(raw["lng"]) * 1e-7,
     }
-
-
-CONVERTERS: dict[str, Callable[[Mapping[str, np.ndarray]], Columns]] = {
-    "HEARTBEAT": _heartbeat,
-    "ATTITUDE": _attitude,
-    "ATTITUDE_QUATERNION": _attitude_quaternion,
-    "VFR_HUD": _vfr_hud,
-    "GLOBAL_POSITION_INT": _global_position_int,
-    "LOCAL_POSITION_NED": _local_position_ned,
-    "GPS_RAW_INT": _gps_raw_int,
-    "WIND": _wind,
-    "WIND_COV": _wind_cov,
-    "AOA_SSA": _aoa_ssa,
-    "SCALED_PRESSURE": _scaled_pressure,
-    "SYSTEM_TIME": _system_time,
-    "SIMSTATE": _simstate,
-    "STATUSTEXT": _statustext,
-    "PARAM_VALUE": _param_value,
-    "AUTOPILOT_VERSION": _autopilot_version,
-    "SCALED_IMU": _imu,
-    "RAW_IMU": _imu,
-}
-
-
-def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:
-    """SI columns of one message type; the identity columns are passed through.
-
-    ``t_unix_s``, ``sysid``, ``compid`` (and ``file_order``, the tlog decoder's, or ``seq``, a
-    receive counter, when present) are kept; ``t_boot_s`` is always present (NaN where the
-    message has no boot clock).
-    """
-    out: Columns = {k: np.asarray(raw[k]) for k in ("t_unix_s", "sysid", "compid") if k in raw}
-    for k in ("file_order", "seq"):
-        if k in raw:
-            out[k] = np.asarray(raw[k])
-    n = len(out["t_unix_s"])
-    out["t_boot_s"] = np.full(n, np.nan)
-    out.update(CONVERTERS[msg_type](raw))
-    return out
 
 
 def raw_from_messages(

@@ -14,7 +14,7 @@
   its HEARTBEAT type (ArduPlane, ArduCopter, ArduRover, ArduSub, AntennaTracker, Blimp), for the
   others the autopilot's MAV_AUTOPILOT name (``PX4``).
 
-The columns are those of :func:`mavframes.ingest.columns.to_si` for AUTOPILOT_VERSION:
+The columns are those of :func:`mavframes.ingest.inputs.to_si` for AUTOPILOT_VERSION:
 ``flight_sw_version`` ``(N,)`` uint32 and ``flight_custom_version`` ``(N, 8)`` uint8.
 """
 

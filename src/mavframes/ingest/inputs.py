@@ -1,11 +1,12 @@
 """The input registry: which messages mavframes reads, asks for, and aligns into which column.
 
-:data:`MESSAGES` is every message type read, with the rate ``live`` asks for by default and its
-ArduPilot stream group: decoding (``dialect.WANTED``), the stream requests
+:data:`MESSAGES` is every message type read, with its converter to SI columns (:func:`to_si`),
+the rate ``live`` asks for by default and its ArduPilot stream group: decoding
+(``dialect.WANTED``), the conversion, the stream requests
 (``link_requests.DEFAULT_STREAM_RATES_HZ`` and the group of each) and the default settings
 come from it. :data:`INPUTS` is every :class:`~mavframes.tables.Aligned` column ``align``
 resamples at the attitude rows: its candidate sources in order of preference (message and SI
-field, as :func:`mavframes.ingest.columns.to_si` names it, or a formula of
+field, as :func:`to_si` names it, or a formula of
 :mod:`mavframes.ingest.input_formulas`), how the preference is applied (the first message sent,
 or row by row the first that is fresh), the interpolation, the staleness limit, the
 :class:`~mavframes.tables.Undefined` flags of rows without it, and the
@@ -14,23 +15,27 @@ or row by row the first that is fresh), the interpolation, the staleness limit, 
 but ATTITUDE (the rows).
 
 Adding a message that feeds an aligned column: its converter in ``ingest/columns.py`` (the
-units boundary), one :class:`Message` here, and one :class:`Candidate` in the :class:`Input` it
-feeds (a new column: a new :class:`Input` and its field in :class:`~mavframes.tables.Aligned`).
+units boundary), one :class:`Message` here naming it (:func:`to_si` runs it), and one
+:class:`Candidate` in the :class:`Input` it feeds (a new column: a new :class:`Input` and its
+field in :class:`~mavframes.tables.Aligned`).
 A new velocity or wind source is one ``Candidate`` in :data:`INPUTS` (a wind message also gets
 its code in :data:`mavframes.tables.WIND_SOURCES`).
 
-Pure data: no pymavlink import (the dialect, the link and the config read it).
+No pymavlink import (the dialect, the link and the config read it).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
 
+from mavframes.ingest import columns as si
+from mavframes.ingest.columns import Columns, Converter
 from mavframes.ingest.input_formulas import Formula, position_ned_from_fix, where_fixed
 from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined
 
@@ -39,6 +44,7 @@ from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined
 class Message:
     """A message type mavframes reads.
 
+    ``convert``: its raw columns -> its SI columns (:mod:`mavframes.ingest.columns`).
     ``rate_hz``: what ``live`` asks for by default (``[link.stream_rates_hz]``); None: never
     asked for (sent on its own, or not a stream); 0: asked for only when configured.
     ``group``: the ArduPlane stream group that carries it (``REQUEST_DATA_STREAM``), None when
@@ -46,6 +52,7 @@ class Message:
     """
 
     name: str
+    convert: Converter
     rate_hz: float | None = None
     group: str | None = None
     why: str = ""
@@ -127,25 +134,29 @@ def _body_y(a: np.ndarray) -> np.ndarray:
 #: Groups from ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
 #: ``STREAM_<group>_msgs[]``; see :mod:`mavframes.ingest.link.requests`.
 MESSAGES: tuple[Message, ...] = (
-    Message("HEARTBEAT", why="vehicle identity and modes"),
-    Message("ATTITUDE", 25.0, "EXTRA1", "the rows: one per attitude sample"),
-    Message("ATTITUDE_QUATERNION", 0.0, None, "the attitude matrix where sent"),
-    Message("VFR_HUD", 10.0, "EXTRA2", "reported airspeed and ground speed"),
-    Message("GLOBAL_POSITION_INT", 10.0, "POSITION", "velocity, position, altitude"),
-    Message("LOCAL_POSITION_NED", 10.0, "POSITION", "velocity and position (preferred)"),
-    Message("GPS_RAW_INT", 5.0, "EXTENDED_STATUS", "the GPS's own course, for a cross-check"),
-    Message("WIND", 5.0, "EXTRA3", "the autopilot's wind (ArduPilot)"),
-    Message("WIND_COV", 5.0, None, "the autopilot's wind (PX4 and others)"),
-    Message("AOA_SSA", 10.0, "EXTRA1", "the autopilot's alpha and beta"),
-    Message("SCALED_PRESSURE", 5.0, "RAW_SENSORS", "air density for TAS"),
-    Message("SYSTEM_TIME", 1.0, "EXTRA3", "the log's unix time"),
-    Message("SIMSTATE", None, "EXTRA1", "a simulator's true attitude"),
-    Message("STATUSTEXT", why="the flight's events"),
-    Message("PARAM_VALUE", why="airspeed calibration parameters"),
-    Message("AUTOPILOT_VERSION", why="the firmware and its version"),
-    Message("SCALED_IMU", why="lateral specific force for the wind filter"),
-    Message("RAW_IMU", None, "RAW_SENSORS", "lateral specific force (else)"),
-)
+    Message("HEARTBEAT", si.heartbeat, why="vehicle identity and modes"),
+    Message("ATTITUDE", si.attitude, 25.0, "EXTRA1", "the rows: one per attitude sample"),
+    Message("ATTITUDE_QUATERNION", si.attitude_quaternion, 0.0, None,
+            "the attitude matrix where sent"),
+    Message("VFR_HUD", si.vfr_hud, 10.0, "EXTRA2", "reported airspeed and ground speed"),
+    Message("GLOBAL_POSITION_INT", si.global_position_int, 10.0, "POSITION",
+            "velocity, position, altitude"),
+    Message("LOCAL_POSITION_NED", si.local_position_ned, 10.0, "POSITION",
+            "velocity and position (preferred)"),
+    Message("GPS_RAW_INT", si.gps_raw_int, 5.0, "EXTENDED_STATUS",
+            "the GPS's own course, for a cross-check"),
+    Message("WIND", si.wind, 5.0, "EXTRA3", "the autopilot's wind (ArduPilot)"),
+    Message("WIND_COV", si.wind_cov, 5.0, None, "the autopilot's wind (PX4 and others)"),
+    Message("AOA_SSA", si.aoa_ssa, 10.0, "EXTRA1", "the autopilot's alpha and beta"),
+    Message("SCALED_PRESSURE", si.scaled_pressure, 5.0, "RAW_SENSORS", "air density for TAS"),
+    Message("SYSTEM_TIME", si.system_time, 1.0, "EXTRA3", "the log's unix time"),
+    Message("SIMSTATE", si.simstate, None, "EXTRA1", "a simulator's true attitude"),
+    Message("STATUSTEXT", si.statustext, why="the flight's events"),
+    Message("PARAM_VALUE", si.param_value, why="airspeed calibration parameters"),
+    Message("AUTOPILOT_VERSION", si.autopilot_version, why="the firmware and its version"),
+    Message("SCALED_IMU", si.imu, why="lateral specific force for the wind filter"),
+    Message("RAW_IMU", si.imu, None, "RAW_SENSORS", "lateral specific force (else)"),
+)  # fmt: skip
 
 #: Every aligned input but the attitude rows themselves, in Aligned's order.
 INPUTS: tuple[Input, ...] = (
@@ -206,10 +217,30 @@ INPUTS: tuple[Input, ...] = (
 
 #: The message types read, in order.
 WANTED: tuple[str, ...] = tuple(m.name for m in MESSAGES)
+#: The entry of each message type read.
+BY_NAME: Mapping[str, Message] = MappingProxyType({m.name: m for m in MESSAGES})
 #: The rates [Hz] asked for by default.
 DEFAULT_RATES_HZ: dict[str, float] = {m.name: m.rate_hz for m in MESSAGES if m.rate_hz is not None}
 #: The ArduPlane stream group of each message read that is in one.
 STREAM_GROUP: dict[str, str] = {m.name: m.group for m in MESSAGES if m.group is not None}
+
+
+def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:
+    """SI columns of one message type read (its entry's converter); the identity columns are
+    passed through.
+
+    ``t_unix_s``, ``sysid``, ``compid`` (and ``file_order``, the tlog decoder's, or ``seq``, a
+    receive counter, when present) are kept; ``t_boot_s`` is always present (NaN where the
+    message has no boot clock).
+    """
+    out: Columns = {k: np.asarray(raw[k]) for k in ("t_unix_s", "sysid", "compid") if k in raw}
+    for k in ("file_order", "seq"):
+        if k in raw:
+            out[k] = np.asarray(raw[k])
+    n = len(out["t_unix_s"])
+    out["t_boot_s"] = np.full(n, np.nan)
+    out.update(BY_NAME[msg_type].convert(raw))
+    return out
 
 
 def input_of(column: str, inputs: tuple[Input, ...] = INPUTS) -> Input:

@@ -1,7 +1,7 @@
 """The flight's story: flight modes, arming and the autopilot's messages as one events table.
 
 Input is a log's SI columns (message name -> :data:`~mavframes.ingest.columns.Columns`, as
-:func:`~mavframes.ingest.columns.to_si` gives them): ``HEARTBEAT`` (``type``, ``autopilot``,
+:func:`~mavframes.ingest.inputs.to_si` gives them): ``HEARTBEAT`` (``type``, ``autopilot``,
 ``base_mode``, ``custom_mode``) and ``STATUSTEXT`` (``text``, ``severity``, ``id``,
 ``chunk_seq``). Output is an :class:`~mavframes.tables.Events` table, one row per event, in the
 order the log has them:

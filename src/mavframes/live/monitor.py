@@ -48,8 +48,10 @@ from mavframes.config import Config
 from mavframes.derive import DeriveConfig, derive, online_estimate, online_estimator
 from mavframes.frames import wind_filter as wf
 from mavframes.frames.wind_filter import WindFilterEstimate
+from mavframes.ingest import inputs
 from mavframes.ingest.align import align_vehicle, local_origin
-from mavframes.ingest.columns import CONVERTERS, Columns, boot_time_s, raw_from_messages, to_si
+from mavframes.ingest.columns import Columns, boot_time_s, raw_from_messages
+from mavframes.ingest.inputs import to_si
 from mavframes.ingest.story import StoryTracker, boot_from_references
 from mavframes.ingest.vehicles import MAV_TYPE_GCS, identify
 from mavframes.tables import (
@@ -191,7 +193,7 @@ class LiveMonitor:
     def feed(self, t_recv_unix_s: float, msg: Any) -> list[Derived]:
         """Take one message; the rows it completes (often none, one table when a batch is due)."""
         mtype = msg.get_type()
-        if mtype not in CONVERTERS:
+        if mtype not in inputs.BY_NAME:
             return []
         self.received += 1
         key = (msg.get_srcSystem(), msg.get_srcComponent())

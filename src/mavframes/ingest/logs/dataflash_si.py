@@ -2,7 +2,7 @@
 
 :func:`messages_from_dataflash` turns a :class:`~mavframes.ingest.logs.dataflash.DataFlashLog` into
 the same ``dict[str, Columns]`` a telemetry log gives (each value has exactly the keys
-:func:`mavframes.ingest.columns.to_si` produces for that message), so alignment and everything
+:func:`mavframes.ingest.inputs.to_si` produces for that message), so alignment and everything
 downstream run unchanged. Every record type has a ``TimeUS`` boot clock, so every message has
 ``t_boot_s``; ``t_unix_s`` is ``t_boot_s`` plus the GPS clock offset
 (:meth:`~mavframes.ingest.logs.dataflash.DataFlashLog.unix_offset_s`), NaN in a log without a GPS

@@ -551,8 +551,8 @@ def source_log(
     (``t_unix_s``; out-of-range ones are handled by :func:`_place_in_time`, whose note becomes
     :attr:`SourceLog.clock_note`), the damage per sender and the sequence loss per sender.
     """
-    from mavframes.ingest.columns import to_si
     from mavframes.ingest.dialect import wanted_types
+    from mavframes.ingest.inputs import to_si
     from mavframes.ingest.logs.sources import time_span
 
     path = Path(path)

@@ -1,7 +1,7 @@
 """PX4 ULog (``.ulg``) onboard logs -> SI columns in MAVLink's vocabulary.
 
 The file is parsed by pyulog (the field's reader); this module maps PX4's uORB topics onto the
-per-message-type columns :func:`mavframes.ingest.columns.to_si` gives for a tlog (same keys, SI
+per-message-type columns :func:`mavframes.ingest.inputs.to_si` gives for a tlog (same keys, SI
 units, ``t_unix_s``, ``t_boot_s``, ``sysid``, ``compid``), so alignment, derivation and every sink
 run unchanged. Only the first instance (``multi_id`` 0) of each topic is read: PX4's primary
 estimator and sensor selection.

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from mavframes.config import Config
-from mavframes.live.monitor import LiveMonitor
+from mavframes.ingest.inputs import INPUTS, Candidate
+from mavframes.live.monitor import COVERING, LiveMonitor, covering
 from mavframes.pipeline import enum_names
 
 FIXED_WING, GCS = mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_TYPE_GCS
@@ -130,3 +133,17 @@ def test_the_batch_never_outlasts_the_wait():
         config, config.derive, enum_names("ardupilotmega"), batch_s=5.0, max_wait_s=0.1
     )
     assert mon.batch_s == 0.1
+
+
+def test_an_attitude_sample_waits_for_the_sources_the_registry_marks():
+    # as they were written by hand: the velocity messages and the attitude quaternion
+    assert COVERING == {"LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION"}
+    # a new ground-velocity candidate is waited for too, with no change to the monitor
+    odometry = Candidate("TEST_ODOMETRY", "v_ground_ned")
+    entries = tuple(
+        dataclasses.replace(i, candidates=(*i.candidates, odometry))
+        if i.column == "v_ground_ned"
+        else i
+        for i in INPUTS
+    )
+    assert covering(entries) == COVERING | {"TEST_ODOMETRY"}

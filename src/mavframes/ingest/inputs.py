@@ -88,7 +88,10 @@ class Input:
     :data:`~mavframes.tables.WIND_SOURCES` (0: none). ``choice``: the align option
     (``wind_source``) that may name one candidate (only that one is used), ``auto`` (all), or
     anything else (the column is still filled, for the cross-checks, but every row is flagged
-    ``absent``). ``finish``: applied to the aligned column (after NaN-filling).
+    ``absent``). ``finish``: applied to the aligned column (after NaN-filling). ``live_waits``:
+    live holds an attitude row until each candidate the vehicle sends has a sample at or after
+    it (what changes fastest and matters most: it is then interpolated, not held; see
+    :data:`mavframes.live.monitor.COVERING`).
     """
 
     column: str
@@ -104,6 +107,7 @@ class Input:
     code: str | None = None
     choice: str | None = None
     finish: Callable[[np.ndarray], np.ndarray] | None = None
+    live_waits: bool = False
 
 
 def _as_is(
@@ -162,7 +166,7 @@ MESSAGES: tuple[Message, ...] = (
 INPUTS: tuple[Input, ...] = (
     Input(
         "q_wxyz", (Candidate("ATTITUDE_QUATERNION", "q_wxyz"),), shape=(4,),
-        provenance="attitude", otherwise="ATTITUDE", finish=_unit_quaternion,
+        provenance="attitude", otherwise="ATTITUDE", finish=_unit_quaternion, live_waits=True,
     ),
     # The local frame: LOCAL_POSITION_NED's own, else GLOBAL_POSITION_INT from the origin.
     Input(
@@ -182,7 +186,7 @@ INPUTS: tuple[Input, ...] = (
             Candidate("GLOBAL_POSITION_INT", "v_ground_ned"),
         ),
         pick="row", absent=Undefined.NO_VELOCITY, stale=Undefined.STALE_VELOCITY, shape=(3,),
-        provenance="velocity",
+        provenance="velocity", live_waits=True,
     ),
     # The autopilot's wind (NED, toward), row by row the first fresh; recorded whether or not
     # it is used (``[align] wind_source``), for the cross-check.

@@ -2,17 +2,18 @@
 
 Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and joins its vehicle's
 short history. An attitude sample waits until the messages that bracket it have arrived: it is
-*ready* once every velocity source of the vehicle (:data:`COVERING`: LOCAL_POSITION_NED,
-GLOBAL_POSITION_INT, and ATTITUDE_QUATERNION when it comes) has sent a sample at or after its
-boot time, or once it has waited ``max_wait_s`` (default :data:`MAX_WAIT_S`; a source that is
-late or went quiet): such a row is *unbracketed*, it holds the latest sample (counted in
-:attr:`LiveMonitor.unbracketed`, with the age of that sample at the row). A ready row is
-aligned exactly as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear
-between neighbours on the boot clock, else the one within the staleness limit). Only data
-already received is used, so the path is causal at the moment of emission; a source with
-nothing newer (the slow wind and pressure messages, or one that stopped) is simply held - the
-latest value - and older than the staleness limit it is NaN. :meth:`LiveMonitor.flush` emits
-what is pending at the end, holding what it must.
+*ready* once every source it waits for (:data:`COVERING`, the candidates of the inputs marked
+``live_waits`` in the input registry: the attitude quaternion and the ground velocity, i.e.
+ATTITUDE_QUATERNION, LOCAL_POSITION_NED and GLOBAL_POSITION_INT) that the vehicle sends has sent a
+sample at or after its boot time, or once it has waited ``max_wait_s`` (default :data:`MAX_WAIT_S`;
+a source that is late or went quiet): such a row is *unbracketed*, it holds the latest sample
+(counted in :attr:`LiveMonitor.unbracketed`, with the age of that sample at the row). A ready row is
+aligned exactly as replay aligns it (:func:`~mavframes.ingest.align.align_vehicle`: linear between
+neighbours on the boot clock, else the one within the staleness limit). Only data already received
+is used, so the path is causal at the moment of emission; a source with nothing newer (the slow wind
+and pressure messages, or one that stopped) is simply held - the latest value - and older than the
+staleness limit it is NaN. :meth:`LiveMonitor.flush` emits what is pending at the end, holding what
+it must.
 
 Rows ready together are aligned and derived together: with ``batch_s > 0`` the monitor lets
 ready rows gather until the oldest has waited that long (by the messages' arrival times, at
@@ -69,9 +70,17 @@ HISTORY = 8
 #: and the most rows one batch holds (so the history always brackets them).
 BATCH_S = 0.2
 BATCH_ROWS = 8
-#: The sources an attitude sample waits for (what changes fastest and matters most), and how
-#: long it waits at most [s] for a source that went quiet.
-COVERING = ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION")
+
+
+#: The sources an attitude sample waits for (what changes fastest and matters most: the
+#: candidates of the inputs that ``live_waits``), and how long it waits at most [s] for a
+#: source that went quiet.
+def covering(entries: tuple[inputs.Input, ...] = inputs.INPUTS) -> frozenset[str]:
+    """The messages an attitude sample waits for: the candidates of the ``live_waits`` inputs."""
+    return frozenset(c.message for i in entries if i.live_waits for c in i.candidates)
+
+
+COVERING: frozenset[str] = covering()
 MAX_WAIT_S = 0.3
 #: Vehicles handled at once, and how long a vehicle whose HEARTBEAT stopped keeps its place [s].
 MAX_VEHICLES = 8

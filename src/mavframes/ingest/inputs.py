@@ -1,18 +1,17 @@
 """The input registry: which messages mavframes reads, asks for, and aligns into which column.
 
-:data:`MESSAGES` is every message type read, with its converter to SI columns (:func:`to_si`),
-the rate ``live`` asks for by default and its ArduPilot stream group: decoding
-(``dialect.WANTED``), the conversion, the stream requests
-(``link_requests.DEFAULT_STREAM_RATES_HZ`` and the group of each) and the default settings
-come from it. :data:`INPUTS` is every :class:`~mavframes.tables.Aligned` column ``align``
-resamples at the attitude rows: its candidate sources in order of preference (message and SI
-field, as :func:`to_si` names it, or a formula of
-:mod:`mavframes.ingest.input_formulas`), how the preference is applied (the first message sent,
-or row by row the first that is fresh), the interpolation, the staleness limit, the
-:class:`~mavframes.tables.Undefined` flags of rows without it, and the
+:data:`MESSAGES` is every message type read, with its converter to SI columns (:func:`to_si`)
+and the rate ``live`` asks for by default: decoding (``dialect.WANTED``), the conversion, the
+stream requests (``link_requests.DEFAULT_STREAM_RATES_HZ``; the ArduPlane stream group of each
+is :mod:`mavframes.ingest.stream_groups`) and the default settings come from it. :data:`INPUTS`
+is every :class:`~mavframes.tables.Aligned` column ``align`` resamples at the attitude rows: its
+candidate sources in order of preference (message and SI field, as :func:`to_si` names it, or a
+formula of :mod:`mavframes.ingest.input_formulas`), how the preference is applied (the first
+message sent, or row by row the first that is fresh), the interpolation, the staleness limit,
+the :class:`~mavframes.tables.Undefined` flags of rows without it, and the
 :class:`~mavframes.tables.Sources` field that records which messages fed it.
-:func:`mavframes.ingest.align.align_vehicle` runs these entries and knows no message by name
-but ATTITUDE (the rows).
+:func:`mavframes.ingest.align.align_vehicle` runs these entries and knows no message by name but
+ATTITUDE (the rows).
 
 Adding a message that feeds an aligned column: its converter in ``ingest/columns.py`` (the
 units boundary), one :class:`Message` here naming it (:func:`to_si` runs it), and one
@@ -47,14 +46,11 @@ class Message:
     ``convert``: its raw columns -> its SI columns (:mod:`mavframes.ingest.columns`).
     ``rate_hz``: what ``live`` asks for by default (``[link.stream_rates_hz]``); None: never
     asked for (sent on its own, or not a stream); 0: asked for only when configured.
-    ``group``: the ArduPlane stream group that carries it (``REQUEST_DATA_STREAM``), None when
-    it is in none (then only ``MAV_CMD_SET_MESSAGE_INTERVAL`` can ask for it).
     """
 
     name: str
     convert: Converter
     rate_hz: float | None = None
-    group: str | None = None
     why: str = ""
 
 
@@ -135,31 +131,26 @@ def _body_y(a: np.ndarray) -> np.ndarray:
     return a[:, 1].copy()
 
 
-#: Groups from ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
-#: ``STREAM_<group>_msgs[]``; see :mod:`mavframes.ingest.link.requests`.
 MESSAGES: tuple[Message, ...] = (
     Message("HEARTBEAT", si.heartbeat, why="vehicle identity and modes"),
-    Message("ATTITUDE", si.attitude, 25.0, "EXTRA1", "the rows: one per attitude sample"),
-    Message("ATTITUDE_QUATERNION", si.attitude_quaternion, 0.0, None,
-            "the attitude matrix where sent"),
-    Message("VFR_HUD", si.vfr_hud, 10.0, "EXTRA2", "reported airspeed and ground speed"),
-    Message("GLOBAL_POSITION_INT", si.global_position_int, 10.0, "POSITION",
-            "velocity, position, altitude"),
-    Message("LOCAL_POSITION_NED", si.local_position_ned, 10.0, "POSITION",
+    Message("ATTITUDE", si.attitude, 25.0, "the rows: one per attitude sample"),
+    Message("ATTITUDE_QUATERNION", si.attitude_quaternion, 0.0, "the attitude matrix where sent"),
+    Message("VFR_HUD", si.vfr_hud, 10.0, "reported airspeed and ground speed"),
+    Message("GLOBAL_POSITION_INT", si.global_position_int, 10.0, "velocity, position, altitude"),
+    Message("LOCAL_POSITION_NED", si.local_position_ned, 10.0,
             "velocity and position (preferred)"),
-    Message("GPS_RAW_INT", si.gps_raw_int, 5.0, "EXTENDED_STATUS",
-            "the GPS's own course, for a cross-check"),
-    Message("WIND", si.wind, 5.0, "EXTRA3", "the autopilot's wind (ArduPilot)"),
-    Message("WIND_COV", si.wind_cov, 5.0, None, "the autopilot's wind (PX4 and others)"),
-    Message("AOA_SSA", si.aoa_ssa, 10.0, "EXTRA1", "the autopilot's alpha and beta"),
-    Message("SCALED_PRESSURE", si.scaled_pressure, 5.0, "RAW_SENSORS", "air density for TAS"),
-    Message("SYSTEM_TIME", si.system_time, 1.0, "EXTRA3", "the log's unix time"),
-    Message("SIMSTATE", si.simstate, None, "EXTRA1", "a simulator's true attitude"),
+    Message("GPS_RAW_INT", si.gps_raw_int, 5.0, "the GPS's own course, for a cross-check"),
+    Message("WIND", si.wind, 5.0, "the autopilot's wind (ArduPilot)"),
+    Message("WIND_COV", si.wind_cov, 5.0, "the autopilot's wind (PX4 and others)"),
+    Message("AOA_SSA", si.aoa_ssa, 10.0, "the autopilot's alpha and beta"),
+    Message("SCALED_PRESSURE", si.scaled_pressure, 5.0, "air density for TAS"),
+    Message("SYSTEM_TIME", si.system_time, 1.0, "the log's unix time"),
+    Message("SIMSTATE", si.simstate, None, "a simulator's true attitude"),
     Message("STATUSTEXT", si.statustext, why="the flight's events"),
     Message("PARAM_VALUE", si.param_value, why="airspeed calibration parameters"),
     Message("AUTOPILOT_VERSION", si.autopilot_version, why="the firmware and its version"),
     Message("SCALED_IMU", si.imu, why="lateral specific force for the wind filter"),
-    Message("RAW_IMU", si.imu, None, "RAW_SENSORS", "lateral specific force (else)"),
+    Message("RAW_IMU", si.imu, None, "lateral specific force (else)"),
 )  # fmt: skip
 
 #: Every aligned input but the attitude rows themselves, in Aligned's order.
@@ -225,8 +216,6 @@ WANTED: tuple[str, ...] = tuple(m.name for m in MESSAGES)
 BY_NAME: Mapping[str, Message] = MappingProxyType({m.name: m for m in MESSAGES})
 #: The rates [Hz] asked for by default.
 DEFAULT_RATES_HZ: dict[str, float] = {m.name: m.rate_hz for m in MESSAGES if m.rate_hz is not None}
-#: The ArduPlane stream group of each message read that is in one.
-STREAM_GROUP: dict[str, str] = {m.name: m.group for m in MESSAGES if m.group is not None}
 
 
 def to_si(msg_type: str, raw: Mapping[str, np.ndarray]) -> Columns:

@@ -39,43 +39,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from mavframes import frames
 from mavframes.frames.atmosphere import G0, RHO0_KGPM3
+from mavframes.ingest.stream_groups import ARDUPLANE_STREAM_GROUPS
 from mavframes.sim.config import SimConfig
 from mavframes.sim.flight import Truth
-
-#: ArduPlane's stream groups (``STREAM_*_msgs`` of GCS_MAVLink_Plane.cpp), by MAV_DATA_STREAM id,
-#: restricted to the messages this simulator sends. REQUEST_DATA_STREAM sets a group's rate.
-STREAM_GROUPS: dict[int, tuple[str, ...]] = {
-    mavlink2.MAV_DATA_STREAM_RAW_SENSORS: (
-        "RAW_IMU",
-        "SCALED_IMU2",
-        "SCALED_IMU3",
-        "SCALED_PRESSURE",
-        "SCALED_PRESSURE2",
-    ),
-    mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        "SYS_STATUS",
-        "POWER_STATUS",
-        "MEMINFO",
-        "MISSION_CURRENT",
-        "GPS_RAW_INT",
-        "NAV_CONTROLLER_OUTPUT",
-        "POSITION_TARGET_GLOBAL_INT",
-    ),
-    mavlink2.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),
-    mavlink2.MAV_DATA_STREAM_RC_CHANNELS: ("SERVO_OUTPUT_RAW", "RC_CHANNELS"),
-    mavlink2.MAV_DATA_STREAM_EXTRA1: ("ATTITUDE", "AHRS2", "AOA_SSA"),
-    mavlink2.MAV_DATA_STREAM_EXTRA2: ("VFR_HUD",),
-    mavlink2.MAV_DATA_STREAM_EXTRA3: (
-        "AHRS",
-        "HWSTATUS",
-        "WIND",
-        "SYSTEM_TIME",
-        "TERRAIN_REPORT",
-        "BATTERY_STATUS",
-        "EKF_STATUS_REPORT",
-        "VIBRATION",
-    ),
-}
 
 #: The messages the frames monitor reads (always sent unless their rate is 0).
 PRIMARY_MESSAGES: tuple[str, ...] = (
@@ -91,19 +57,6 @@ PRIMARY_MESSAGES: tuple[str, ...] = (
     "WIND",
     "SYSTEM_TIME",
 )
-
-#: Default rates [Hz], as a GCS usually asks ArduPlane for them: EXTRA1, EXTRA2 and POSITION at
-#: 10 Hz, the other streams at 4 Hz, HEARTBEAT at 1 Hz. ATTITUDE_QUATERNION is in no ArduPlane
-#: stream: off unless asked for (SET_MESSAGE_INTERVAL or ``SimConfig.rates_hz``).
-DEFAULT_RATES_HZ: dict[str, float] = {"HEARTBEAT": 1.0, "ATTITUDE_QUATERNION": 0.0}
-for _group, _names in STREAM_GROUPS.items():
-    _fast = _group in (
-        mavlink2.MAV_DATA_STREAM_EXTRA1,
-        mavlink2.MAV_DATA_STREAM_EXTRA2,
-        mavlink2.MAV_DATA_STREAM_POSITION,
-    )
-    for _name in _names:
-        DEFAULT_RATES_HZ[_name] = 10.0 if _fast else 4.0
 
 #: ArduPlane's AUTO mode, armed.
 CUSTOM_MODE = mavlink2.PLANE_MODE_AUTO
@@ -615,6 +568,27 @@ MESSAGES: dict[str, MessageSpec] = {
     )
 }
 MESSAGES_BY_ID: dict[int, MessageSpec] = {s.msg_id: s for s in MESSAGES.values()}
+
+#: ArduPlane's stream groups (:data:`~mavframes.ingest.stream_groups.ARDUPLANE_STREAM_GROUPS`),
+#: by MAV_DATA_STREAM id, restricted to the messages this simulator sends. REQUEST_DATA_STREAM
+#: sets a group's rate.
+STREAM_GROUPS: dict[int, tuple[str, ...]] = {
+    getattr(mavlink2, f"MAV_DATA_STREAM_{group}"): tuple(n for n in names if n in MESSAGES)
+    for group, names in ARDUPLANE_STREAM_GROUPS.items()
+}
+
+#: Default rates [Hz], as a GCS usually asks ArduPlane for them: EXTRA1, EXTRA2 and POSITION at
+#: 10 Hz, the other streams at 4 Hz, HEARTBEAT at 1 Hz. ATTITUDE_QUATERNION is in no ArduPlane
+#: stream: off unless asked for (SET_MESSAGE_INTERVAL or ``SimConfig.rates_hz``).
+DEFAULT_RATES_HZ: dict[str, float] = {"HEARTBEAT": 1.0, "ATTITUDE_QUATERNION": 0.0}
+for _group, _names in STREAM_GROUPS.items():
+    _fast = _group in (
+        mavlink2.MAV_DATA_STREAM_EXTRA1,
+        mavlink2.MAV_DATA_STREAM_EXTRA2,
+        mavlink2.MAV_DATA_STREAM_POSITION,
+    )
+    for _name in _names:
+        DEFAULT_RATES_HZ[_name] = 10.0 if _fast else 4.0
 
 
 def effective_rates(

@@ -24,29 +24,14 @@ from types import MappingProxyType, ModuleType
 from typing import Any
 
 from mavframes.ingest import inputs
+from mavframes.ingest.stream_groups import ARDUPLANE_STREAM_GROUP_OF
 
 #: The rates [Hz] asked for by default (the input registry's; the config layer reads this).
 DEFAULT_STREAM_RATES_HZ: Mapping[str, float] = MappingProxyType(dict(inputs.DEFAULT_RATES_HZ))
 
-#: ArduPilot stream group (``MAV_DATA_STREAM_<group>``) of each message it sends in one.
-#: From ArduPilot/ardupilot ``ArduPlane/GCS_Mavlink.cpp`` (commit 00a0ec74), the tables
-#: ``STREAM_<group>_msgs[]``: EXTRA1 = ATTITUDE, SIMSTATE, AHRS2, AOA_SSA (+ RPM, PID_TUNING, ...);
-#: EXTRA2 = VFR_HUD; EXTRA3 = AHRS, WIND, SYSTEM_TIME (+ RANGEFINDER, EKF_STATUS_REPORT, ...);
-#: POSITION = MSG_LOCATION (GLOBAL_POSITION_INT), MSG_LOCAL_POSITION (LOCAL_POSITION_NED);
-#: EXTENDED_STATUS = SYS_STATUS, GPS_RAW_INT (+ NAV_CONTROLLER_OUTPUT, ...);
-#: RAW_SENSORS = RAW_IMU, SCALED_PRESSURE, SCALED_PRESSURE2/3. ATTITUDE_QUATERNION and WIND_COV
-#: are in no ArduPlane group: only MAV_CMD_SET_MESSAGE_INTERVAL can ask for them.
-ARDUPILOT_STREAM_GROUP: Mapping[str, str] = MappingProxyType(
-    {
-        **inputs.STREAM_GROUP,  # the messages mavframes reads (the input registry)
-        # and others of the same groups, for requests of messages a user configures
-        "AHRS2": "EXTRA1",
-        "AHRS": "EXTRA3",
-        "SYS_STATUS": "EXTENDED_STATUS",
-        "SCALED_PRESSURE2": "RAW_SENSORS",
-        "SCALED_PRESSURE3": "RAW_SENSORS",
-    }
-)
+#: ArduPilot stream group (``MAV_DATA_STREAM_<group>``) of each message it sends in one: the
+#: table of :mod:`mavframes.ingest.stream_groups`.
+ARDUPILOT_STREAM_GROUP: Mapping[str, str] = ARDUPLANE_STREAM_GROUP_OF
 
 _US_PER_S = 1_000_000.0
 _UINT16_MAX = 65535

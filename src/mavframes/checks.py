@@ -26,7 +26,7 @@ import numpy as np
 from mavframes import frames
 from mavframes.frames.wind_filter import WindEstimateMode
 from mavframes.settings import setting, validate
-from mavframes.tables import WIND_SOURCES, Derived, Flag, Undefined
+from mavframes.tables import WIND_SOURCE_CODE, Derived, Flag, Undefined
 
 #: Every kind of flag :func:`check` raises, in the order the checks run.
 FLAG_KINDS: tuple[str, ...] = (
@@ -168,7 +168,7 @@ def check(d: Derived, config: CheckConfig | None = None) -> list[Flag]:
         ),
     )
     est = d.wind_estimate
-    in_use = d.wind_source == WIND_SOURCES.index("estimate")
+    in_use = d.wind_source == WIND_SOURCE_CODE["estimate"]
 
     def _coast_detail(s: slice) -> str:
         sig = np.fmax(est.wind_sigma_ned[s, 0], est.wind_sigma_ned[s, 1])

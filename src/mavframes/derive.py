@@ -38,7 +38,7 @@ import numpy as np
 from mavframes import frames
 from mavframes.frames import wind_filter as wf
 from mavframes.settings import setting, validate
-from mavframes.tables import WIND_SOURCES, Aligned, Derived, Residuals, Undefined, read_only
+from mavframes.tables import WIND_SOURCE_CODE, Aligned, Derived, Residuals, Undefined, read_only
 
 #: What ``[derive] airspeed_kind`` may be (auto: from the autopilot type).
 AIRSPEED_KINDS = ("auto", "EAS", "CAS", "TAS")
@@ -238,7 +238,7 @@ def wind_used(
     fill &= est.mode != wf.WindEstimateMode.NONE
     wind[fill] = est.wind_ned[fill]
     coasting = est.mode == wf.WindEstimateMode.COASTING
-    source[fill] = WIND_SOURCES.index("estimate")
+    source[fill] = WIND_SOURCE_CODE["estimate"]
     undefined[fill] &= ~np.uint32(Undefined.NO_WIND | Undefined.STALE_WIND)
     undefined[fill & coasting] |= np.uint32(Undefined.WIND_COASTING)
     return wind, source, undefined

@@ -47,8 +47,37 @@ class Undefined(enum.IntFlag):
         return "|".join(f.name for f in cls if f.value & int(mask) and f.name)
 
 
-#: Codes of ``wind_source`` columns (int8) and the names the export writes for them.
-WIND_SOURCES: tuple[str, ...] = ("none", "WIND", "WIND_COV", "estimate")
+RGB = tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class WindSource:
+    """Where a row's wind came from.
+
+    ``code``: what a ``wind_source`` column (int8) stores for it, its index in
+    :data:`WIND_SOURCE_ENTRIES`; ``name``: what the export writes (and ``[align] wind_source``
+    names); ``rgb``: the colour of its lines in the by-source plots (None: it has none).
+    """
+
+    code: int
+    name: str
+    rgb: RGB | None
+    doc: str
+
+
+#: Every wind source, by code.
+WIND_SOURCE_ENTRIES: tuple[WindSource, ...] = (
+    WindSource(0, "none", None, "no wind (wind, air velocity, V_a, alpha, beta undefined)"),
+    WindSource(1, "WIND", (80, 170, 255), "the autopilot's WIND message (ArduPilot)"),
+    WindSource(2, "WIND_COV", (170, 120, 255), "the autopilot's WIND_COV message (PX4, ...)"),
+    WindSource(3, "estimate", (90, 220, 200), "the independent wind estimate"),
+)
+#: The names of the codes of ``wind_source`` columns (a code indexes it).
+WIND_SOURCES: tuple[str, ...] = tuple(s.name for s in WIND_SOURCE_ENTRIES)
+#: The code of each wind source.
+WIND_SOURCE_CODE: dict[str, int] = {s.name: s.code for s in WIND_SOURCE_ENTRIES}
+if [s.code for s in WIND_SOURCE_ENTRIES] != list(range(len(WIND_SOURCE_ENTRIES))):
+    raise ValueError("a wind source's code must be its index in WIND_SOURCE_ENTRIES")
 
 
 @dataclass(frozen=True)

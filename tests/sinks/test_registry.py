@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from mavframes import frames
@@ -52,3 +54,24 @@ def test_every_plot_line_is_a_registered_column(flight1):
     ok = np.isfinite(yaw_export)
     assert np.all((psi_plot[ok] > -180.0) & (psi_plot[ok] <= 180.0))
     np.testing.assert_allclose(frames.wrap_180_deg(psi_plot[ok] - yaw_export[ok]), 0.0, atol=1e-9)
+
+
+def test_the_wind_sources_are_one_table_of_codes_names_and_colours(flight1):
+    from mavframes.tables import WIND_SOURCE_CODE, WIND_SOURCE_ENTRIES, WIND_SOURCES
+
+    # as they were written by hand in three places, worked out again here
+    assert WIND_SOURCES == ("none", "WIND", "WIND_COV", "estimate")
+    assert WIND_SOURCE_CODE == {"none": 0, "WIND": 1, "WIND_COV": 2, "estimate": 3}
+    colours = {s.name: s.rgb for s in WIND_SOURCE_ENTRIES if s.rgb is not None}
+    assert colours == {"WIND": (80, 170, 255), "WIND_COV": (170, 120, 255),
+                       "estimate": (90, 220, 200)}  # fmt: skip
+    assert registry.SERIES_SOURCES == ("WIND", "WIND_COV", "estimate")
+    by_key = {p.key: p for p in PLOT_SPECS}
+    for key, what in (("wind_speed", "wind speed"), ("wind_from", "wind from")):
+        lines = [(s.name, s.rgb) for s in by_key[key].series]
+        assert lines == [(f"{what} ({n})", rgb) for n, rgb in colours.items()]
+    # the export writes the name of each row's code
+    d = flight1[0]
+    codes = (np.arange(len(d)) % 4).astype(np.int8)
+    written = to_table([dataclasses.replace(d, wind_source=codes)])["wind_source"].to_pylist()
+    assert written == [("none", "WIND", "WIND_COV", "estimate")[c] for c in codes]

@@ -34,7 +34,7 @@ from mavframes.ingest.inputs import INPUTS, Input, input_of
 from mavframes.ingest.resample import InterpPlan
 from mavframes.ingest.vehicles import MAV_TYPE_GCS, vehicle_of
 from mavframes.settings import setting, validate
-from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined, Vehicle, read_only
+from mavframes.tables import WIND_SOURCE_CODE, Aligned, Sources, Undefined, Vehicle, read_only
 
 #: Default staleness limit [s]: an input older than this at an attitude sample is NaN there.
 STALE_S = 1.0
@@ -173,7 +173,7 @@ class _Fed:
 
     value: np.ndarray | None
     used: tuple[str, ...]  # the candidates' messages that fed it
-    code: np.ndarray | None = None  # (N,) int8, row by row the feeding message (WIND_SOURCES)
+    code: np.ndarray | None = None  # (N,) int8, row by row the feeding message (WIND_SOURCE_CODE)
 
 
 def _feed(
@@ -221,7 +221,7 @@ def _feed(
             taken |= take
             fed.used += (c.message,)
             if code is not None:
-                code[take] = WIND_SOURCES.index(c.message)
+                code[take] = WIND_SOURCE_CODE[c.message]
     if fed.value is None or not in_use:
         if entry.absent is not None:
             undefined[:] |= np.uint32(entry.absent)

@@ -18,7 +18,7 @@ units boundary), one :class:`Message` here naming it (:func:`to_si` runs it), an
 :class:`Candidate` in the :class:`Input` it feeds (a new column: a new :class:`Input` and its
 field in :class:`~mavframes.tables.Aligned`).
 A new velocity or wind source is one ``Candidate`` in :data:`INPUTS` (a wind message also gets
-its code in :data:`mavframes.tables.WIND_SOURCES`).
+its entry in :data:`mavframes.tables.WIND_SOURCE_ENTRIES`).
 
 No pymavlink import (the dialect, the link and the config read it).
 """
@@ -36,7 +36,7 @@ import numpy as np
 from mavframes.ingest import columns as si
 from mavframes.ingest.columns import Columns, Converter
 from mavframes.ingest.input_formulas import Formula, position_ned_from_fix, where_fixed
-from mavframes.tables import WIND_SOURCES, Aligned, Sources, Undefined
+from mavframes.tables import WIND_SOURCE_CODE, Aligned, Sources, Undefined
 
 
 @dataclass(frozen=True)
@@ -80,8 +80,8 @@ class Input:
     rows where the value is not finite. ``shape``: per-row shape (NaN-filled when absent).
     ``provenance``: the :class:`~mavframes.tables.Sources` field recording the message used
     (``pick="message"``: its name, else ``otherwise``) or the messages that fed it (``"row"``: a
-    tuple). ``code``: an Aligned field set row by row to the feeding message's index in
-    :data:`~mavframes.tables.WIND_SOURCES` (0: none). ``choice``: the align option
+    tuple). ``code``: an Aligned field set row by row to the feeding message's code
+    (:data:`~mavframes.tables.WIND_SOURCE_CODE`, 0: none). ``choice``: the align option
     (``wind_source``) that may name one candidate (only that one is used), ``auto`` (all), or
     anything else (the column is still filled, for the cross-checks, but every row is flagged
     ``absent``). ``finish``: applied to the aligned column (after NaN-filling). ``live_waits``:
@@ -260,7 +260,7 @@ def check(inputs: tuple[Input, ...], messages: tuple[Message, ...] = MESSAGES) -
         for c in i.candidates:
             if c.message not in names:
                 raise ValueError(f"input {i.column}: {c.message} is not in MESSAGES")
-            if i.code is not None and c.message not in WIND_SOURCES:
+            if i.code is not None and c.message not in WIND_SOURCE_CODE:
                 raise ValueError(f"input {i.column}: {c.message} has no code in WIND_SOURCES")
 
 

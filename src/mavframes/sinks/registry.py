@@ -21,9 +21,8 @@ import numpy as np
 
 from mavframes import frames
 from mavframes.frames.wind_filter import WIND_ESTIMATE_MODES
-from mavframes.tables import WIND_SOURCES, Derived, Undefined
+from mavframes.tables import RGB, WIND_SOURCE_ENTRIES, WIND_SOURCES, Derived, Undefined
 
-RGB = tuple[int, int, int]
 Formula = Callable[[Derived], np.ndarray]
 
 deg = np.rad2deg
@@ -31,12 +30,6 @@ deg = np.rad2deg
 #: Line widths: derived values, and the autopilot's own (thinner, under the derived ones).
 _DERIVED_W, _REPORTED_W = 2.0, 1.0
 _CHECK_RGB: RGB = (255, 255, 255)
-#: Colours of the wind sources' lines.
-WIND_RGB: dict[str, RGB] = {
-    "WIND": (80, 170, 255),
-    "WIND_COV": (170, 120, 255),
-    "estimate": (90, 220, 200),
-}
 
 
 @dataclass(frozen=True)
@@ -239,8 +232,9 @@ PANELS: tuple[Panel, ...] = (
     Panel("checks", "Cross-checks [m/s]"),
 )
 
-#: The wind sources that have a line in a by-source panel (all but "none"), in order.
-SERIES_SOURCES: tuple[str, ...] = WIND_SOURCES[1:]
+#: The wind sources that have a line in a by-source panel (those with a colour: all but
+#: "none"), in order.
+SERIES_SOURCES: tuple[str, ...] = tuple(s.name for s in WIND_SOURCE_ENTRIES if s.rgb is not None)
 
 BY_NAME: dict[str, OutputColumn] = {c.name: c for c in OUTPUT_COLUMNS}
 #: The panels of angles that wrap.
@@ -255,7 +249,7 @@ def panel_columns(key: str) -> tuple[OutputColumn, ...]:
 def source_series(panel: Panel) -> tuple[tuple[str, RGB], ...]:
     """A by-source panel's lines: (legend name, colour) per :data:`SERIES_SOURCES`."""
     what = panel.key.replace("_", " ")
-    return tuple((f"{what} ({s})", WIND_RGB[s]) for s in SERIES_SOURCES)
+    return tuple((f"{what} ({s.name})", s.rgb) for s in WIND_SOURCE_ENTRIES if s.rgb is not None)
 
 
 def _check() -> None:

@@ -18,7 +18,7 @@ from mavframes import frames
 from mavframes.frames.geodetic import geodetic_from_local_ned
 from mavframes.sinks import registry
 from mavframes.sinks.rerun_scene import ARROWS, MAP_WIND_ARROW_S, SERIES_SOURCES, SceneStyle
-from mavframes.tables import WIND_SOURCES, Derived, Undefined
+from mavframes.tables import WIND_SOURCE_CODE, WIND_SOURCES, Derived, Undefined
 
 F64 = NDArray[np.float64]
 BOOL = NDArray[np.bool_]
@@ -220,7 +220,7 @@ def scene_rows(derived: Derived, style: SceneStyle, carry: RowCarry | None = Non
     )
 
     src = np.asarray(d.wind_source, dtype=np.int8)
-    codes = np.array([WIND_SOURCES.index(x) for x in SERIES_SOURCES], dtype=np.int8)
+    codes = np.array([WIND_SOURCE_CODE[x] for x in SERIES_SOURCES], dtype=np.int8)
     is_src = src[:, None] == codes[None, :]
     was_src = _previous(src, c.wind_source, -1)[:, None] == codes[None, :]
     # Every plotted value comes from the column registry: one line per column that names a panel.

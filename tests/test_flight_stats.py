@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mavframes.checks import FLAG_KINDS, check
+from mavframes.checks import check
 from mavframes.flight_stats import Residual, vehicle_stats
 from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig, write_tlog
-from mavframes.tables import Flag
+from mavframes.tables import FLAG_KINDS, Flag
 
 
 def test_residual_statistics_by_hand():

@@ -28,12 +28,6 @@ from mavframes.frames.wind_filter import WindEstimateMode
 from mavframes.settings import setting, validate
 from mavframes.tables import WIND_SOURCE_CODE, Derived, Flag, Undefined
 
-#: Every kind of flag :func:`check` raises, in the order the checks run.
-FLAG_KINDS: tuple[str, ...] = (
-    "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
-    "WIND_COASTING",
-)  # fmt: skip
-
 
 @dataclass(frozen=True)
 class CheckConfig:

@@ -18,7 +18,7 @@ is NaN (or ``None`` for text), never a made-up number:
   wind|``, the signed median, the median and 95th percentile of the magnitude, and the number of
   rows where the residual is defined (the estimate-vs-autopilot one over fitted rows only, not
   where the filter coasts);
-* flags: per kind of :data:`mavframes.checks.FLAG_KINDS`, how many spans and their total
+* flags: per kind of :data:`mavframes.tables.FLAG_KINDS`, how many spans and their total
   duration [s].
 """
 
@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mavframes import frames
-from mavframes.checks import FLAG_KINDS, timeline_s
+from mavframes.checks import timeline_s
 from mavframes.frames import wind_filter as wf
-from mavframes.tables import WIND_SOURCES, Derived, Flag
+from mavframes.tables import FLAG_KINDS, WIND_SOURCES, Derived, Flag
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TypeVar
 
@@ -336,6 +337,37 @@ class Flag:
     @property
     def duration_s(self) -> float:
         return self.t_stop_s - self.t_start_s
+
+
+@dataclass(frozen=True)
+class FlagKind:
+    """A kind of :class:`Flag` (what :func:`mavframes.checks.check` raises) and where the
+    recording marks it: ``plot``, the key of the plot panel its markers are drawn on, and
+    ``value``, the per-row value (in that plot's unit) they sit on."""
+
+    name: str
+    plot: str
+    value: Callable[[Derived], NDArray[np.float64]]
+
+
+def _sigma_max(d: Derived) -> NDArray[np.float64]:
+    sigma = d.wind_estimate.wind_sigma_ned
+    return np.fmax(sigma[:, 0], sigma[:, 1])
+
+
+#: Every kind of flag, in the order the checks run.
+FLAG_KIND_ENTRIES: tuple[FlagKind, ...] = (
+    FlagKind("DEAD_PITOT", "airspeed", lambda d: d.aligned.airspeed_reported),
+    FlagKind("TRIANGLE_OPEN", "airspeed", lambda d: d.airspeed_tas),
+    FlagKind("WIND_REVERSED", "wind_from", lambda d: d.wind_from_deg),
+    FlagKind("VELOCITY_MISMATCH", "heading", lambda d: np.rad2deg(d.course)),
+    FlagKind("STALE", "groundspeed", lambda d: d.groundspeed_3d),
+    FlagKind("WIND_COASTING", "estimate", _sigma_max),
+)
+#: The names of the kinds of flag, in order.
+FLAG_KINDS: tuple[str, ...] = tuple(k.name for k in FLAG_KIND_ENTRIES)
+#: The entry of each kind of flag.
+FLAG_KIND: dict[str, FlagKind] = {k.name: k for k in FLAG_KIND_ENTRIES}
 
 
 def _is_table(v: object) -> bool:

@@ -186,3 +186,32 @@ def test_matrixpilot_flags_are_one_per_fault_and_boot(shared_tlog):
         assert f.duration_s > 0
     single = check(d, CheckConfig(merge_gap_s=0.0))
     assert len([f for f in single if f.kind == "VELOCITY_MISMATCH"]) > 10
+
+
+def test_each_kind_of_flag_names_its_plot_and_value(clean):
+    from mavframes.sinks.rerun_flags import flag_path
+    from mavframes.sinks.rerun_scene import PLOT_SPECS
+    from mavframes.tables import FLAG_KIND_ENTRIES, FLAG_KINDS
+
+    # the kinds and their plots as they were written by hand, worked out again here
+    assert FLAG_KINDS == (
+        "DEAD_PITOT", "TRIANGLE_OPEN", "WIND_REVERSED", "VELOCITY_MISMATCH", "STALE",
+        "WIND_COASTING",
+    )  # fmt: skip
+    assert {k.name: k.plot for k in FLAG_KIND_ENTRIES} == {
+        "DEAD_PITOT": "airspeed", "TRIANGLE_OPEN": "airspeed", "WIND_REVERSED": "wind_from",
+        "VELOCITY_MISMATCH": "heading", "STALE": "groundspeed", "WIND_COASTING": "estimate",
+    }  # fmt: skip
+    assert {k.plot for k in FLAG_KIND_ENTRIES} <= {p.key for p in PLOT_SPECS}
+    assert flag_path("STALE", "sys1_comp1") == "/plots/groundspeed/sys1_comp1/flags/STALE"
+    d, flags = _flags(clean)
+    assert {f.kind for f in flags} <= set(FLAG_KINDS)
+    # the markers' values, in each plot's unit
+    sigma = d.wind_estimate.wind_sigma_ned
+    want = {
+        "DEAD_PITOT": d.aligned.airspeed_reported, "TRIANGLE_OPEN": d.airspeed_tas,
+        "WIND_REVERSED": d.wind_from_deg, "VELOCITY_MISMATCH": np.degrees(d.course),
+        "STALE": d.groundspeed_3d, "WIND_COASTING": np.maximum(sigma[:, 0], sigma[:, 1]),
+    }  # fmt: skip
+    for k in FLAG_KIND_ENTRIES:
+        np.testing.assert_array_equal(k.value(d), want[k.name])

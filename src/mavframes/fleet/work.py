@@ -25,8 +25,8 @@ import numpy as np
 import pyarrow as pa
 
 from mavframes import __version__
-from mavframes.checks import FLAG_KINDS
 from mavframes.fleet.store import Dataset, content_id, path_id
+from mavframes.tables import FLAG_KINDS
 
 _RES = ("median", "median_abs", "p95_abs", "samples")
 

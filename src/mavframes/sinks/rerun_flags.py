@@ -4,7 +4,8 @@ Each :class:`~mavframes.tables.Flag` (spans of one kind close together are alrea
 :attr:`~mavframes.checks.CheckConfig.merge_gap_s`) becomes a ``WARN`` text entry at its start,
 with its span on both clocks (:func:`span_clocks`) and its detail, in the vehicle's event log,
 and two markers (start, end) on the plot it concerns, ``/plots/<plot>/<vehicle>/flags/<KIND>``,
-drawn on the value of that plot's series at those times.
+drawn on the value of that plot's series at those times (the plot and the value are the kind's
+entry, :data:`~mavframes.tables.FLAG_KIND_ENTRIES`).
 """
 
 from __future__ import annotations
@@ -16,29 +17,14 @@ import rerun as rr
 
 from mavframes.sinks.rerun_rows import ns_from_s
 from mavframes.sinks.rerun_scene import PLOTS, TIMELINE_BOOT, TIMELINE_LOG, paths
-from mavframes.tables import Derived, Flag
+from mavframes.tables import FLAG_KIND, Derived, Flag
 
-#: Plot of each flag kind, and the per-row value (plot units) its markers sit on.
-FLAG_PLOTS = {
-    "DEAD_PITOT": ("airspeed", lambda d: d.aligned.airspeed_reported),
-    "TRIANGLE_OPEN": ("airspeed", lambda d: d.airspeed_tas),
-    "WIND_REVERSED": ("wind_from", lambda d: d.wind_from_deg),
-    "VELOCITY_MISMATCH": ("heading", lambda d: np.rad2deg(d.course)),
-    "STALE": ("groundspeed", lambda d: d.groundspeed_3d),
-    "WIND_COASTING": (
-        "estimate",
-        lambda d: np.fmax(
-            d.wind_estimate.wind_sigma_ned[:, 0], d.wind_estimate.wind_sigma_ned[:, 1]
-        ),
-    ),
-}
 FLAG_RGB = (255, 80, 80)
 
 
 def flag_path(kind: str, vehicle_key: str) -> str:
     """Entity of one kind of flag's markers for one vehicle."""
-    plot, _ = FLAG_PLOTS[kind]
-    return f"{PLOTS}/{plot}/{vehicle_key}/flags/{kind}"
+    return f"{PLOTS}/{FLAG_KIND[kind].plot}/{vehicle_key}/flags/{kind}"
 
 
 def span_clocks(d: Derived, f: Flag) -> str:
@@ -85,8 +71,7 @@ def log_flags(
                 static=True,
             )
         for f in vehicle_flags:
-            _, value = FLAG_PLOTS[f.kind]
-            y = value(d)
+            y = FLAG_KIND[f.kind].value(d)
             for row in (f.start_row, f.stop_row - 1):
                 _set_times(rec, d, row)
                 v = float(y[row]) if np.isfinite(y[row]) else 0.0

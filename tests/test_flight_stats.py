@@ -46,3 +46,53 @@ def test_a_simulated_flight_gives_its_wind_length_and_flag_totals(tmp_path):
     # the simulator's airspeed is exact, so the wind triangle closes and alpha matches AOA_SSA
     assert st.airspeed_residual_mps.p95_abs < 0.05 and st.alpha_minus_aoa_deg.p95_abs < 0.01
     assert st.airspeed_scale_samples > 0 and st.airspeed_scale == pytest.approx(1.0, abs=0.01)
+
+
+#: The flights table as it was written by hand (name:type, in order, types as pyarrow names
+#: them without spaces), worked out again here.
+FLIGHTS = """
+log_id:string log_path:string log_bytes:int64 log_format:string mavframes_version:string
+sysid:int32 compid:int32 vehicle_type:string autopilot:string flies:bool firmware:string
+start_time:timestamp[us,tz=UTC] duration_s:double airborne_s:double distance_m:double rows:int64
+wind_mean_n_mps:double wind_mean_e_mps:double wind_mean_speed_mps:double
+wind_mean_from_deg:double wind_max_mps:double wind_source:string airspeed_scale:double
+airspeed_scale_sigma:double airspeed_scale_samples:int64 airspeed_calibration:string
+airspeed_param:string airspeed_param_old:double airspeed_param_new:double
+alpha_minus_aoa_median_deg:double alpha_minus_aoa_median_abs_deg:double
+alpha_minus_aoa_p95_abs_deg:double alpha_minus_aoa_samples:int64
+beta_minus_ssa_median_deg:double beta_minus_ssa_median_abs_deg:double
+beta_minus_ssa_p95_abs_deg:double beta_minus_ssa_samples:int64
+airspeed_residual_median_mps:double airspeed_residual_median_abs_mps:double
+airspeed_residual_p95_abs_mps:double airspeed_residual_samples:int64
+wind_estimate_minus_autopilot_median_mps:double wind_estimate_minus_autopilot_median_abs_mps:double
+wind_estimate_minus_autopilot_p95_abs_mps:double wind_estimate_minus_autopilot_samples:int64
+flag_dead_pitot_spans:int64 flag_dead_pitot_s:double flag_triangle_open_spans:int64
+flag_triangle_open_s:double flag_wind_reversed_spans:int64 flag_wind_reversed_s:double
+flag_velocity_mismatch_spans:int64 flag_velocity_mismatch_s:double flag_stale_spans:int64
+flag_stale_s:double flag_wind_coasting_spans:int64 flag_wind_coasting_s:double
+records_kept:int64 records_damaged:int64 bad_crc:int64 bad_flags:int64 unknown_id:int64
+bytes_skipped:int64 truncated_bytes:int64 sender_damaged:int64 sender_lost:int64 note:string
+"""
+
+
+def test_the_flights_columns_of_the_statistics_come_from_their_definitions(tmp_path):
+    from mavframes.fleet.work import FLIGHT_COLUMNS, FLIGHTS_SCHEMA
+    from mavframes.flight_stats import STAT_COLUMNS, stat_values
+
+    names = [c.split(":")[0] for c in FLIGHTS.split()]
+    assert [f"{n}:{str(t).replace(' ', '')}" for n, t, _ in FLIGHT_COLUMNS] == FLIGHTS.split()
+    assert FLIGHTS_SCHEMA.names == names and not FLIGHTS_SCHEMA.metadata
+    docs = {n: doc for n, _, doc in FLIGHT_COLUMNS}
+    assert docs["sysid"] == "MAVLink system id of the vehicle (null: no vehicle in the log)"
+    assert docs["beta_minus_ssa_p95_abs_deg"] == "beta_minus_ssa: 95th percentile of |.| [deg]"
+    assert docs["flag_stale_s"] == "STALE: total duration [s]"
+    # every statistic's value fills its columns (and only those)
+    write_tlog(tmp_path / "f.tlog", config=SimConfig(duration_s=60.0), extra_streams=False)
+    (d,) = read_log(tmp_path / "f.tlog").vehicles
+    st = vehicle_stats(d, [Flag("STALE", 1, 1, 0, 10, 100.0, 102.5, "")])
+    values = stat_values(st)
+    assert list(values) == [c.name for columns in STAT_COLUMNS.values() for c in columns]
+    assert values["start_time"] == int(st.start_unix_s * 1e6) and values["rows"] == st.rows
+    assert values["flag_stale_spans"] == 1 and values["flag_stale_s"] == pytest.approx(2.5)
+    assert values["alpha_minus_aoa_samples"] == st.alpha_minus_aoa_deg.samples
+    assert "airspeed_scale" not in values  # the flights table has the calibration's

@@ -20,11 +20,17 @@ is NaN (or ``None`` for text), never a made-up number:
   where the filter coasts);
 * flags: per kind of :data:`mavframes.tables.FLAG_KINDS`, how many spans and their total
   duration [s].
+
+Each statistic's field of :class:`VehicleStats` carries the columns it fills in ``batch``'s
+flights table (:data:`mavframes.fleet.FLIGHT_COLUMNS`): their names, Arrow types and meanings
+(:data:`STAT_COLUMNS`), and :func:`stat_values` gives their values.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -65,30 +71,124 @@ class FlagTotal:
 
 
 @dataclass(frozen=True)
-class VehicleStats:
-    """The statistics of one vehicle's table (see the module docstring)."""
+class StatColumn:
+    """A column of the flights table that a statistic fills: its name, Arrow type (as pyarrow
+    writes it: ``int32``, ``int64``, ``double``, ``string``, ``bool``, ``timestamp[us, tz=UTC]``)
+    and meaning."""
 
-    sysid: int
-    compid: int
-    vehicle_type: str
-    autopilot: str
-    flies: bool
-    rows: int
-    start_unix_s: float
-    duration_s: float
-    wind_mean_n_mps: float
-    wind_mean_e_mps: float
-    wind_mean_speed_mps: float
-    wind_mean_from_deg: float
-    wind_max_mps: float
-    wind_source: str
-    airspeed_scale: float
-    airspeed_scale_samples: int
-    alpha_minus_aoa_deg: Residual
-    beta_minus_ssa_deg: Residual
-    airspeed_residual_mps: Residual
-    wind_estimate_minus_autopilot_mps: Residual
-    flags: dict[str, FlagTotal] = field(default_factory=dict)
+    name: str
+    arrow: str
+    doc: str
+
+
+def _columns(
+    columns: tuple[StatColumn, ...], values: Callable[[Any], tuple[Any, ...]], **kw: Any
+) -> Any:
+    """A statistic's field, filling ``columns`` with ``values(its value)``."""
+    return field(metadata={"columns": columns, "values": values}, **kw)
+
+
+def _column(name: str, arrow: str, doc: str, encode: Callable[[Any], Any] = lambda v: v) -> Any:
+    """A statistic's field filling one column (with ``encode(its value)``)."""
+    return _columns((StatColumn(name, arrow, doc),), lambda v: (encode(v),))
+
+
+def _residual(name: str, unit: str) -> Any:
+    """A :class:`Residual`'s field: its median, median and 95th percentile of the magnitude,
+    and its rows."""
+    return _columns(
+        (
+            StatColumn(f"{name}_median_{unit}", "double", f"{name}: signed median [{unit}]"),
+            StatColumn(f"{name}_median_abs_{unit}", "double", f"{name}: median of |.| [{unit}]"),
+            StatColumn(
+                f"{name}_p95_abs_{unit}", "double", f"{name}: 95th percentile of |.| [{unit}]"
+            ),
+            StatColumn(f"{name}_samples", "int64", f"{name}: rows where it is defined"),
+        ),
+        lambda r: (r.median, r.median_abs, r.p95_abs, r.samples),
+    )
+
+
+def _flag_totals(totals: dict[str, FlagTotal]) -> tuple[Any, ...]:
+    kinds = [totals.get(k, FlagTotal()) for k in FLAG_KINDS]
+    return tuple(v for t in kinds for v in (t.spans, t.total_s))
+
+
+def _unix_us(t_unix_s: float) -> int | None:
+    return None if np.isnan(t_unix_s) else int(t_unix_s * 1e6)
+
+
+@dataclass(frozen=True)
+class VehicleStats:
+    """The statistics of one vehicle's table (see the module docstring), each with the flights
+    columns it fills."""
+
+    sysid: int = _column(
+        "sysid", "int32", "MAVLink system id of the vehicle (null: no vehicle in the log)"
+    )
+    compid: int = _column("compid", "int32", "MAVLink component id of the vehicle")
+    vehicle_type: str = _column(
+        "vehicle_type", "string", "MAV_TYPE name from the HEARTBEAT, e.g. FIXED_WING"
+    )
+    autopilot: str = _column("autopilot", "string", "MAV_AUTOPILOT name, e.g. ARDUPILOTMEGA")
+    flies: bool = _column("flies", "bool", "an aircraft (air data derived)")
+    rows: int = _column("rows", "int64", "attitude samples (rows in rows/)")
+    start_unix_s: float = _column(
+        "start_time", "timestamp[us, tz=UTC]", "wall clock of the first attitude sample", _unix_us
+    )
+    duration_s: float = _column(
+        "duration_s", "double", "time the samples span on the boot clock, per segment [s]"
+    )
+    wind_mean_n_mps: float = _column(
+        "wind_mean_n_mps", "double", "mean wind vector, north (toward) [m/s]"
+    )
+    wind_mean_e_mps: float = _column(
+        "wind_mean_e_mps", "double", "mean wind vector, east (toward) [m/s]"
+    )
+    wind_mean_speed_mps: float = _column(
+        "wind_mean_speed_mps", "double", "speed of the mean wind vector [m/s]"
+    )
+    wind_mean_from_deg: float = _column(
+        "wind_mean_from_deg", "double", "direction the mean wind blows from [deg]"
+    )
+    wind_max_mps: float = _column("wind_max_mps", "double", "largest horizontal wind speed [m/s]")
+    wind_source: str = _column("wind_source", "string", "wind source most rows used")
+    airspeed_scale: float = field()  # the flights table has the calibration's (with its sigma)
+    airspeed_scale_samples: int = _column(
+        "airspeed_scale_samples", "int64", "rows where k was fitted"
+    )
+    alpha_minus_aoa_deg: Residual = _residual("alpha_minus_aoa", "deg")
+    beta_minus_ssa_deg: Residual = _residual("beta_minus_ssa", "deg")
+    airspeed_residual_mps: Residual = _residual("airspeed_residual", "mps")
+    wind_estimate_minus_autopilot_mps: Residual = _residual("wind_estimate_minus_autopilot", "mps")
+    flags: dict[str, FlagTotal] = _columns(
+        tuple(
+            c
+            for k in FLAG_KINDS
+            for c in (
+                StatColumn(f"flag_{k.lower()}_spans", "int64", f"{k}: spans raised"),
+                StatColumn(f"flag_{k.lower()}_s", "double", f"{k}: total duration [s]"),
+            )
+        ),
+        _flag_totals,
+        default_factory=dict,
+    )
+
+
+#: The flights columns of each statistic (by its field of :class:`VehicleStats`), in order.
+STAT_COLUMNS: dict[str, tuple[StatColumn, ...]] = {
+    f.name: f.metadata["columns"] for f in fields(VehicleStats) if "columns" in f.metadata
+}
+
+
+def stat_values(st: VehicleStats) -> dict[str, Any]:
+    """The value of every column of :data:`STAT_COLUMNS` (NaN where undefined)."""
+    out: dict[str, Any] = {}
+    for f in fields(st):
+        if "columns" in f.metadata:
+            values = f.metadata["values"](getattr(st, f.name))
+            out.update(zip((c.name for c in f.metadata["columns"]), values, strict=True))
+    return out
 
 
 def _duration_s(d: Derived) -> float:

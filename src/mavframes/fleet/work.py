@@ -26,66 +26,49 @@ import pyarrow as pa
 
 from mavframes import __version__
 from mavframes.fleet.store import Dataset, content_id, path_id
-from mavframes.tables import FLAG_KINDS
-
-_RES = ("median", "median_abs", "p95_abs", "samples")
+from mavframes.flight_stats import STAT_COLUMNS, stat_values, vehicle_stats
 
 if TYPE_CHECKING:  # pragma: no cover
     from mavframes.config import Config
 
+_ARROW = {str(t): t for t in (pa.int32(), pa.int64(), pa.float64(), pa.string(), pa.bool_())}
+_ARROW["timestamp[us, tz=UTC]"] = pa.timestamp("us", tz="UTC")
 
-def _residual_columns(name: str, unit: str) -> list[tuple[str, pa.DataType, str]]:
-    return [
-        (f"{name}_median_{unit}", pa.float64(), f"{name}: signed median [{unit}]"),
-        (f"{name}_median_abs_{unit}", pa.float64(), f"{name}: median of |.| [{unit}]"),
-        (f"{name}_p95_abs_{unit}", pa.float64(), f"{name}: 95th percentile of |.| [{unit}]"),
-        (f"{name}_samples", pa.int64(), f"{name}: rows where it is defined"),
-    ]
+
+def _stats(*names: str) -> list[tuple[str, pa.DataType, str]]:
+    """The flights columns of these statistics (fields of
+    :class:`~mavframes.flight_stats.VehicleStats`), as their definitions give them."""
+    return [(c.name, _ARROW[c.arrow], c.doc) for n in names for c in STAT_COLUMNS[n]]
 
 
 #: ``flights.parquet``: name, type, meaning. Null where a value is undefined (a statistic over no
-#: rows, a wind "from" direction of a calm) or cannot be known yet (see README), never NaN.
+#: rows, a wind "from" direction of a calm) or cannot be known yet (see README), never NaN. The
+#: vehicle's statistics (:func:`_stats`) are defined with them, in :mod:`mavframes.flight_stats`.
 FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ("log_id", pa.string(), "first 16 hex digits of the SHA-256 of the log's bytes"),
     ("log_path", pa.string(), "absolute path the log was read from"),
     ("log_bytes", pa.int64(), "size of the log [bytes]"),
     ("log_format", pa.string(), "format the log was read as (tlog, ...)"),
     ("mavframes_version", pa.string(), "version of mavframes that read it"),
-    ("sysid", pa.int32(), "MAVLink system id of the vehicle (null: no vehicle in the log)"),
-    ("compid", pa.int32(), "MAVLink component id of the vehicle"),
-    ("vehicle_type", pa.string(), "MAV_TYPE name from the HEARTBEAT, e.g. FIXED_WING"),
-    ("autopilot", pa.string(), "MAV_AUTOPILOT name, e.g. ARDUPILOTMEGA"),
-    ("flies", pa.bool_(), "an aircraft (air data derived)"),
+    *_stats("sysid", "compid", "vehicle_type", "autopilot", "flies"),
     ("firmware", pa.string(), "firmware and version from the autopilot's messages (null: none)"),
-    ("start_time", pa.timestamp("us", tz="UTC"), "wall clock of the first attitude sample"),
-    ("duration_s", pa.float64(), "time the samples span on the boot clock, per segment [s]"),
+    *_stats("start_unix_s", "duration_s"),
     ("airborne_s", pa.float64(), "time above 3 m over home [s] (null: no GLOBAL_POSITION_INT)"),
     ("distance_m", pa.float64(), "horizontal distance flown while airborne [m] (null: idem)"),
-    ("rows", pa.int64(), "attitude samples (rows in rows/)"),
-    ("wind_mean_n_mps", pa.float64(), "mean wind vector, north (toward) [m/s]"),
-    ("wind_mean_e_mps", pa.float64(), "mean wind vector, east (toward) [m/s]"),
-    ("wind_mean_speed_mps", pa.float64(), "speed of the mean wind vector [m/s]"),
-    ("wind_mean_from_deg", pa.float64(), "direction the mean wind blows from [deg]"),
-    ("wind_max_mps", pa.float64(), "largest horizontal wind speed [m/s]"),
-    ("wind_source", pa.string(), "wind source most rows used"),
+    *_stats(
+        "rows", "wind_mean_n_mps", "wind_mean_e_mps", "wind_mean_speed_mps", "wind_mean_from_deg",
+        "wind_max_mps", "wind_source",
+    ),
     ("airspeed_scale", pa.float64(), "the wind filter's airspeed scale k, V_a = k TAS_reported"),
     ("airspeed_scale_sigma", pa.float64(), "1 sigma of k"),
-    ("airspeed_scale_samples", pa.int64(), "rows where k was fitted"),
+    *_stats("airspeed_scale_samples"),
     ("airspeed_calibration", pa.string(), "what to do about k, one line as info prints it"),
     ("airspeed_param", pa.string(), "the parameter it calibrates: ARSPD_RATIO, ASPD_SCALE_1"),
     ("airspeed_param_old", pa.float64(), "its value in the log (PARAM_VALUE)"),
     ("airspeed_param_new", pa.float64(), "the value suggested (null: no change suggested)"),
-    *_residual_columns("alpha_minus_aoa", "deg"),
-    *_residual_columns("beta_minus_ssa", "deg"),
-    *_residual_columns("airspeed_residual", "mps"),
-    *_residual_columns("wind_estimate_minus_autopilot", "mps"),
-    *(
-        col
-        for kind in FLAG_KINDS
-        for col in (
-            (f"flag_{kind.lower()}_spans", pa.int64(), f"{kind}: spans raised"),
-            (f"flag_{kind.lower()}_s", pa.float64(), f"{kind}: total duration [s]"),
-        )
+    *_stats(
+        "alpha_minus_aoa_deg", "beta_minus_ssa_deg", "airspeed_residual_mps",
+        "wind_estimate_minus_autopilot_mps", "flags",
     ),
     ("records_kept", pa.int64(), "reader: intact records of known types (all senders)"),
     ("records_damaged", pa.int64(), "reader: records found but not kept (all senders)"),
@@ -102,7 +85,11 @@ FLIGHT_COLUMNS: tuple[tuple[str, pa.DataType, str], ...] = (
     ),
     ("sender_lost", pa.int64(), "frames of this vehicle lost by sequence number (tlog)"),
     ("note", pa.string(), "why a log has no vehicle row, else null"),
-)
+)  # fmt: skip
+_NAMES = [n for n, _, _ in FLIGHT_COLUMNS]
+_STAT_NAMES = {c.name for columns in STAT_COLUMNS.values() for c in columns}
+if len(set(_NAMES)) != len(_NAMES) or not _STAT_NAMES.issubset(_NAMES):
+    raise ValueError("FLIGHT_COLUMNS must hold every statistic's columns, each column once")
 
 FLIGHTS_SCHEMA = pa.schema([pa.field(n, t) for n, t, _ in FLIGHT_COLUMNS])
 
@@ -146,7 +133,6 @@ def one_line(e: BaseException) -> str:
 
 def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
     from mavframes.calibration import airspeed_calibration, vehicle_params
-    from mavframes.flight_stats import vehicle_stats
     from mavframes.flight_story import flight_story
 
     dmg = flight.source.damage
@@ -175,15 +161,7 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
         row["sender_lost"] = lost.get(key) if dmg.sequence else None
         if key in air:
             row.update(airborne_s=air[key].airborne_s, distance_m=air[key].distance_m)
-        row.update(
-            sysid=st.sysid, compid=st.compid, vehicle_type=st.vehicle_type,
-            autopilot=st.autopilot, flies=st.flies, rows=st.rows,
-            start_time=None if math.isnan(st.start_unix_s) else int(st.start_unix_s * 1e6),
-            duration_s=st.duration_s, wind_mean_n_mps=st.wind_mean_n_mps,
-            wind_mean_e_mps=st.wind_mean_e_mps, wind_mean_speed_mps=st.wind_mean_speed_mps,
-            wind_mean_from_deg=st.wind_mean_from_deg, wind_max_mps=st.wind_max_mps,
-            wind_source=st.wind_source, airspeed_scale_samples=st.airspeed_scale_samples,
-        )  # fmt: skip
+        row.update(stat_values(st))
         cal = airspeed_calibration(d, params.get(key))
         if cal is not None:
             row.update(
@@ -191,17 +169,6 @@ def _flight_rows(flight, flags, log_id: str, path: str, size: int) -> pa.Table:
                 airspeed_calibration=cal.text, airspeed_param=cal.param,
                 airspeed_param_old=cal.old_value, airspeed_param_new=cal.new_value,
             )  # fmt: skip
-        for name, unit in (
-            ("alpha_minus_aoa", "deg"), ("beta_minus_ssa", "deg"),
-            ("airspeed_residual", "mps"), ("wind_estimate_minus_autopilot", "mps"),
-        ):  # fmt: skip
-            r = getattr(st, f"{name}_{unit}")
-            for stat in _RES:
-                col = f"{name}_samples" if stat == "samples" else f"{name}_{stat}_{unit}"
-                row[col] = getattr(r, stat)
-        for kind, total in st.flags.items():
-            row[f"flag_{kind.lower()}_spans"] = total.spans
-            row[f"flag_{kind.lower()}_s"] = total.total_s
         rows.append(
             {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
         )

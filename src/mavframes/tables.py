@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TypeVar
@@ -368,6 +369,33 @@ FLAG_KIND_ENTRIES: tuple[FlagKind, ...] = (
 FLAG_KINDS: tuple[str, ...] = tuple(k.name for k in FLAG_KIND_ENTRIES)
 #: The entry of each kind of flag.
 FLAG_KIND: dict[str, FlagKind] = {k.name: k for k in FLAG_KIND_ENTRIES}
+
+
+class _Columns:
+    """A stand-in for a table that has only its fields: reading one gives its dotted name
+    (see :func:`column_paths`)."""
+
+    __slots__ = ("_table", "_path")
+
+    def __init__(self, table: type | None, path: str) -> None:
+        self._table, self._path = table, path
+
+    def __getattr__(self, name: str) -> _Columns:
+        types = typing.get_type_hints(self._table) if self._table is not None else {}
+        if name.startswith("_") or name not in types:
+            raise AttributeError(f"{self._path or 'the table'} has no column {name!r}")
+        sub = types[name] if dataclasses.is_dataclass(types[name]) else None
+        return _Columns(sub, f"{self._path}.{name}" if self._path else name)
+
+
+def column_paths(read: Callable[[T], tuple[object, ...]], table: type[T]) -> frozenset[str]:
+    """The columns ``read(t)`` takes from a table ``t`` of type ``table``, as dotted names
+    (``"aligned.t_unix_s"``: a column of a sub-table; a sub-table named whole is all of it).
+
+    ``read`` is run on a stand-in that has only the table's fields, so a name that is not one
+    raises AttributeError at once (and a type checker sees ``read``'s attributes).
+    """
+    return frozenset(c._path for c in read(_Columns(table, "")))  # type: ignore[arg-type]
 
 
 def _is_table(v: object) -> bool:

@@ -151,3 +151,34 @@ def set_path(table, name, value):
     for part in heads:
         table = getattr(table, part)
     object.__setattr__(table, last, value)
+
+
+def test_the_summary_columns_are_read_off_the_table_s_fields(derived):
+    from mavframes.live.session import SUMMARY_COLUMNS
+    from mavframes.tables import Derived, column_paths
+
+    # as they were written by hand, worked out again here
+    assert SUMMARY_COLUMNS == {
+        "aligned.t_unix_s", "aligned.t_boot_s", "aligned.segment", "aligned.airspeed_reported",
+        "aligned.gps_course_rad", "aligned.gps_groundspeed_mps", "aligned.wind_autopilot_ned",
+        "groundspeed_3d", "airspeed_tas", "alpha", "course", "wind_source", "undefined",
+        "wind_estimate", "residuals",
+    }  # fmt: skip
+    for path in SUMMARY_COLUMNS:  # every one is a column (or sub-table) of a real table
+        v = derived
+        for name in path.split("."):
+            v = getattr(v, name)
+        assert isinstance(v, np.ndarray) or dataclasses.is_dataclass(v), path
+    # compact keeps exactly those: the others become fills
+    kept = compact(derived)
+    assert not any(kept.aligned.roll.strides) and any(kept.aligned.t_unix_s.strides)
+    np.testing.assert_array_equal(kept.wind_estimate.wind_ned, derived.wind_estimate.wind_ned)
+    # a name that is not a field is refused at once, also below a column
+    assert column_paths(lambda d: (d.aligned.roll, d.residuals), Derived) == {
+        "aligned.roll",
+        "residuals",
+    }
+    with pytest.raises(AttributeError, match="no column 'rol'"):
+        column_paths(lambda d: (d.aligned.rol,), Derived)
+    with pytest.raises(AttributeError):
+        column_paths(lambda d: (d.alpha.real,), Derived)

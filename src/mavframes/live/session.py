@@ -28,7 +28,7 @@ from mavframes.sinks.export import ExportStream
 from mavframes.sinks.record import serve_until_stopped
 from mavframes.sinks.rerun_live import LAYOUT_VEHICLES, LiveLogger
 from mavframes.sinks.rerun_open import OpenRecording, StopOnSignals
-from mavframes.tables import Derived, Flag, concat_rows
+from mavframes.tables import Derived, Flag, column_paths, concat_rows
 
 T = TypeVar("T")
 
@@ -51,17 +51,20 @@ def wait_budget_s(live_delay_s: float) -> float:
     return min(max(live_delay_s - PROCESSING_S, 0.0), MAX_WAIT_S)
 
 
+def _summary_columns(d: Derived) -> tuple[object, ...]:
+    a = d.aligned
+    return (
+        a.t_unix_s, a.t_boot_s, a.segment, a.airspeed_reported, a.gps_course_rad,
+        a.gps_groundspeed_mps, a.wind_autopilot_ned, d.groundspeed_3d, d.airspeed_tas, d.alpha,
+        d.course, d.wind_source, d.undefined, d.wind_estimate, d.residuals,
+    )  # fmt: skip
+
+
 #: The columns the summary (:func:`mavframes.report.summary`, with the airspeed calibration)
 #: and the flags (:func:`mavframes.checks.check`) read: the only ones a live run keeps for the
-#: whole flight (dotted names are columns of a sub-table; a sub-table named whole keeps all).
-SUMMARY_COLUMNS = frozenset(
-    {
-        "aligned.t_unix_s", "aligned.t_boot_s", "aligned.segment", "aligned.airspeed_reported",
-        "aligned.gps_course_rad", "aligned.gps_groundspeed_mps", "aligned.wind_autopilot_ned",
-        "groundspeed_3d", "airspeed_tas", "alpha", "course", "wind_source", "undefined",
-        "wind_estimate", "residuals",
-    }
-)  # fmt: skip
+#: whole flight (dotted names are columns of a sub-table; a sub-table named whole keeps all),
+#: read off :class:`~mavframes.tables.Derived`'s fields (:func:`~mavframes.tables.column_paths`).
+SUMMARY_COLUMNS: frozenset[str] = column_paths(_summary_columns, Derived)
 
 
 def compact(table: T, keep: frozenset[str] = SUMMARY_COLUMNS, prefix: str = "") -> T:

@@ -16,7 +16,15 @@ from mavframes.sinks.rerun_scene import PLOT_SPECS, SceneStyle
 def test_the_export_is_the_registry_in_order(flight1):
     d = flight1[0]
     table = to_table([d])
-    assert table.column_names == [c.name for c in registry.OUTPUT_COLUMNS]
+    # every column that is a formula of the table; the flight's modes only when given
+    assert table.column_names == [c.name for c in registry.OUTPUT_COLUMNS if c.value is not None]
+    assert table.column_names == [c.name for c in registry.TABLE_COLUMNS]
+    modes = np.where(np.arange(len(d)) < 5, "", "AUTO")
+    with_modes = to_table([d], [modes])
+    assert with_modes.column_names == [c.name for c in registry.OUTPUT_COLUMNS]
+    assert with_modes.column_names == table.column_names + ["mode"]  # as it was: last
+    assert with_modes["mode"].type == "string" and with_modes["mode"].to_pylist() == list(modes)
+    assert registry.BY_NAME["mode"].value is None and registry.BY_NAME["mode"].unit == ""
     # The documented columns (README, "Replay, export, info"), written out here: a public
     # interface, so they come first, in this order, under these names.
     documented = (

@@ -38,10 +38,10 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from mavframes.sinks.output_files import writes_into
-from mavframes.sinks.registry import OUTPUT_COLUMNS
+from mavframes.sinks.registry import OUTPUT_COLUMNS, TABLE_COLUMNS
 from mavframes.tables import Derived
 
-_NAMES = [c.name for c in OUTPUT_COLUMNS]
+_NAMES = [c.name for c in TABLE_COLUMNS]
 #: The export's documented leading columns, in order (more follow: see the registry).
 COLUMNS: tuple[str, ...] = tuple(_NAMES[: _NAMES.index("ssa_autopilot_deg") + 1])
 
@@ -74,22 +74,25 @@ def _for_csv(table: pa.Table) -> pa.Table:
     return pa.table(cols)
 
 
-def _columns(d: Derived) -> dict[str, np.ndarray]:
-    """Every column of one vehicle's table, in registry order."""
-    return {c.name: c.value(d) for c in OUTPUT_COLUMNS}
+def _columns(d: Derived, given: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every column of one vehicle's table, in registry order: its formulas' values, and the
+    columns ``given`` beside it (by name; a column not given is left out)."""
+    return {
+        c.name: c.value(d) if c.value is not None else np.asarray(given[c.name], dtype=object)
+        for c in OUTPUT_COLUMNS
+        if c.value is not None or c.name in given
+    }
 
 
 def to_table(derived: Sequence[Derived], modes: Sequence[np.ndarray] | None = None) -> pa.Table:
     """One pyarrow table of every vehicle's rows, vehicle after vehicle.
 
-    ``modes``: per vehicle, the flight mode at each row (a ``mode`` column after the others;
-    :meth:`mavframes.pipeline.Flight.modes`).
+    ``modes``: per vehicle, the flight mode at each row (the registry's ``mode`` column, after
+    the others; :meth:`mavframes.pipeline.Flight.modes`); without them there is no such column.
     """
     parts = []
     for i, d in enumerate(derived):
-        cols = _columns(d)
-        if modes is not None:
-            cols["mode"] = np.asarray(modes[i], dtype=object)
+        cols = _columns(d, {"mode": modes[i]} if modes is not None else {})
         parts.append(pa.table({k: pa.array(v) for k, v in cols.items()}))
     if not parts:
         return pa.table({k: pa.array([], type=pa.float64()) for k in _NAMES})

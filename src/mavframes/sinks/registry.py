@@ -49,18 +49,24 @@ class Series:
 
 @dataclass(frozen=True)
 class OutputColumn:
-    """One exported column (and, with ``series``, one plotted line)."""
+    """One exported column (and, with ``series``, one plotted line).
+
+    ``value`` None: not a formula of the table but a column of the flight given beside it
+    (``mode``: :func:`mavframes.sinks.export.to_table`'s ``modes``), written only when given.
+    """
 
     name: str  # the export's column name (public)
     unit: str  # "deg", "m/s", "s", "1" (dimensionless), "" (a name or an id)
     frame: str  # "NED", "body", "wind", "" (a scalar not in a frame)
     doc: str
-    value: Formula  # its value in the export's unit, one per row
+    value: Formula | None  # its value in the export's unit, one per row
     series: Series | None = None
 
     def plotted(self, d: Derived) -> np.ndarray:
         """The plotted value of each row (the series' own formula, else the exported one)."""
         f = self.series.value if self.series is not None and self.series.value else self.value
+        if f is None:
+            raise ValueError(f"{self.name} is given beside the table, not plotted")
         return np.asarray(f(d), dtype=np.float64)
 
 
@@ -107,7 +113,8 @@ C = OutputColumn
 S = Series
 
 #: Every exported column in order (the first :data:`~mavframes.sinks.export.COLUMNS` are the
-#: documented leading ones), each with its plot line if it has one.
+#: documented leading ones), each with its plot line if it has one; the last, ``mode``, is
+#: given beside the table.
 OUTPUT_COLUMNS: tuple[OutputColumn, ...] = (
     C("time_unix_s", "s", "", "tlog / receive wall clock, seconds since 1970",
       lambda d: d.aligned.t_unix_s),
@@ -214,6 +221,8 @@ OUTPUT_COLUMNS: tuple[OutputColumn, ...] = (
     C("wind_estimate_from_deg", "deg", "NED", "the estimate's direction from, [0, 360)",
       lambda d: _estimate_meteo(d)[1],
       S("wind_from/check", "wind from (estimate, check)", _CHECK_RGB, _REPORTED_W)),
+    C("mode", "", "", "the autopilot's flight mode at the row (its HEARTBEATs; empty before one)",
+      None),
 )  # fmt: skip
 
 #: The plot panels in layout order. Angles in degrees, speeds in m/s.
@@ -237,6 +246,8 @@ PANELS: tuple[Panel, ...] = (
 SERIES_SOURCES: tuple[str, ...] = tuple(s.name for s in WIND_SOURCE_ENTRIES if s.rgb is not None)
 
 BY_NAME: dict[str, OutputColumn] = {c.name: c for c in OUTPUT_COLUMNS}
+#: The columns that are formulas of the table (all but those given beside it), in order.
+TABLE_COLUMNS: tuple[OutputColumn, ...] = tuple(c for c in OUTPUT_COLUMNS if c.value is not None)
 #: The panels of angles that wrap.
 WRAPPING_PANELS: tuple[str, ...] = tuple(p.key for p in PANELS if p.wraps)
 
@@ -260,6 +271,8 @@ def _check() -> None:
     for c in OUTPUT_COLUMNS:
         if c.series is not None and c.series.panel not in keys:
             raise ValueError(f"{c.name}: unknown panel {c.series.panel!r}")
+        if c.value is None and c.series is not None:
+            raise ValueError(f"{c.name}: a column given beside the table is not plotted")
     for p in PANELS:
         if p.source_column is not None and p.source_column not in BY_NAME:
             raise ValueError(f"{p.key}: unknown column {p.source_column!r}")

@@ -235,7 +235,8 @@ def raw_from_messages(
 
 
 def boot_time_s(msg: Any) -> float:
-    """The boot-clock time [s] of one live message, as :func:`to_si` gives it (NaN if none)."""
+    """The boot-clock time [s] of one live message, as :func:`~mavframes.ingest.inputs.to_si`
+    gives it (NaN if none)."""
     ms = getattr(msg, "time_boot_ms", None)
     if ms is not None:
         return ms * 1e-3

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import typing
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TypeVar
 
@@ -47,8 +49,37 @@ class Undefined(enum.IntFlag):
         return "|".join(f.name for f in cls if f.value & int(mask) and f.name)
 
 
-#: Codes of ``wind_source`` columns (int8) and the names the export writes for them.
-WIND_SOURCES: tuple[str, ...] = ("none", "WIND", "WIND_COV", "estimate")
+RGB = tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class WindSource:
+    """Where a row's wind came from.
+
+    ``code``: what a ``wind_source`` column (int8) stores for it, its index in
+    :data:`WIND_SOURCE_ENTRIES`; ``name``: what the export writes (and ``[align] wind_source``
+    names); ``rgb``: the colour of its lines in the by-source plots (None: it has none).
+    """
+
+    code: int
+    name: str
+    rgb: RGB | None
+    doc: str
+
+
+#: Every wind source, by code.
+WIND_SOURCE_ENTRIES: tuple[WindSource, ...] = (
+    WindSource(0, "none", None, "no wind (wind, air velocity, V_a, alpha, beta undefined)"),
+    WindSource(1, "WIND", (80, 170, 255), "the autopilot's WIND message (ArduPilot)"),
+    WindSource(2, "WIND_COV", (170, 120, 255), "the autopilot's WIND_COV message (PX4, ...)"),
+    WindSource(3, "estimate", (90, 220, 200), "the independent wind estimate"),
+)
+#: The names of the codes of ``wind_source`` columns (a code indexes it).
+WIND_SOURCES: tuple[str, ...] = tuple(s.name for s in WIND_SOURCE_ENTRIES)
+#: The code of each wind source.
+WIND_SOURCE_CODE: dict[str, int] = {s.name: s.code for s in WIND_SOURCE_ENTRIES}
+if [s.code for s in WIND_SOURCE_ENTRIES] != list(range(len(WIND_SOURCE_ENTRIES))):
+    raise ValueError("a wind source's code must be its index in WIND_SOURCE_ENTRIES")
 
 
 @dataclass(frozen=True)
@@ -307,6 +338,64 @@ class Flag:
     @property
     def duration_s(self) -> float:
         return self.t_stop_s - self.t_start_s
+
+
+@dataclass(frozen=True)
+class FlagKind:
+    """A kind of :class:`Flag` (what :func:`mavframes.checks.check` raises) and where the
+    recording marks it: ``plot``, the key of the plot panel its markers are drawn on, and
+    ``value``, the per-row value (in that plot's unit) they sit on."""
+
+    name: str
+    plot: str
+    value: Callable[[Derived], NDArray[np.float64]]
+
+
+def _sigma_max(d: Derived) -> NDArray[np.float64]:
+    sigma = d.wind_estimate.wind_sigma_ned
+    return np.fmax(sigma[:, 0], sigma[:, 1])
+
+
+#: Every kind of flag, in the order the checks run.
+FLAG_KIND_ENTRIES: tuple[FlagKind, ...] = (
+    FlagKind("DEAD_PITOT", "airspeed", lambda d: d.aligned.airspeed_reported),
+    FlagKind("TRIANGLE_OPEN", "airspeed", lambda d: d.airspeed_tas),
+    FlagKind("WIND_REVERSED", "wind_from", lambda d: d.wind_from_deg),
+    FlagKind("VELOCITY_MISMATCH", "heading", lambda d: np.rad2deg(d.course)),
+    FlagKind("STALE", "groundspeed", lambda d: d.groundspeed_3d),
+    FlagKind("WIND_COASTING", "estimate", _sigma_max),
+)
+#: The names of the kinds of flag, in order.
+FLAG_KINDS: tuple[str, ...] = tuple(k.name for k in FLAG_KIND_ENTRIES)
+#: The entry of each kind of flag.
+FLAG_KIND: dict[str, FlagKind] = {k.name: k for k in FLAG_KIND_ENTRIES}
+
+
+class _Columns:
+    """A stand-in for a table that has only its fields: reading one gives its dotted name
+    (see :func:`column_paths`)."""
+
+    __slots__ = ("_table", "_path")
+
+    def __init__(self, table: type | None, path: str) -> None:
+        self._table, self._path = table, path
+
+    def __getattr__(self, name: str) -> _Columns:
+        types = typing.get_type_hints(self._table) if self._table is not None else {}
+        if name.startswith("_") or name not in types:
+            raise AttributeError(f"{self._path or 'the table'} has no column {name!r}")
+        sub = types[name] if dataclasses.is_dataclass(types[name]) else None
+        return _Columns(sub, f"{self._path}.{name}" if self._path else name)
+
+
+def column_paths(read: Callable[[T], tuple[object, ...]], table: type[T]) -> frozenset[str]:
+    """The columns ``read(t)`` takes from a table ``t`` of type ``table``, as dotted names
+    (``"aligned.t_unix_s"``: a column of a sub-table; a sub-table named whole is all of it).
+
+    ``read`` is run on a stand-in that has only the table's fields, so a name that is not one
+    raises AttributeError at once (and a type checker sees ``read``'s attributes).
+    """
+    return frozenset(c._path for c in read(_Columns(table, "")))  # type: ignore[arg-type]
 
 
 def _is_table(v: object) -> bool:

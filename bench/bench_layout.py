@@ -28,13 +28,13 @@ import numpy as np
 
 def _rows(n_vehicles: int, seconds: float, folder: Path):
     from mavframes import sim
-    from mavframes.pipeline import read_tlog
+    from mavframes.pipeline import read_log
     from mavframes.tables import take_rows
 
     configs = [sim.SimConfig(duration_s=seconds, sysid=k + 1) for k in range(n_vehicles)]
     path = folder / "fleet.tlog"
     sim.write_tlog(path, config=configs, extra_streams=False)
-    flight = read_tlog(path)
+    flight = read_log(path)
     singles = [
         (float(d.aligned.t_unix_s[i]), k, take_rows(d, slice(i, i + 1)))
         for k, d in enumerate(flight.vehicles)

@@ -32,7 +32,7 @@ def main() -> None:
 
     from mavframes.checks import check_vehicles
     from mavframes.config import load_config
-    from mavframes.pipeline import read_tlog
+    from mavframes.pipeline import read_log
     from mavframes.sinks.rerun_flight import log_flight
     from mavframes.sinks.rerun_memory import batcher_config
     from mavframes.sinks.rerun_open import OpenRecording, open_recording
@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3, help="recordings of each kind")
     args = ap.parse_args()
     cfg = load_config(None)
-    flight = read_tlog(args.log, cfg)
+    flight = read_log(args.log, cfg)
     flags = check_vehicles(flight.vehicles, cfg.checks)
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.runs):

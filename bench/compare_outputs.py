@@ -30,6 +30,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
+#: Written out, not read from the format registry: the script also runs on code from before it.
 LOG_SUFFIXES = (".tlog", ".bin", ".ulg")
 
 

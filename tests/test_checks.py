@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mavframes.checks import CheckConfig, check, spans
-from mavframes.pipeline import read_tlog
+from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.sim.flight import Flight
 
@@ -17,7 +17,7 @@ T0 = SIM.start_unix_s + SIM.boot_offset_s  # the tlog clock at flight time 0
 
 
 def _flags(path, **cfg):
-    (d,) = read_tlog(path).vehicles
+    (d,) = read_log(path).vehicles
     return d, check(d, CheckConfig(**cfg))
 
 
@@ -175,7 +175,7 @@ def test_spans_of_one_flag_close_together_are_one():
 
 def test_matrixpilot_flags_are_one_per_fault_and_boot(shared_tlog):
     """MatrixPilot's wrong-signed velocity gave 24 VELOCITY_MISMATCH spans over two boots."""
-    flight = read_tlog(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"))
+    flight = read_log(shared_tlog("matrixpilot_udb_fw_crcerrs.tlog"))
     (d,) = flight.vehicles
     flags = check(d)
     mismatch = [f for f in flags if f.kind == "VELOCITY_MISMATCH"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.pipeline import read_tlog
+from mavframes.pipeline import read_log
 from mavframes.tables import WIND_SOURCES
 
 from support.jsbsim_flight import standard_flight, write_tlog
@@ -28,7 +28,7 @@ def flight():
 def _read(flight, tmp_path, with_wind: bool):
     path = tmp_path / f"jsbsim_{with_wind}.tlog"
     write_tlog(path, flight, with_wind=with_wind, boot_s=BOOT_S)
-    (d,) = read_tlog(path).vehicles
+    (d,) = read_log(path).vehicles
     i = np.searchsorted(flight.t_s, d.aligned.t_boot_s - BOOT_S - 1e-9)
     assert np.allclose(flight.t_s[i], d.aligned.t_boot_s - BOOT_S, atol=1e-6)
     return d, i

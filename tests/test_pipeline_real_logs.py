@@ -11,7 +11,7 @@ import pytest
 
 from mavframes import frames
 from mavframes.frames.wind_filter import WindEstimateMode
-from mavframes.pipeline import read_tlog
+from mavframes.pipeline import read_log
 from mavframes.tables import WIND_SOURCES, Undefined
 
 
@@ -21,7 +21,7 @@ def flight(shared_tlog):
 
     def get(name: str):
         if name not in cache:
-            cache[name] = read_tlog(shared_tlog(name))
+            cache[name] = read_log(shared_tlog(name))
         return cache[name]
 
     return get

@@ -19,9 +19,9 @@ LOG = "ap_plane47_sitl_wind8_from270.tlog"
 
 @pytest.fixture(scope="module")
 def real(shared_tlog, tmp_path_factory, read_rrd):
-    from mavframes.pipeline import read_tlog
+    from mavframes.pipeline import read_log
 
-    flight = read_tlog(shared_tlog(LOG))
+    flight = read_log(shared_tlog(LOG))
     path = tmp_path_factory.mktemp("real") / "plane.rrd"
     with open_recording("mavframes-test", rrd_path=path) as opened:
         log_columns(opened.rec, flight.vehicles)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from mavframes import frames
-from mavframes.pipeline import read_tlog
+from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.tables import WIND_SOURCES
 
@@ -31,7 +31,7 @@ def sim_flight(request, tmp_path_factory):
     )
     path = tmp_path_factory.mktemp("sim") / "flight.tlog"
     res = write_tlog(path, config=cfg, extra_streams=True)
-    return cfg, res.truth[cfg.sysid], read_tlog(path)
+    return cfg, res.truth[cfg.sysid], read_log(path)
 
 
 def _max_angle_err_deg(a, b):

@@ -32,7 +32,7 @@ from mavframes.calibration import airspeed_calibration, params_of
 from mavframes.config import Config
 from mavframes.frames import wind_filter as wf
 from mavframes.live import LiveMonitor
-from mavframes.pipeline import enum_names, read_tlog
+from mavframes.pipeline import enum_names, read_log
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.sim.flight import Flight
 from mavframes.tables import WIND_SOURCES, Undefined, concat_rows
@@ -112,7 +112,7 @@ def sim_results(tmp_path_factory):
         cfg = SimConfig(duration_s=1200.0, home_alt_amsl_m=1100.0, rates_hz=NO_WIND, **kw)
         path = tmp_path_factory.mktemp("wind") / f"{name}.tlog"
         write_tlog(path, config=cfg, extra_streams=False)
-        (d,) = read_tlog(path).vehicles
+        (d,) = read_log(path).vehicles
         t = d.aligned.t_boot_s - cfg.boot_offset_s
         truth = Flight(cfg).truth(t)
         out[name] = (d, _errors(d, truth.wind_ned, t, 1.0))
@@ -134,7 +134,7 @@ def jsbsim_results(tmp_path_factory, jsbsim_flights):
         write_jsbsim_tlog(
             path, f, eas_scale=scale, params={"ARSPD_RATIO": ARSPD_RATIO}, with_imu=name in IMU
         )
-        fl = read_tlog(path)
+        fl = read_log(path)
         (d,) = fl.vehicles
         assert len(d) == len(f)  # one row per recorded sample: the truth lines up by index
         out[name] = (fl, d, _errors(d, f.wind_ned, f.t_s, 1.0 / scale))

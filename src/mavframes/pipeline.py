@@ -86,12 +86,3 @@ def read_log(
         wind_source=config.align.wind_source,
     )
     return Flight(Path(path), log, [derive(a, config.derive) for a in aligned])
-
-
-def read_tlog(
-    path: str | Path,
-    config: Config | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> Flight:
-    """:func:`read_log` of a whole file (any format; the name predates the other formats)."""
-    return read_log(path, config, progress=progress)

@@ -12,7 +12,7 @@ import pytest
 from mavframes.live import growing_rows
 from mavframes.live.growing_rows import GrowingRows
 from mavframes.live.session import compact
-from mavframes.pipeline import read_tlog
+from mavframes.pipeline import read_log
 from mavframes.sim import SimConfig, write_tlog
 from mavframes.tables import concat_rows, take_rows
 
@@ -21,7 +21,7 @@ from mavframes.tables import concat_rows, take_rows
 def derived(tmp_path_factory):
     path = tmp_path_factory.mktemp("grow") / "flight.tlog"
     write_tlog(path, config=SimConfig(duration_s=60.0, plan="box", wind_speed_mps=7.0))
-    (d,) = read_tlog(path).vehicles
+    (d,) = read_log(path).vehicles
     return d
 
 

@@ -124,7 +124,6 @@ WindSource = Annotated[
         show_default=False,
     ),
 ]
-Tlog = Annotated[Path, typer.Argument(help="A MAVLink telemetry log (.tlog).", show_default=False)]
 Logs = Annotated[
     list[Path],
     typer.Argument(
@@ -247,7 +246,8 @@ def print_written(opened: OpenRecording) -> None:
         out.print(f"wrote {opened.rrd_path}\nopen it with:  {rerun_command()} {opened.rrd_path}")
 
 
-def check_tlog(path: Path) -> None:
+def check_log(path: Path) -> None:
+    """Refuse a log argument that names nothing or a directory (before any work is done)."""
     if not path.exists():
         raise BadInput(f"no such file: {path}")
     if path.is_dir():
@@ -310,7 +310,7 @@ def read_flight(
     """Read (any format), align and derive a log, with a progress bar on stderr."""
     from mavframes.pipeline import read_log
 
-    check_tlog(log)
+    check_log(log)
     with progress_bar() as bar:
         task = bar.add_task(f"reading {log.name}", total=max(log.stat().st_size, 1))
         return read_log(
@@ -322,7 +322,7 @@ def read_flight(
 def check_logs(logs: list[Path]) -> None:
     """Every input exists and is a file, and no two share a name (outputs are named after them)."""
     for log in logs:
-        check_tlog(log)
+        check_log(log)
     names = [log.name for log in logs]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

@@ -86,7 +86,7 @@ def demo(
 def _recorded(sim_cfg, cfg: Config, sinks: Sinks) -> None:
     from mavframes import sim
     from mavframes.checks import check_vehicles
-    from mavframes.pipeline import read_tlog
+    from mavframes.pipeline import read_log
     from mavframes.report import summary
     from mavframes.sinks.record import record_flight
 
@@ -98,7 +98,7 @@ def _recorded(sim_cfg, cfg: Config, sinks: Sinks) -> None:
             sim.write_tlog(
                 path, config=sim_cfg, progress=lambda d, total: bar.update(task, completed=d)
             )
-        flight = read_tlog(path, cfg)
+        flight = read_log(path, cfg)
     flags = check_vehicles(flight.vehicles, cfg.checks)
     opened = open_sinks(sinks)
     record_flight(opened, flight.vehicles, flags, cfg.view, flight.events)

@@ -1,7 +1,7 @@
 """One interface for every log format: content sniffing -> reader -> :class:`SourceLog`.
 
 A log file of any supported format becomes one :class:`SourceLog`: SI columns in MAVLink's
-vocabulary (``messages``: message name -> exactly the dict :func:`mavframes.ingest.columns.to_si`
+vocabulary (``messages``: message name -> exactly the dict :func:`mavframes.ingest.inputs.to_si`
 produces for that message: same keys, SI units, ``t_unix_s``, ``t_boot_s``, ``sysid``,
 ``compid``), so :func:`mavframes.ingest.align.align` and everything downstream run unchanged on
 it; the reader's damage statistics in a format-neutral form (:class:`Damage`); and where each

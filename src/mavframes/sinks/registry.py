@@ -190,7 +190,7 @@ OUTPUT_COLUMNS: tuple[OutputColumn, ...] = (
       lambda d: d.wind_estimate.wind_ned[:, 0]),
     C("wind_estimate_e_mps", "m/s", "NED", "the independent wind estimate, toward east",
       lambda d: d.wind_estimate.wind_ned[:, 1]),
-    C("wind_estimate_mode", "", "", "the estimate's mode (filter, smoothed, coasting, fit, ...)",
+    C("wind_estimate_mode", "", "", "the estimate's mode (none, filter, smoothed, coasting)",
       lambda d: _names(WIND_ESTIMATE_MODES, d.wind_estimate.mode)),
     C("wind_estimate_residual_mps", "m/s", "", "|V_g - V_w,estimate| - k TAS",
       lambda d: d.wind_estimate.residual_mps,

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, settings
 
 from mavframes.sim import write_tlog
 
-from support.cli import SIM
+from support.cli import SIM, stop_leftovers
 from support.shared import SHARED_TLOGS
 
 #: Fixtures kept beside their helpers: the synthetic flights and the .rrd reader.
@@ -25,6 +25,13 @@ pytest_plugins = ["support.flights"]
 # far longer than Hypothesis' default 200 ms deadline without anything being wrong.
 settings.register_profile("mavframes", deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("mavframes")
+
+
+@pytest.fixture(autouse=True)
+def _no_process_outlives_its_test():
+    """However a test ends, a ``mavframes`` process it started ends with it."""
+    yield
+    stop_leftovers()
 
 
 @pytest.fixture(scope="session")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import socket
 
@@ -14,6 +15,7 @@ from pymavlink.dialects.v20 import ardupilotmega as apm
 
 from support.cli import mavframes, start
 from support.ports import free_udp_port
+from support.proc import wait_until
 from support.rrd import Recording
 
 PRECIOUS = b"an earlier flight's recording, not to be lost"
@@ -91,17 +93,33 @@ def test_signing_options_are_checked_first(tmp_path):
     assert rrd.read_bytes() == PRECIOUS
 
 
-def _attitude_frames(n: int, sysid: int = 1):
+def _attitude_frames(n: int, sysid: int = 1, heartbeat_every: int | None = None):
+    """A HEARTBEAT, then ``n`` ATTITUDEs (another HEARTBEAT before each ``heartbeat_every``),
+    numbered in sequence as one sender numbers them."""
     mav = apm.MAVLink(None, srcSystem=sysid, srcComponent=1)
     hb = apm.MAVLink_heartbeat_message(
         apm.MAV_TYPE_FIXED_WING, apm.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
     )
-    out = [hb.pack(mav)]
-    mav.seq = 1
+    out = []
     for i in range(n):
+        if i == 0 or (heartbeat_every and i % heartbeat_every == 0):
+            out.append(hb.pack(mav))
+            mav.seq = (mav.seq + 1) % 256
         out.append(apm.MAVLink_attitude_message(i * 40, 0.1, 0.0, 0.0, 0, 0, 0).pack(mav))
         mav.seq = (mav.seq + 1) % 256
     return out
+
+
+def _status_lines(mon) -> list[str]:
+    return [ln for ln in mon.err_lines if ln.startswith("link: ")]
+
+
+def _accounted(status: list[str]) -> int:
+    """Messages received plus kernel drops, by the latest status line (0 before one)."""
+    if not status:
+        return 0
+    received = int(re.search(r"; (\d+) messages", status[-1])[1])
+    return received + int(re.search(r"(\d+) kernel drops", status[-1])[1])
 
 
 def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
@@ -115,7 +133,9 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
                 "--export", tmp_path / "k.parquet", "--config", cfg)  # fmt: skip
     mon.wait_for("listening on")
     frames = _attitude_frames(3000)
-    marker = _attitude_frames(80, sysid=2)
+    # the second vehicle heartbeats before every two attitudes, as an autopilot repeats its
+    # heartbeat: one sent while the buffer is still full may be dropped too
+    marker = _attitude_frames(90, sysid=2, heartbeat_every=2)
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sender.sendto(frames[0], ("127.0.0.1", port))
@@ -126,9 +146,9 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
         mon.wait_for("receiving sys1_comp1")  # the receiver has emptied the socket once
         sent_marker = 0
         for _ in range(30):  # another vehicle's frames carry the drop count; its row says so
-            for buf in marker[sent_marker : sent_marker + 2]:
+            for buf in marker[sent_marker : sent_marker + 3]:
                 sender.sendto(buf, ("127.0.0.1", port))
-            sent_marker += 2
+            sent_marker += 3
             try:
                 mon.wait_for("receiving sys2_comp1", timeout_s=3.0)
                 break
@@ -136,6 +156,23 @@ def test_kernel_drops_while_stopped_are_counted_everywhere(tmp_path):
                 continue
         else:
             pytest.fail("the second vehicle's rows never came")
+        # a drop is told with the next datagram received (SO_RXQ_OVFL), and a status line comes
+        # with a datagram once 5 s have passed: one more at a time until a status line accounts
+        # for every datagram sent (the monitor has caught up)
+        for _ in range(60):
+            status = _status_lines(mon)
+            seen = len(status)
+            if status and _accounted(status) == len(frames) + sent_marker:
+                break
+            sender.sendto(marker[sent_marker], ("127.0.0.1", port))
+            sent_marker += 1
+            try:
+                wait_until(lambda n=seen: len(_status_lines(mon)) > n, "a status line",
+                           timeout_s=1.5)  # fmt: skip
+            except AssertionError:
+                continue
+        else:
+            pytest.fail(f"datagrams not all accounted for: {_status_lines(mon)[-1:]}")
     finally:
         sender.close()
     mon.signal(signal.SIGINT)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -43,9 +44,13 @@ def mavframes(
     )
 
 
+#: Every process :func:`spawn` started; :func:`stop_leftovers` ends those still running.
+_SPAWNED: list[subprocess.Popen] = []
+
+
 def spawn(*args: str, cwd: Path | None = None, env=None, preexec_fn=None) -> subprocess.Popen:
     """Start ``python -m mavframes ARGS`` in the background (stdout/stderr piped, text)."""
-    return subprocess.Popen(
+    proc = subprocess.Popen(
         [sys.executable, "-m", "mavframes", *map(str, args)],
         cwd=cwd,
         stdout=subprocess.PIPE,
@@ -54,6 +59,20 @@ def spawn(*args: str, cwd: Path | None = None, env=None, preexec_fn=None) -> sub
         env=_env(env),
         preexec_fn=preexec_fn,
     )
+    _SPAWNED.append(proc)
+    return proc
+
+
+def stop_leftovers() -> int:
+    """Kill every spawned process still running (a test that failed before it stopped its
+    process, or one left stopped by SIGSTOP); how many there were."""
+    left = [p for p in _SPAWNED if p.poll() is None]
+    for p in left:
+        p.send_signal(signal.SIGCONT)
+        p.kill()
+        p.wait()
+    _SPAWNED.clear()
+    return len(left)
 
 
 def start(*args: str, cwd: Path | None = None, env=None, preexec_fn=None):

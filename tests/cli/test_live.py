@@ -78,7 +78,12 @@ def test_live_export_matches_the_simulators_truth(live_run):
     # The monitor asked for ATTITUDE at 25 Hz (the simulator's default is 10 Hz): honoured.
     rate = 1.0 / np.median(np.diff(tb))
     assert 24.0 < rate < 26.0
-    assert len(tb) > 0.9 * 25 * LIVE_SIM.duration_s
+    # It sends at its own rate until the request arrives (later on a busy machine), then the
+    # 25 Hz samples reach the export (2 % lost at most), from a switch in the first half.
+    first = int(np.argmax(np.abs(np.diff(tb) - 0.04) < 0.005))
+    fast = tb[first:]
+    assert len(fast) >= 0.98 * (25 * (fast[-1] - fast[0]) + 1), (first, len(fast))
+    assert fast[-1] - fast[0] > 0.5 * LIVE_SIM.duration_s
     ok = np.isfinite(np.asarray(t["alpha_deg"]))
     assert ok.mean() > 0.95  # all but the first rows, before velocity and wind arrived
     # The last rows had no successor when the flight stopped: their velocity is held (the

@@ -17,6 +17,7 @@ from mavframes.ingest.logs.sources import DAMAGE_LABELS
 from mavframes.ingest.vehicles import is_ground_station, vehicle_of
 from mavframes.pipeline import Flight, enum_names
 from mavframes.tables import WIND_SOURCES, Derived, Flag, Undefined
+from mavframes.text import for_markup, printable
 
 
 def _pct(mask: np.ndarray) -> str:
@@ -47,7 +48,7 @@ def _rates(flight: Flight) -> Table:
     span = s.duration_s if np.isfinite(s.duration_s) and s.duration_s > 0 else 1e-9
     table = Table("message", "frames", "rate [Hz]", title="Messages (good frames, all senders)")
     for name, count in sorted(s.records.items(), key=lambda kv: -kv[1]):
-        table.add_row(name, str(count), f"{count / span:.2f}")
+        table.add_row(for_markup(name), str(count), f"{count / span:.2f}")
     return table
 
 
@@ -134,8 +135,8 @@ def _damage(flight: Flight) -> Table | None:
         return None
     table = Table("sysid", "compid", "damage", "record", "count", title="Damaged records")
     for c in d.counts:
-        table.add_row(*_sender(c.sysid, c.compid), DAMAGE_LABELS.get(c.kind, c.kind), c.record,
-                      str(c.count))  # fmt: skip
+        table.add_row(*_sender(c.sysid, c.compid), DAMAGE_LABELS.get(c.kind, c.kind),
+                      for_markup(c.record), str(c.count))  # fmt: skip
     return table
 
 
@@ -166,7 +167,7 @@ def _print_story(console: Console, st: FlightStory) -> None:
     read = f", read from {st.firmware_source}" if st.firmware_source else ""
     console.print(
         f"start {st.start_utc or 'unknown (no wall clock)'},"
-        f" firmware {st.firmware or 'unknown'}{read}",
+        f" firmware {printable(st.firmware or 'unknown')}{printable(read)}",
         markup=False,
     )
     for v in st.vehicles:
@@ -175,14 +176,14 @@ def _print_story(console: Console, st: FlightStory) -> None:
             f" {v.distance_m / 1000:.2f} km, highest {v.max_height_m:.0f} m above home"
         )
     if st.modes:
-        changes = ", ".join(f"{m.text} at {m.t_s:.0f} s" for m in st.modes)
+        changes = ", ".join(f"{for_markup(m.text)} at {m.t_s:.0f} s" for m in st.modes)
         console.print(f"  modes: {changes}")
     if st.arming:
         console.print("  arming: " + ", ".join(f"{a.text} at {a.t_s:.0f} s" for a in st.arming))
     if st.messages:
         console.print(f"  messages: {len(st.messages)}")
         for m in st.messages[:MAX_MESSAGES_SHOWN]:
-            console.print(f"    {m.t_s:7.1f} s  {m.severity:<9} {m.text}", markup=False)
+            console.print(f"    {m.t_s:7.1f} s  {m.severity:<9} {printable(m.text)}", markup=False)
         if len(st.messages) > MAX_MESSAGES_SHOWN:
             console.print(f"    ... {len(st.messages) - MAX_MESSAGES_SHOWN} more (--json has all)")
 
@@ -191,7 +192,7 @@ def report(console: Console, flight: Flight, flags: dict[str, list[Flag]]) -> No
     """Print the report of one log."""
     s = flight.source
     span = s.duration_s if np.isfinite(s.duration_s) else 0.0
-    console.print(f"[bold]{flight.path.name}[/]: {s.summary()}")
+    console.print(f"[bold]{for_markup(flight.path.name)}[/]: {for_markup(s.summary())}")
     console.print(f"duration {span:.1f} s on the log clock")
     _print_story(console, story(flight))
     console.print(_senders(flight))
@@ -224,9 +225,10 @@ def summary(
     params: dict[tuple[int, int], dict[str, float]] | None = None,
 ) -> None:
     """A short table per vehicle: rows, time span, what could be derived, the airspeed
-    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known."""
+    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known.
+    ``title``: one line, shown as it is (it names files and links: :mod:`mavframes.text`)."""
     if title:
-        console.print(title)
+        console.print(for_markup(title))
     if not vehicles:
         console.print("  no vehicle sent attitude messages: nothing to derive")
     for d in vehicles:

@@ -40,6 +40,7 @@ import sys
 from pathlib import Path
 
 from mavframes.ingest.logs.sources import FORMATS
+from mavframes.text import printable
 
 #: ``rerun.EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`` (not imported: rerun is slow to load).
 INCOMPATIBLE = 66
@@ -111,7 +112,7 @@ def _load(path: Path, args: argparse.Namespace) -> int:
         cfg = Config()
         flight = read_log(path, cfg)
     except (SourceError, ConfigError, OSError) as e:
-        print(f"{LOADER_NAME}: {e}", file=sys.stderr)
+        print(f"{LOADER_NAME}: {printable(str(e))}", file=sys.stderr)
         return 2
     flags = check_vehicles(flight.vehicles, cfg.checks)
     rec = rr.RecordingStream(
@@ -120,7 +121,7 @@ def _load(path: Path, args: argparse.Namespace) -> int:
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
     rec.stdout()
-    rec.send_recording_name(path.name)
+    rec.send_recording_name(printable(path.name))
     if args.entity_path_prefix and args.entity_path_prefix.strip("/"):
         log_flight_prefixed(
             rec, flight.vehicles, flags, args.entity_path_prefix, cfg.view, flight.events

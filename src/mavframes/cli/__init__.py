@@ -152,11 +152,12 @@ def main(argv: list[str] | None = None) -> None:
 
 def _main(argv: list[str] | None) -> None:
     from mavframes.cli.common import err
+    from mavframes.text import printable
 
     try:
         code = app(args=argv, prog_name="mavframes", standalone_mode=False)
     except typer.TyperException as e:  # the parser's usage errors (exit_code 2)
-        err.print(f"mavframes: {e.format_message()}", markup=False, highlight=False)
+        err.print(f"mavframes: {printable(e.format_message())}", markup=False, highlight=False)
         raise SystemExit(e.exit_code) from None
     except typer.Abort:
         code = 130

@@ -14,6 +14,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from mavframes.cli.common import BadInput, ConfigOpt, WindSource, err, out, settings, user_errors
+from mavframes.text import for_markup
 
 EPILOG = (
     "Examples: mavframes batch logs/ --out fleet  |  mavframes batch 'logs/**/*.tlog' --out"
@@ -58,14 +59,14 @@ class BatchProgress:
         rate = f"{n / elapsed:.2f} logs/s, {result.bytes_read / 1e6 / elapsed:.1f} MB/s"
         if o.status == "error":
             where = "" if o.path in o.reason else f" {o.path}:"
-            err.print(f"[yellow]error[/]{where} {o.reason}")
+            err.print(f"[yellow]error[/]{for_markup(f'{where} {o.reason}')}")
         elif self.bar is None:
             what = (
                 f"{o.vehicles} vehicle{'s' * (o.vehicles != 1)}, {o.rows} rows"
                 if o.status == "done"
                 else "in the dataset already"
             )
-            err.print(f"{o.status} {o.path} ({o.log_id}): {what}")
+            err.print(f"{o.status} {for_markup(str(o.path))} ({o.log_id}): {what}")
         if self.bar is not None:
             self.bar.update(self.task, completed=n, errors=result.errors, rate=rate)
 

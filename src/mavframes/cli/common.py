@@ -30,6 +30,7 @@ from mavframes.ingest.align import WIND_SOURCE_CHOICES, AlignConfig
 from mavframes.ingest.logs.sources import FORMATS
 from mavframes.settings import allowed, field_of
 from mavframes.sinks import GRPC_PORT, WEB_PORT
+from mavframes.text import for_markup
 
 if TYPE_CHECKING:
     from mavframes.pipeline import Flight
@@ -52,9 +53,7 @@ class BadInput(UserError):
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
-    from rich.markup import escape
-
-    err.print(f"[bold red]mavframes:[/] {escape(message)}", soft_wrap=True)
+    err.print(f"[bold red]mavframes:[/] {for_markup(message)}", soft_wrap=True)
     raise typer.Exit(code)
 
 
@@ -223,7 +222,7 @@ def open_sinks(sinks: Sinks, live: bool = False) -> OpenRecording:
         ("gRPC server at", opened.grpc_url if sinks.serve else None),
     ):
         if where:
-            say(f"{what} {where}")
+            say(f"{what} {for_markup(str(where))}")
     return opened
 
 
@@ -243,7 +242,8 @@ def print_written(opened: OpenRecording) -> None:
     (:class:`~mavframes.sinks.rerun_open.SinkError`, one line): call it after the export."""
     opened.check()
     if opened.rrd_path:
-        out.print(f"wrote {opened.rrd_path}\nopen it with:  {rerun_command()} {opened.rrd_path}")
+        path = for_markup(str(opened.rrd_path))
+        out.print(f"wrote {path}\nopen it with:  {for_markup(rerun_command())} {path}")
 
 
 def check_log(path: Path) -> None:
@@ -312,7 +312,7 @@ def read_flight(
 
     check_log(log)
     with progress_bar() as bar:
-        task = bar.add_task(f"reading {log.name}", total=max(log.stat().st_size, 1))
+        task = bar.add_task(f"reading {for_markup(log.name)}", total=max(log.stat().st_size, 1))
         return read_log(
             log, cfg, start_s, end_s,
             progress=lambda done, total: bar.update(task, completed=done, total=total),
@@ -338,7 +338,8 @@ def write_export(
     existed = path.exists()
     table = write_table(tables, path, modes, metadata=metadata)
     replaced = " (replaced the existing file)" if existed else ""
-    out.print(f"wrote {path}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
+    shown = for_markup(str(path))
+    out.print(f"wrote {shown}: {table.num_rows} rows, {table.num_columns} columns{replaced}")
 
 
 def finish_export(session, path: Path, metadata: dict[str, str] | None = None) -> None:
@@ -346,7 +347,7 @@ def finish_export(session, path: Path, metadata: dict[str, str] | None = None) -
     existed = path.exists()
     rows, columns = session.write_export(metadata)
     replaced = " (replaced the existing file)" if existed else ""
-    out.print(f"wrote {path}: {rows} rows, {columns} columns{replaced}")
+    out.print(f"wrote {for_markup(str(path))}: {rows} rows, {columns} columns{replaced}")
 
 
 def sim_config(

@@ -36,6 +36,7 @@ from mavframes.sinks.rerun_scene import (
 )
 from mavframes.sinks.style import SceneStyle
 from mavframes.tables import Derived, Events, concat_rows, take_rows
+from mavframes.text import printable
 
 #: Marker groups: event kinds, marker shape, size and colour.
 GROUPS: dict[str, tuple[tuple[str, ...], str, float, tuple[int, int, int]]] = {
@@ -54,7 +55,8 @@ def marker_path(plot: str, vehicle_key: str, group: str) -> str:
 
 
 def event_line(vehicle_key: str, kind: str, text: str) -> str:
-    """The event-log entry of one event."""
+    """The event-log entry of one event (its text :func:`~mavframes.text.printable`)."""
+    text = printable(str(text))
     if kind == "mode":
         return f"{vehicle_key}: mode {text}"
     if kind in ("arm", "disarm"):

@@ -54,6 +54,7 @@ from mavframes.sinks import GRPC_PORT, WEB_PORT
 from mavframes.sinks.output_files import open_new
 from mavframes.sinks.rerun_blueprint import default_blueprint
 from mavframes.sinks.rerun_memory import SERVER_MEMORY_LIMIT, batcher_config
+from mavframes.text import printable
 
 #: Seconds to wait for the flush on close, and for a started web viewer to listen.
 FLUSH_TIMEOUT_S = 60.0
@@ -522,7 +523,7 @@ def open_recording(
                     )
                 print(
                     "mavframes: no display (DISPLAY and WAYLAND_DISPLAY are unset): not starting "
-                    f"the Rerun viewer; recording to {opened.rrd_path} instead",
+                    f"the Rerun viewer; recording to {printable(str(opened.rrd_path))} instead",
                     file=err,
                 )
         if connect_url:

@@ -3,8 +3,9 @@ time in the air and distance flown.
 
 Everything comes from a log's SI columns (:class:`~mavframes.ingest.logs.sources.SourceLog`, any
 format) and the events of :func:`mavframes.ingest.story.flight_events`; nothing here depends on
-the format. Times are on the log's wall clock (``t_unix_s``) and given in seconds from the log's
-start (:attr:`~mavframes.ingest.logs.sources.SourceLog.t_first_s`).
+the format. Times are on the log's clock (:attr:`~mavframes.ingest.logs.sources.SourceLog.clock`:
+the wall clock ``t_unix_s``, or the boot clock ``t_boot_s`` in a log without one) and given in
+seconds from the log's start (:attr:`~mavframes.ingest.logs.sources.SourceLog.t_first_s`).
 
 * Start date and time: the log's first record, in UTC (``"2015-07-05 00:26:43 UTC"``; ``None``
   when the log has no wall clock: its times are then seconds since boot).
@@ -86,11 +87,12 @@ class FlightStory:
         return asdict(self)
 
 
-def _rows(ev: Events, kinds: tuple[str, ...], t0: float) -> list[Event]:
+def _rows(ev: Events, kinds: tuple[str, ...], t0: float, clock: str = "t_unix_s") -> list[Event]:
     sel = np.flatnonzero(np.isin(ev.kind, kinds))
+    t = getattr(ev, clock)
     return [
         Event(
-            t_s=float(ev.t_unix_s[i] - t0),
+            t_s=float(t[i] - t0),
             sysid=int(ev.sysid[i]),
             compid=int(ev.compid[i]),
             kind=str(ev.kind[i]),
@@ -133,10 +135,11 @@ def _made_from(source: SourceLog, where: str) -> str:
     return f"{where} ({made_from})" if made_from and not made_from.startswith("MAVLink") else where
 
 
-def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:
-    """Time in the air, distance flown and highest height above home of one sender."""
+def airborne(gpi: dict, sysid: int, compid: int, clock: str = "t_unix_s") -> VehicleStory:
+    """Time in the air, distance flown and highest height above home of one sender (timed on
+    ``clock``, ``"t_unix_s"`` or ``"t_boot_s"``); the height is NaN without a fix."""
     sel = (gpi["sysid"] == sysid) & (gpi["compid"] == compid)
-    t = np.asarray(gpi["t_unix_s"], dtype=np.float64)[sel]
+    t = np.asarray(gpi[clock], dtype=np.float64)[sel]
     lat = np.deg2rad(np.asarray(gpi["lat_deg"])[sel])
     lon = np.deg2rad(np.asarray(gpi["lon_deg"])[sel])
     h = np.asarray(gpi["alt_rel_m"], dtype=np.float64)[sel]
@@ -163,16 +166,16 @@ def airborne(gpi: dict, sysid: int, compid: int) -> VehicleStory:
 def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightStory:
     """The story of a log read through the source interface, for the given vehicles."""
     ev = flight_events(source.messages)
-    t0 = source.t_first_s
+    t0, clock = source.t_first_s, source.clock
     lo, hi = PLAUSIBLE_UNIX_S
     start = None
     if math.isfinite(t0) and lo <= t0 <= hi and "seconds since boot" not in source.clock_note:
         start = datetime.fromtimestamp(t0, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-    messages = _rows(ev, ("text",), t0)
+    messages = _rows(ev, ("text",), t0, clock)
     gpi = source.messages.get("GLOBAL_POSITION_INT")
     per = []
     if gpi is not None and len(gpi["t_unix_s"]):
-        per = [airborne(gpi, s, c) for s, c in vehicles]
+        per = [airborne(gpi, s, c, clock) for s, c in vehicles]
     text, where = _reported_firmware(source, vehicles) or firmware(messages) or (None, None)
     if where is not None:
         where = _made_from(source, where)
@@ -181,8 +184,8 @@ def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightSt
         duration_s=float(source.duration_s),
         firmware=text,
         firmware_source=where,
-        modes=_rows(ev, ("mode",), t0),
-        arming=_rows(ev, ("arm", "disarm"), t0),
+        modes=_rows(ev, ("mode",), t0, clock),
+        arming=_rows(ev, ("arm", "disarm"), t0, clock),
         messages=messages,
         vehicles=per,
     )

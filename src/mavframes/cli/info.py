@@ -19,9 +19,25 @@ from mavframes.cli.common import (
     user_errors,
 )
 
-EPILOG = "Examples: mavframes info flight.tlog; mavframes info a.tlog b.bin --json"
+EPILOG = (
+    "Examples: mavframes info flight.tlog; mavframes info a.tlog b.bin --json;"
+    " mavframes info flight.bin --all-flags"
+)
 
-Json = Annotated[bool, typer.Option("--json", help="The same report as JSON on stdout.")]
+Json = Annotated[
+    bool,
+    typer.Option(
+        "--json", help="The same report as JSON on stdout (every flag; null where undefined)."
+    ),
+]
+AllFlags = Annotated[
+    bool,
+    typer.Option(
+        "--all-flags",
+        help="List every span of every flag (by default a flag raised more than once is one"
+        " line: count, total time, first and last).",
+    ),
+]
 
 
 def info(
@@ -29,6 +45,7 @@ def info(
     start: Start = None,
     end: End = None,
     json_out: Json = False,
+    all_flags: AllFlags = False,
     config: ConfigOpt = None,
     wind_source: WindSource = None,
 ) -> None:
@@ -38,7 +55,7 @@ def info(
         check_logs(logs)
         cfg = settings(config, wind_source)
         from mavframes.checks import check_vehicles
-        from mavframes.report import report, report_dict
+        from mavframes.report import json_ready, report, report_dict
 
         docs = []
         for log in logs:
@@ -47,18 +64,8 @@ def info(
             if json_out:
                 docs.append(report_dict(flight, flags))
             else:
-                report(out, flight, flags)
+                report(out, flight, flags, all_flags)
         if json_out:
             import json
 
-            print(json.dumps({"logs": docs}, indent=1, allow_nan=False, default=_plain))
-
-
-def _plain(x):
-    """numpy scalars and NaN in the JSON: numbers, or null."""
-    import math
-
-    v = x.item() if hasattr(x, "item") else x
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+            print(json.dumps(json_ready({"logs": docs}), indent=1, allow_nan=False))

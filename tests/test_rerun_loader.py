@@ -210,9 +210,28 @@ def test_rerun_save_opens_a_log_through_the_loader(tmp_path):
     assert {"Frames (NED)", "Map"} <= {v["name"] for v in rec.views()}
 
 
+#: What the viewer says as it ends on a machine without a graphics adapter (wgpu's words).
+NO_ADAPTER = "No graphics adapter was found"
+
+
+def _skip_without_adapter(viewer_log: str) -> None:
+    """Skip, with the viewer's own words, if it ended for want of a graphics adapter (in CI
+    too: ``.ci/run`` installs the CPU Vulkan driver where it can, and says when it could not)."""
+    said = [ln for ln in viewer_log.splitlines() if NO_ADAPTER in ln]
+    if said:
+        where = (
+            " (in CI too: the CPU Vulkan driver .ci/run installs where it can is missing)"
+            if os.environ.get("CI")
+            else ""
+        )
+        words = said[0][said[0].index(NO_ADAPTER) :].split('"')[0]
+        pytest.skip(f"the viewer needs a graphics adapter or the CPU Vulkan driver: {words}{where}")
+
+
 def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
     """``rerun flight.tlog`` with the viewer's UI offscreen: one recording, both timelines,
-    and the views of the embedded layout."""
+    and the views of the embedded layout. Skipped, with the viewer's reason, on a machine
+    without a graphics adapter (and without the CPU Vulkan driver, mesa-vulkan-drivers)."""
     _scripts()
     from rerun.experimental import ViewerClient
 
@@ -229,7 +248,9 @@ def test_headless_viewer_opens_a_log_on_the_embedded_layout(tmp_path):
         client, state = None, None
         # Readiness: the control API answers, then the recording is loaded and laid out.
         for _ in range(600):
-            assert viewer.poll() is None, (tmp_path / "viewer.log").read_text()[-2000:]
+            if viewer.poll() is not None:
+                _skip_without_adapter((tmp_path / "viewer.log").read_text(errors="replace"))
+                raise AssertionError((tmp_path / "viewer.log").read_text()[-2000:])
             try:
                 client = client or ViewerClient(f"rerun+http://127.0.0.1:{port}/proxy")
                 state = client.get_state()

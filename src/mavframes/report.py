@@ -222,13 +222,15 @@ def summary(
     flags: dict[str, list[Flag]] | None = None,
     title: str | None = None,
     params: dict[tuple[int, int], dict[str, float]] | None = None,
+    why_no_rows: str = "no vehicle sent attitude messages: nothing to derive",
 ) -> None:
     """A short table per vehicle: rows, time span, what could be derived, the airspeed
-    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known."""
+    calibration, the flags. ``params``: each vehicle's parameters (PARAM_VALUE), if known;
+    ``why_no_rows``: the line said when there are no vehicles."""
     if title:
         console.print(title)
     if not vehicles:
-        console.print("  no vehicle sent attitude messages: nothing to derive")
+        console.print(f"  {why_no_rows}")
     for d in vehicles:
         v, a = d.vehicle, d.aligned
         t = a.t_boot_s if np.isfinite(a.t_boot_s).all() else a.t_unix_s

@@ -54,6 +54,76 @@ def test_a_ground_station_that_turns_out_to_be_a_vehicle_becomes_one():
     assert rows == 5 and list(mon.vehicles) == [(7, 1)]
 
 
+def test_a_sender_of_attitude_is_a_vehicle_until_its_heartbeat_names_it():
+    """As replay: a sender of ATTITUDE is a vehicle of unknown type, named by its HEARTBEAT."""
+    mon, plane = monitor(), Sender(3, 1)
+    t_unix0 = 1.7e9
+    before = []
+    for t_ms, msg in flight(plane, 1000, 10):
+        before += mon.feed(t_unix0 + t_ms / 1000.0, msg)
+    mon.feed(t_unix0 + 2.0, plane(heartbeat(FIXED_WING, ARDUPILOT)))
+    after = []
+    for t_ms, msg in flight(plane, 2100, 10):
+        after += mon.feed(t_unix0 + t_ms / 1000.0, msg)
+    after += mon.flush()
+    assert rows_of(before) + rows_of(after) == 20 and mon.ignored_messages == 0
+    assert {(d.vehicle.sysid, d.vehicle.type_name) for d in before} == {(3, "UNKNOWN")}
+    assert {(d.vehicle.sysid, d.vehicle.type_name) for d in after} == {(3, "FIXED_WING")}
+
+
+def test_senders_of_attitude_take_at_most_max_vehicles_places():
+    config = Config()
+    mon = LiveMonitor(config, config.derive, enum_names("ardupilotmega"), max_vehicles=2)
+    t_unix0, rows = 1.7e9, 0
+    for sysid in range(1, 6):
+        for t_ms, msg in flight(Sender(sysid, 1), 1000, 3):
+            rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    rows += rows_of(mon.flush())
+    assert sorted(mon.vehicles) == [(1, 1), (2, 1)] and rows == 6
+    assert mon.refused_vehicles == {(3, 1), (4, 1), (5, 1)}
+    assert mon.ignored_messages == 3 * 6  # every attitude and position of the refused three
+
+
+def test_a_vehicle_keeps_its_place_while_it_sends_attitude_and_frees_it_when_silent():
+    config = Config()
+    mon = LiveMonitor(config, config.derive, enum_names("ardupilotmega"), max_vehicles=1)
+    plane, other, t_unix0 = Sender(1, 1), Sender(2, 1), 1.7e9
+    mon.feed(t_unix0, plane(heartbeat(FIXED_WING, ARDUPILOT)))
+    for k in range(41):  # its heartbeat stops; its attitude goes on for 40 s
+        att = mavlink2.MAVLink_attitude_message(1000 * k, 0.1, 0.05, 1.0, 0, 0, 0)
+        mon.feed(t_unix0 + k, plane(att))
+    mon.feed(t_unix0 + 40.5, other(heartbeat(FIXED_WING, ARDUPILOT)))
+    assert list(mon.vehicles) == [(1, 1)] and mon.refused_vehicles == {(2, 1)}
+    mon.feed(t_unix0 + 70.5, other(heartbeat(FIXED_WING, ARDUPILOT)))  # 30.5 s of silence
+    assert list(mon.vehicles) == [(2, 1)] and mon.expired_vehicles == 1
+
+
+def test_a_sender_known_by_its_attitude_that_says_it_is_a_ground_station_is_one():
+    """Replay leaves out a sender whose HEARTBEATs are a ground station's; live does from the
+    first one on."""
+    mon, sender = monitor(), Sender(9, 1)
+    t_unix0 = 1.7e9
+    for t_ms, msg in flight(sender, 1000, 1):
+        mon.feed(t_unix0 + t_ms / 1000.0, msg)
+    mon.feed(t_unix0 + 1.01, sender(heartbeat(GCS, INVALID)))
+    rows = 0
+    for t_ms, msg in flight(sender, 1100, 5):
+        rows += rows_of(mon.feed(t_unix0 + t_ms / 1000.0, msg))
+    assert rows + rows_of(mon.flush()) == 0 and not mon.vehicles
+    assert mon.why_no_rows() == (
+        "13 messages from 1 sender, 6 ATTITUDE of ground stations ignored: nothing to derive"
+    )
+
+
+def test_without_rows_the_monitor_says_what_arrived():
+    mon, plane = monitor(), Sender(4, 1)
+    assert mon.why_no_rows() == "no message rows are made of arrived: nothing to derive"
+    mon.feed(1.7e9, plane(heartbeat(FIXED_WING, ARDUPILOT)))
+    mon.feed(1.7e9, _position(plane, 1000, 1500))
+    mon.feed(1.7e9, Sender(5, 1)(heartbeat(FIXED_WING, ARDUPILOT)))
+    assert mon.why_no_rows() == "3 messages from 2 senders, none an ATTITUDE: nothing to derive"
+
+
 def _position(send: Sender, t_ms: int, vn_cms: int):
     return send(
         mavlink2.MAVLink_global_position_int_message(

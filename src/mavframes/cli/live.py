@@ -129,6 +129,7 @@ def live(
             session.flags(),
             f"{connection}: {s.summary()}, {s.reconnects} reconnects, {len(link.gaps)} gaps"
             + status.vehicles_text(),
+            why_no_rows=session.monitor.why_no_rows(),
         )
         for g in link.gaps:
             out.print(f"  gap ({g.kind}): {g.reason}")

@@ -1,5 +1,12 @@
 """The live path: one message at a time -> per-vehicle rows of :class:`~mavframes.tables.Derived`.
 
+Who is a vehicle is replay's rule (:func:`~mavframes.ingest.align.split_vehicles`), as far as a
+live link can know it: a sender becomes one with its first ATTITUDE or its first HEARTBEAT that
+is not a ground station's (type GCS), whichever comes first, if one of the ``max_vehicles``
+places is free; it is of unknown type (``Vehicle(sysid, compid)``) until its HEARTBEAT names it.
+A sender known only by its ATTITUDE that says it is a ground station is one from then on. What a
+sender sends before it is a vehicle, and all a refused one sends, is counted and ignored.
+
 Each message becomes 1-row SI columns (:mod:`mavframes.ingest.columns`) and joins its vehicle's
 short history. An attitude sample waits until the messages that bracket it have arrived: it is
 *ready* once every source it waits for (:data:`COVERING`, the candidates of the inputs marked
@@ -82,7 +89,7 @@ def covering(entries: tuple[inputs.Input, ...] = inputs.INPUTS) -> frozenset[str
 
 COVERING: frozenset[str] = covering()
 MAX_WAIT_S = 0.3
-#: How long a vehicle whose HEARTBEAT stopped keeps its place [s] (of
+#: How long a vehicle that sends neither HEARTBEAT nor ATTITUDE keeps its place [s] (of
 #: :data:`~mavframes.ingest.vehicles.MAX_VEHICLES` handled at once).
 VEHICLE_TTL_S = 30.0
 #: Events of one vehicle: at most this many at once, then this many a second, for its messages
@@ -175,8 +182,8 @@ class LiveMonitor:
         self.config = config
         self.max_vehicles = int(max_vehicles)
         self.vehicle_ttl_s = float(vehicle_ttl_s)
-        #: Messages of senders that are not (yet) vehicles: no HEARTBEAT heard, or
-        #: ``max_vehicles`` already present; and the heartbeats of vehicles refused for room.
+        #: Messages of senders that are not (yet) vehicles: neither ATTITUDE nor HEARTBEAT
+        #: heard, or ``max_vehicles`` already present (their ATTITUDEs and heartbeats too).
         self.ignored_messages = 0
         self.refused_vehicles: set[tuple[int, int]] = set()
         self.expired_vehicles = 0
@@ -193,7 +200,11 @@ class LiveMonitor:
         self.vehicles: dict[tuple[int, int], _VehicleState] = {}
         self.ground_stations: set[tuple[int, int]] = set()
         self.seq = 0
+        #: messages of the types rows are made of, their senders, and the ATTITUDEs that made
+        #: no row: of ground stations, of senders refused for room (see :meth:`why_no_rows`)
         self.received = 0
+        self.senders: set[tuple[int, int]] = set()
+        self.attitudes_ignored = {"ground station": 0, "refused": 0}
         self.story = StoryTracker()
         #: events of flooding vehicles over their budget (see EVENT_BURST), in all
         self.events_not_shown = 0
@@ -206,17 +217,24 @@ class LiveMonitor:
             return []
         self.received += 1
         key = (msg.get_srcSystem(), msg.get_srcComponent())
+        self.senders.add(key)
         if mtype == "HEARTBEAT":
             return self._heartbeat(key, msg, t_recv_unix_s)
         if key in self.ground_stations:
+            self.attitudes_ignored["ground station"] += mtype == "ATTITUDE"
             return []
         state = self.vehicles.get(key)
-        if state is None:  # a vehicle exists only once its HEARTBEAT has been heard
-            self.ignored_messages += 1
-            return []
-        self.seq += 1
         out: list[Derived] = []
+        if state is None:  # a vehicle exists once it sends ATTITUDE or its HEARTBEAT
+            if mtype == "ATTITUDE":
+                out, state = self._admit(key, t_recv_unix_s)
+                self.attitudes_ignored["refused"] += state is None
+            if state is None:
+                self.ignored_messages += 1
+                return out
+        self.seq += 1
         if mtype == "ATTITUDE":
+            self._last_heard[key] = t_recv_unix_s
             row = to_si(mtype, raw_from_messages([msg], [t_recv_unix_s], [self.seq]))
             if state.pending and row["t_boot_s"][0] < state.pending[-1]["t_boot_s"][0]:
                 out += self._emit(state, len(state.pending))  # a reboot: the old boot ends
@@ -276,6 +294,24 @@ class LiveMonitor:
                 break
         return ready, ages
 
+    def why_no_rows(self) -> str:
+        """What arrived and why no row came of it (for a run that derived nothing)."""
+        if not self.received:
+            return "no message rows are made of arrived: nothing to derive"
+        gcs, refused = self.attitudes_ignored["ground station"], self.attitudes_ignored["refused"]
+        why = []
+        if gcs:
+            why.append(f"{gcs} ATTITUDE of ground stations ignored")
+        if refused:
+            why.append(
+                f"{refused} ATTITUDE of senders refused (--max-vehicles {self.max_vehicles})"
+            )
+        n = len(self.senders)
+        return (
+            f"{self.received} messages from {n} sender{'s' if n != 1 else ''},"
+            f" {', '.join(why) or 'none an ATTITUDE'}: nothing to derive"
+        )
+
     def flush(self) -> list[Derived]:
         """Emit every pending attitude sample (at the end of a run)."""
         out: list[Derived] = []
@@ -302,23 +338,26 @@ class LiveMonitor:
     def _heartbeat(self, key: tuple[int, int], msg: Any, t_recv_unix_s: float) -> list[Derived]:
         out: list[Derived] = []
         if msg.type == MAV_TYPE_GCS:
-            if key in self.vehicles:
+            state = self.vehicles.get(key)
+            if state is not None and state.vehicle.mav_type is not None:
                 # a vehicle's own id claiming to be a ground station (spoofed, or a GCS set to
                 # the vehicle's id): the vehicle and what it has sent stay; the claim is counted
                 self.ignored_messages += 1
-            else:
-                self.ground_stations.add(key)
+                return out
+            if state is not None:  # known by its ATTITUDE only: a ground station after all
+                self.attitudes_ignored["ground station"] += len(state.pending)
+                del self.vehicles[key]
+                self._last_heard.pop(key, None)
+                self.story.forget(*key)
+            self.ground_stations.add(key)
             return out
         self.ground_stations.discard(key)  # a sender that now says it is a vehicle
         state = self.vehicles.get(key)
         if state is None:
-            out = self._expire(t_recv_unix_s)
-            if len(self.vehicles) >= self.max_vehicles:
-                self.refused_vehicles.add(key)
+            out, state = self._admit(key, t_recv_unix_s)
+            if state is None:
                 self.ignored_messages += 1
                 return out
-            self.refused_vehicles.discard(key)
-            state = self._state(key)
         self._last_heard[key] = t_recv_unix_s
         if state.vehicle.mav_type != msg.type or state.vehicle.autopilot != msg.autopilot:
             state.vehicle = identify(key[0], key[1], msg.type, msg.autopilot, self.names)
@@ -332,8 +371,21 @@ class LiveMonitor:
         self._age_events(state, t_recv_unix_s)
         return out
 
+    def _admit(
+        self, key: tuple[int, int], t_recv_unix_s: float
+    ) -> tuple[list[Derived], _VehicleState | None]:
+        """Make a new sender a vehicle if there is room (after forgetting the silent ones):
+        the rows the expired ones leave, and its state (None: refused)."""
+        out = self._expire(t_recv_unix_s)
+        if len(self.vehicles) >= self.max_vehicles:
+            self.refused_vehicles.add(key)
+            return out, None
+        self.refused_vehicles.discard(key)
+        self._last_heard[key] = t_recv_unix_s
+        return out, self._state(key)
+
     def _expire(self, now_unix_s: float) -> list[Derived]:
-        """Forget vehicles whose HEARTBEAT has not been heard for ``vehicle_ttl_s``."""
+        """Forget vehicles that sent neither HEARTBEAT nor ATTITUDE for ``vehicle_ttl_s``."""
         out: list[Derived] = []
         horizon = now_unix_s - self.vehicle_ttl_s
         for key in [k for k, t in self._last_heard.items() if t < horizon]:

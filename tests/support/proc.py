@@ -41,18 +41,22 @@ class Running:
         with self._changed:
             self._changed.notify_all()
 
-    def wait_for(self, text: str, timeout_s: float = READY_TIMEOUT_S) -> str:
-        """The first stderr line holding ``text``; fails if the process ends without one."""
+    def wait_for(self, text: str, timeout_s: float = READY_TIMEOUT_S, stdout: bool = False) -> str:
+        """The first stderr line (``stdout``: stdout line) holding ``text``; fails if the
+        process ends without one."""
         deadline = time.monotonic() + timeout_s
+        lines, reader = (self.out_lines, 1) if stdout else (self.err_lines, 0)
         with self._changed:
             while True:
-                for line in self.err_lines:
+                for line in lines:
                     if text in line:
                         return line
                 left = deadline - time.monotonic()
-                ended = not self._readers[0].is_alive()  # stderr closed: the process ended
+                ended = not self._readers[reader].is_alive()  # closed: the process ended
                 if ended or left <= 0:
-                    raise AssertionError(f"no line with {text!r}; stderr: {self.err_lines}")
+                    raise AssertionError(
+                        f"no line with {text!r}; stdout: {self.out_lines}, stderr: {self.err_lines}"
+                    )
                 self._changed.wait(min(left, 1.0))
 
     def signal(self, sig: int = signal.SIGINT) -> None:

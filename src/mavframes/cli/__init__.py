@@ -4,7 +4,8 @@ The work is elsewhere: :mod:`mavframes.pipeline` (replay), :mod:`mavframes.live`
 loop), :mod:`mavframes.sinks.record` (recording a flight), :mod:`mavframes.report` (the
 summary and ``info``). :mod:`mavframes.cli.common` holds the options several commands take and
 the one-line errors (every :class:`~mavframes.errors.UserError`, exit status 2);
-:mod:`mavframes.cli.shared_options` the options ``live``, ``replay`` and ``demo`` share.
+:mod:`mavframes.cli.shared_options` the options ``live``, ``replay`` and ``demo`` share;
+:mod:`mavframes.cli.exits` how a command ends on a signal or a closed stdout.
 
 A command's module is imported only when that command runs (or when help lists them all):
 ``mavframes info`` loads neither the simulator nor the live link, nor Rerun.
@@ -12,7 +13,9 @@ A command's module is imported only when that command runs (or when help lists t
 
 from __future__ import annotations
 
+import copy
 import importlib
+import math
 from collections.abc import Iterator, Mapping
 from typing import Annotated
 
@@ -43,10 +46,33 @@ _MARKUP = None
 
 def _load_command(name: str):
     """The click command of ``mavframes NAME``, built by typer from its module's function."""
+    from mavframes.cli.exits import ending
+
     module = importlib.import_module(f"mavframes.cli.{name}")
     one = typer.Typer(add_completion=False, rich_markup_mode=_MARKUP)
-    one.command(name, epilog=module.EPILOG)(getattr(module, name))
-    return typer.main.get_command(one)
+    one.command(name, epilog=module.EPILOG)(ending(name, getattr(module, name)))
+    command = typer.main.get_command(one)
+    for param in command.params:
+        if getattr(param.type, "name", None) in ("float", "float range"):
+            param.type = _finite(param.type)
+    return command
+
+
+def _finite(number):
+    """The click type of a number option (a range or any float) refusing NaN and infinities
+    too, a usage error like any value out of range: a range alone lets NaN through (every
+    comparison with it is false)."""
+
+    class Finite(type(number)):
+        def convert(self, value, param, ctx):
+            x = super().convert(value, param, ctx)
+            if not math.isfinite(x):
+                self.fail(f"{value!r} is not a finite number.", param, ctx)
+            return x
+
+    finite = copy.copy(number)
+    finite.__class__ = Finite
+    return finite
 
 
 class _LazyCommands(Mapping):
@@ -160,6 +186,6 @@ def _main(argv: list[str] | None) -> None:
         raise SystemExit(e.exit_code) from None
     except typer.Abort:
         code = 130
-    if code == 130:  # Ctrl-C before the run had its own handlers (typer returns 130)
-        err.print("mavframes: interrupted")
+    if code in (130, 143):  # a signal ended the command (cli.exits; typer returns 130 too)
+        err.print("mavframes: " + ("interrupted" if code == 130 else "terminated"))
     raise SystemExit(code if isinstance(code, int) else 0)

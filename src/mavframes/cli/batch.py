@@ -124,10 +124,10 @@ def batch(
                 paths, out_path, cfg, workers=workers, scheduler=scheduler,
                 retry_errors=retry_errors, on_start=progress.start, on_outcome=progress.outcome,
             )  # fmt: skip
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # SIGINT or SIGTERM: exit status 130 or 143 (cli.exits)
             progress.stop()
             err.print("interrupted: what was committed stays; run the same command to go on")
-            raise typer.Exit(130) from None
+            raise
         finally:
             progress.stop()
         out.print(

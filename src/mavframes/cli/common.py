@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import errno
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -37,8 +38,17 @@ if TYPE_CHECKING:
     from mavframes.sinks.rerun_open import OpenRecording
     from mavframes.tables import Derived
 
-err = Console(stderr=True, highlight=False, soft_wrap=True)
-out = Console(highlight=False, soft_wrap=True)
+
+class _Console(Console):
+    """rich's console, but a closed stdout is a :class:`BrokenPipeError` for
+    :mod:`mavframes.cli.exits` to end the command quietly (rich's own ends it with status 1)."""
+
+    def on_broken_pipe(self) -> None:
+        raise BrokenPipeError(errno.EPIPE, "the reader of stdout is gone")
+
+
+err = _Console(stderr=True, highlight=False, soft_wrap=True)
+out = _Console(highlight=False, soft_wrap=True)
 
 
 #: True while a command runs as the program itself (``mavframes ...``, set by
@@ -80,6 +90,8 @@ def say(line: str) -> None:
 
 
 def progress_bar() -> Progress:
+    """The progress bar of long work, on stderr; none when stderr is not a terminal (a log file
+    or a pipe gets no redrawn lines and no blank line where the bar was)."""
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
@@ -87,6 +99,7 @@ def progress_bar() -> Progress:
         TimeRemainingColumn(),
         console=err,
         transient=True,
+        disable=not err.is_terminal,
     )
 
 

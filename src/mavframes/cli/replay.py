@@ -26,6 +26,7 @@ from mavframes.cli.common import (
     user_errors,
     write_export,
 )
+from mavframes.cli.exits import Interrupted
 from mavframes.cli.shared_options import RunOptions, SinkOptions, shared_options
 
 EPILOG = (
@@ -62,9 +63,9 @@ def replay(
     """Replay logs into the Rerun scene (several: one subtree each). With no sink named, writes
     <log name>.rrd here (several logs: flights.rrd)."""
     with user_errors():
+        positive(speed, "--speed")
         cfg = run.settings()
         check_logs(logs)
-        positive(speed, "--speed")
         name = f"{logs[0].stem}.rrd" if len(logs) == 1 else "flights.rrd"
         # Without a display --spawn records to <log name>.rrd here, as with no sink at all.
         sinks = recording.sinks(spawn_fallback=Path.cwd() / name, overwrite=run.overwrite)
@@ -88,17 +89,31 @@ def replay(
 
 
 def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None) -> None:
-    import time
-
-    from mavframes.calibration import vehicle_params
     from mavframes.checks import check_vehicles
-    from mavframes.report import summary
-    from mavframes.sinks.record import record_flight, record_flights
 
     skip_pandas_probe()  # nothing here hands pyarrow pandas objects
     flights = [read_flight(log, cfg, start, end) for log in logs]
     flags = [check_vehicles(f.vehicles, cfg.checks) for f in flights]
     opened = open_sinks(sinks)
+    try:
+        _record(logs, flights, flags, cfg, opened, sinks)
+    except BaseException:  # a signal (or an error) before the recording's own guard closed it
+        opened.close()
+        raise
+    if export is not None:  # the tables just recorded: the log is read once
+        write_export(flights[0].vehicles, export, flights[0].modes())
+    print_written(opened)  # after the export: a failed .rrd file does not lose it
+
+
+def _record(logs: list[Path], flights, flags, cfg, opened, sinks: Sinks) -> None:
+    """Record the flights read; a signal while logging ends the command (exit status 130 or
+    143) with the recording closed, holding what was logged before it."""
+    import time
+
+    from mavframes.calibration import vehicle_params
+    from mavframes.report import summary
+    from mavframes.sinks.record import record_flight, record_flights
+
     t0 = time.perf_counter()
 
     def logged(rows: int) -> None:
@@ -115,7 +130,7 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
     if len(flights) == 1:
         record_flight(
             opened, flights[0].vehicles, flags[0], cfg.view, flights[0].events,
-            keep_serving=sinks.serve, on_logged=logged, say=say,
+            keep_serving=sinks.serve, on_logged=logged, say=say, interruptible=True,
         )  # fmt: skip
     else:
         named = [
@@ -123,11 +138,8 @@ def _whole(logs: list[Path], cfg, sinks: Sinks, start, end, export: Path | None)
         ]
         record_flights(
             opened, named, cfg.view, [f.events for f in flights], keep_serving=sinks.serve,
-            on_logged=logged, say=say,
+            on_logged=logged, say=say, interruptible=True,
         )  # fmt: skip
-    if export is not None:  # the tables just recorded: the log is read once
-        write_export(flights[0].vehicles, export, flights[0].modes())
-    print_written(opened)  # after the export: a failed .rrd file does not lose it
 
 
 def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path | None) -> None:
@@ -145,6 +157,11 @@ def _paced(tlog: Path, cfg, speed: float, sinks: Sinks, start, end, export: Path
         keep_serving=sinks.serve, say=say, session=LiveSession(opened, cfg, say=say, export=export),
     )  # fmt: skip
     summary(out, session.tables(), session.flags(), f"{tlog.name} at {speed:g}x")
+    if session.signum is not None:  # stopped before the log's end: the recording is closed
+        if session.export is not None:
+            session.export.close()  # a partial table is never written
+        print_written(opened)
+        raise Interrupted(session.signum)
     if export is not None:
         finish_export(session, export)
     print_written(opened)  # after the export: a failed .rrd file does not lose it

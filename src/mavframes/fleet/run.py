@@ -12,6 +12,8 @@ be the same paths on every machine (one shared filesystem, mounted at the same p
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -69,6 +71,32 @@ def _local_pool(workers: int) -> Iterator[tuple[Callable, Callable, None]]:
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM that arrive in the block take effect (their handler, else their
+    default action) once it ends: a worker process being started gets all it needs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in _HELD}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in held[:1]:
+            handler = previous[s]
+            if callable(handler):
+                handler(s, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(s)
+
+
+#: The signals :func:`_signals_held` holds.
+_HELD = (signal.SIGINT, signal.SIGTERM)
 
 
 def _probe(address: str) -> None:
@@ -214,7 +242,8 @@ def run_batch(
             if on_start:
                 on_start(len(todo), result)
             args = (str(ds.root), config, retry_errors)
-            futures = {submit(p, *args): p for p in todo}
+            with _signals_held():  # local workers start here: none is left half started
+                futures = {submit(p, *args): p for p in todo}
             orphans = []
             for finished, fut in enumerate(as_completed(list(futures)), 1):
                 o = _result(fut, futures[fut])

@@ -130,6 +130,8 @@ class LiveSession:
             layout_vehicles=max(max_vehicles, LAYOUT_VEHICLES),  # those present, and recent ones
         )  # fmt: skip
         self.export = ExportStream(export) if export is not None else None
+        #: the signal that ended :func:`run_live` before its messages did (None: they ended)
+        self.signum: int | None = None
         self.chunk_rows = chunk_rows
         #: per vehicle key: the rows not yet stacked, and their count
         self.pending: dict[str, tuple[list[Derived], int]] = {}
@@ -278,6 +280,7 @@ def run_live(
                 if guard.stop.is_set():
                     break
             session.finish()
+        session.signum = guard.signum if guard.stop.is_set() else None
         if keep_serving:
             serve_until_stopped(guard.stop, say)
     return session

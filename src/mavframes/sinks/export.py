@@ -330,7 +330,11 @@ class ExportStream:
 
     def close(self) -> None:
         """Remove the part files (idempotent)."""
-        for _, f, _, _ in self._parts.values():
+        for _, f, writer, _ in self._parts.values():
+            try:  # the writer before its file: it is not closed again when collected
+                writer.close()
+            except (OSError, ValueError):
+                pass
             try:
                 f.close()
             except OSError:

@@ -28,18 +28,28 @@ def record_flight(
     keep_serving: bool = False,
     on_logged: Callable[[int], None] = lambda rows: None,
     say: Callable[[str], None] = lambda line: None,
+    interruptible: bool = False,
 ) -> int:
     """Log every vehicle's table, flags and ``events`` into ``opened``, then flush and close it.
 
     ``on_logged(rows)`` runs once everything is logged (before serving); with ``keep_serving``
     the recording stays open until SIGINT/SIGTERM. Returns the number of rows logged.
+    A signal while logging waits for the logging to end, unless ``interruptible``: then the
+    process's own handlers take it (the file commands raise ``KeyboardInterrupt``) and the
+    recording is closed with what was logged before it, footer included.
     """
-    with StopOnSignals(opened) as guard:
+    with _guard(opened, interruptible) as guard:
         rows = log_flight(opened.rec, vehicles, flags, style, events)
         on_logged(rows)
         if keep_serving:
+            guard.catch()
             serve_until_stopped(guard.stop, say)
     return rows
+
+
+def _guard(opened: OpenRecording, interruptible: bool) -> StopOnSignals:
+    """The guard around the logging: no handlers of its own while logging if ``interruptible``."""
+    return StopOnSignals(opened, signals=()) if interruptible else StopOnSignals(opened)
 
 
 def record_flights(
@@ -51,13 +61,15 @@ def record_flights(
     keep_serving: bool = False,
     on_logged: Callable[[int], None] = lambda rows: None,
     say: Callable[[str], None] = lambda line: None,
+    interruptible: bool = False,
 ) -> int:
     """:func:`record_flight` of several logs, ``(name, vehicles, flags)`` (and each one's
     ``events``): one subtree each
     (``/logs/<name>``, :func:`~mavframes.sinks.rerun_flight.log_flights`)."""
-    with StopOnSignals(opened) as guard:
+    with _guard(opened, interruptible) as guard:
         rows = log_flights(opened.rec, flights, style, events)
         on_logged(rows)
         if keep_serving:
+            guard.catch()
             serve_until_stopped(guard.stop, say)
     return rows

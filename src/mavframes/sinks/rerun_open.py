@@ -626,11 +626,18 @@ class StopOnSignals:
         self.stop.set()
 
     def __enter__(self) -> StopOnSignals:
-        if threading.current_thread() is threading.main_thread():
-            for s in self.signals:
-                self._previous[s] = signal.signal(s, self._handle)
+        self.catch(self.signals)
         self.opened.on_failure(self.stop.set)  # a failing .rrd file ends the run, as a signal
         return self
+
+    def catch(self, signals: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
+        """Install the handlers for ``signals`` not caught yet (main thread only): e.g. for a
+        guard entered with none, whose loop begins later (see
+        :func:`~mavframes.sinks.record.record_flight`)."""
+        if threading.current_thread() is threading.main_thread():
+            for s in signals:
+                if s not in self._previous:
+                    self._previous[s] = signal.signal(s, self._handle)
 
     def __exit__(
         self,

@@ -51,7 +51,8 @@ def demo(
     wind_speed: WindSpeed = 8.0,
     wind_from: WindFrom = 300.0,
     speedup: Annotated[
-        float, typer.Option("--speedup", help="Live demo: flight seconds per real second.")
+        float,
+        typer.Option("--speedup", help="Live demo: flight seconds per real second.", min=0.01),
     ] = 1.0,
     run: RunOptions,
 ) -> None:

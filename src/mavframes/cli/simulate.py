@@ -66,7 +66,10 @@ def simulate(
     wind_speed: WindSpeed = 5.0,
     wind_from: WindFrom = 270.0,
     veer: Annotated[
-        float, typer.Option("--wind-veer", help="Wind veer rate [deg/min] (clockwise +).")
+        float,
+        typer.Option(
+            "--wind-veer", help="Wind veer rate [deg/min] (clockwise +).", min=-360.0, max=360.0
+        ),
     ] = 0.0,
     speedup: Annotated[
         float,

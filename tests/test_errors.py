@@ -17,6 +17,7 @@ PROGRAM_ERRORS = {
     "mavframes.ingest.logs.dataflash_si._Units",  # a field's units, turned into a SourceError
     "mavframes.fleet.run.WorkerFailed",  # recorded in errors.parquet, the batch goes on
     "mavframes.sim.live._Stop",  # the simulator's own stop
+    "mavframes.cli.exits.Interrupted",  # a signal: exit status 130 or 143
 }
 
 

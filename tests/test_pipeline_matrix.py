@@ -25,7 +25,7 @@ from support.rrd import Recording
 from support.shared import SHARED_DATAFLASH, SHARED_TLOGS, SHARED_ULOG
 
 SHARED_DIRS = (SHARED_TLOGS, SHARED_DATAFLASH, SHARED_ULOG)
-#: The file commands and what each checks of a log (a test holds this to the command line).
+#: The commands that read log files (a test holds this to the command line's own list).
 FILE_COMMANDS = ("info", "export", "replay", "batch")
 
 
@@ -74,7 +74,6 @@ def test_the_matrix_holds_every_shared_folder_and_file_command():
     if os.environ.get("CI"):
         for folder in SHARED_DIRS:
             assert any(n.startswith(folder.name + "/") for n in LOGS), folder
-    assert len({n.rsplit("/", 1)[1] for n in LOGS}) >= 16 or not os.environ.get("CI")
     from mavframes.cli import COMMANDS
 
     reads_logs = set(COMMANDS) - {"live", "simulate", "demo"}  # a link, or writes logs

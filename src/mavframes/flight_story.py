@@ -169,7 +169,7 @@ def flight_story(source: SourceLog, vehicles: list[tuple[int, int]]) -> FlightSt
     t0, clock = source.t_first_s, source.clock
     lo, hi = PLAUSIBLE_UNIX_S
     start = None
-    if math.isfinite(t0) and lo <= t0 <= hi and "seconds since boot" not in source.clock_note:
+    if source.wall_clock and math.isfinite(t0) and lo <= t0 <= hi:
         start = datetime.fromtimestamp(t0, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     messages = _rows(ev, ("text",), t0, clock)
     gpi = source.messages.get("GLOBAL_POSITION_INT")

@@ -228,7 +228,7 @@ class ReportClock:
 def report_clock(flight: Flight) -> ReportClock:
     """The clock of a log's report: its wall clock where it has one, else its boot clock."""
     s = flight.source
-    boot = s.clock == "t_boot_s" or "seconds since boot" in s.clock_note
+    boot = not s.wall_clock
     return ReportClock(
         "boot" if boot else "log", s.clock, s.t_first_s, s.clock_note if boot else ""
     )
@@ -496,7 +496,7 @@ def report_dict(flight: Flight, flags: dict[str, list[Flag]]) -> dict:
     timeline (the boot clock where every row has it), and ``flags`` are in that order."""
     s = flight.source
     clock = report_clock(flight)
-    wall = s.clock == "t_unix_s"
+    wall = s.wall_clock
     st = story(flight).as_dict()
     if st["start_utc"] is None:
         st["why_null"] = {"start_utc": "no wall clock"}

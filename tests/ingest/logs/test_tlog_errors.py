@@ -134,3 +134,30 @@ def test_garbage_prefix_is_skipped(tmp_path):
     log = decode_tlog(path)
     assert log.stats.frames_kept == len(b.sent)
     assert log.stats.skipped_bytes == len(junk)
+
+
+def test_a_tlog_stamped_from_zero_is_on_the_boot_clock_unless_system_time_gives_unix_time(
+    tmp_path,
+):
+    """Record stamps counted from 0 (a capture tool's relative clock): the boot clock places the
+    rows; SYSTEM_TIME then gives the wall clock, without it there is none (no made-up 1970)."""
+    from pymavlink.dialects.v20 import ardupilotmega as mav2
+
+    from mavframes.ingest.logs.sources import read_source
+
+    def log(name: str, system_time: bool):
+        b = TlogBuilder()
+        b.t_us = 0
+        for i in range(100):
+            b.add(attitude(i))
+            if system_time and i % 10 == 0:
+                unix_us = 1_700_000_000_000_000 + i * 100_000
+                b.add(mav2.MAVLink_system_time_message(unix_us, i * 100))
+        return read_source(b.write(tmp_path / name))
+
+    relative = log("relative.tlog", system_time=False)
+    assert not relative.wall_clock and relative.boot_seconds
+    assert relative.t_first_s == pytest.approx(0.0) and relative.t_last_s == pytest.approx(9.9)
+    timed = log("timed.tlog", system_time=True)
+    assert timed.wall_clock and not timed.boot_seconds
+    assert timed.t_first_s == pytest.approx(1_700_000_000.0)

@@ -197,7 +197,9 @@ class SourceLog:
     column places the log in time, ``"t_unix_s"`` or ``"t_boot_s"`` (when the file's wall clock
     is missing or unusable: ``clock_note`` says why); ``t_first_s`` / ``t_last_s`` the first and
     last time on that clock [s] (NaN when nothing was read); ``range_s`` the ``(start_s, end_s)``
-    cut applied, in seconds from the log's start.
+    cut applied, in seconds from the log's start; ``boot_seconds``: ``t_unix_s`` holds seconds
+    since boot, not a wall clock (a tlog whose record timestamps are unusable and which has no
+    SYSTEM_TIME to offset its boot clock).
     """
 
     path: Path
@@ -211,6 +213,12 @@ class SourceLog:
     t_first_s: float = math.nan
     t_last_s: float = math.nan
     range_s: tuple[float | None, float | None] = (None, None)
+    boot_seconds: bool = False
+
+    @property
+    def wall_clock(self) -> bool:
+        """Whether the log's times are on a wall clock (unix time), not the boot clock."""
+        return self.clock == "t_unix_s" and not self.boot_seconds
 
     @property
     def duration_s(self) -> float:
@@ -408,6 +416,7 @@ def clip(log: SourceLog, start_s: float | None, end_s: float | None) -> SourceLo
         records=log.records,
         clock=log.clock,
         clock_note=log.clock_note,
+        boot_seconds=log.boot_seconds,
         t_first_s=first,
         t_last_s=last,
         range_s=(start_s, end_s),

@@ -487,8 +487,9 @@ def damage_of(stats: DecodeStats, dialect: str = DEFAULT_DIALECT) -> Damage:
     )
 
 
-def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> str:
-    """Make every row's ``t_unix_s`` usable, in place; returns a note ("" when untouched).
+def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> tuple[str, bool]:
+    """Make every row's ``t_unix_s`` usable, in place; returns a note ("" when untouched) and
+    whether ``t_unix_s`` then holds seconds since boot (no wall clock to offset it by).
 
     Record timestamps outside :data:`PLAUSIBLE_UNIX_S` are damaged or unset. A few of them
     (under half the rows) are placed between their plausible neighbours in file order. When
@@ -505,7 +506,7 @@ def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> str:
     lo, hi = PLAUSIBLE_UNIX_S
     ok = (t >= lo) & (t <= hi)
     if ok.all():
-        return ""
+        return "", False
     n_bad = int((~ok).sum())
     example = f"{t[~ok][0]:.6g} s"
     if ok.sum() >= 0.5 * len(t):
@@ -517,7 +518,10 @@ def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> str:
             if bad.any():
                 c["t_unix_s"] = c["t_unix_s"].copy()
                 c["t_unix_s"][bad] = np.interp(c["file_order"][bad], fo, tt)
-        return f"{n_bad} record timestamps out of range (e.g. {example}) placed between neighbours"
+        return (
+            f"{n_bad} record timestamps out of range (e.g. {example}) placed between neighbours",
+            False,
+        )
     boot = np.concatenate([si[n]["t_boot_s"] for n in names])
     has = np.isfinite(boot)
     if not has.any():
@@ -527,17 +531,18 @@ def _place_in_time(path: Path, si: dict[str, dict[str, np.ndarray]]) -> str:
         )
     xs = np.argsort(order[has], kind="stable")
     fo, tb = order[has][xs], boot[has][xs]
-    offset_s, how = 0.0, "seconds since boot (no SYSTEM_TIME with a unix time)"
+    offset_s, how, wall = 0.0, "seconds since boot (no SYSTEM_TIME with a unix time)", False
     st = si.get("SYSTEM_TIME")
     if st is not None and "time_unix_s" in st:
         diff = st["time_unix_s"] - st["t_boot_s"]
         good = np.isfinite(diff) & (st["time_unix_s"] >= lo) & (st["time_unix_s"] <= hi)
         if good.any():
-            offset_s, how = float(np.median(diff[good])), "unix time from SYSTEM_TIME"
+            offset_s, how, wall = float(np.median(diff[good])), "unix time from SYSTEM_TIME", True
     for n in names:
         c = si[n]
         c["t_unix_s"] = np.interp(c["file_order"], fo, tb) + offset_s
-    return f"record timestamps out of range (e.g. {example}): placed by the boot clock, {how}"
+    note = f"record timestamps out of range (e.g. {example}): placed by the boot clock, {how}"
+    return note, not wall
 
 
 def source_log(
@@ -560,7 +565,7 @@ def source_log(
     by_name = layouts_by_name(dialect)
     si = {name: to_si(name, cols) for name, cols in log.messages.items() if len(cols["t_unix_s"])}
     s = log.stats
-    note = _place_in_time(path, si)
+    note, boot_seconds = _place_in_time(path, si)
     first, last = (s.t_first_unix_s, s.t_last_unix_s) if not note else time_span(si)
     damage = damage_of(s, dialect)
     if note:
@@ -574,6 +579,7 @@ def source_log(
         records=dict(s.per_type),
         clock="t_unix_s",
         clock_note=note,
+        boot_seconds=boot_seconds,
         t_first_s=first,
         t_last_s=last,
     )

@@ -25,8 +25,6 @@ from support.rrd import Recording
 from support.shared import SHARED_DATAFLASH, SHARED_TLOGS, SHARED_ULOG
 
 SHARED_DIRS = (SHARED_TLOGS, SHARED_DATAFLASH, SHARED_ULOG)
-#: The commands that read log files (a test holds this to the command line's own list).
-FILE_COMMANDS = ("info", "export", "replay", "batch")
 
 
 def _shared_logs() -> list[str]:
@@ -75,9 +73,10 @@ def test_the_matrix_holds_every_shared_folder_and_file_command():
         for folder in SHARED_DIRS:
             assert any(n.startswith(folder.name + "/") for n in LOGS), folder
     from mavframes.cli import COMMANDS
+    from mavframes.cli.exits import FILE_COMMANDS
 
     reads_logs = set(COMMANDS) - {"live", "simulate", "demo"}  # a link, or writes logs
-    assert reads_logs == set(FILE_COMMANDS)
+    assert reads_logs == FILE_COMMANDS == {"info", "export", "replay", "batch"}
 
 
 @pytest.mark.parametrize("name", LOGS)

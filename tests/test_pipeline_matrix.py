@@ -3,7 +3,8 @@
 The logs are every file in ``../shared/data`` whose name a registered format claims
 (:data:`mavframes.ingest.logs.sources.SUFFIXES`), so a new shared log joins by itself, and the
 simulator's flight written as ``.tlog``, ``.bin`` and ``.ulg``. For each: ``info`` (text and
-``--json``), ``export`` to Parquet and to CSV, ``replay`` to ``.rrd``; then all of them at once
+``--json``), ``export`` to Parquet and to CSV, ``replay`` to ``.rrd``, the Rerun importer (the
+executable the viewer runs for a file it opens); then all of them at once
 through ``info``, ``export --out DIR`` and ``batch``. What each output must hold is checked
 against the others (the same rows in the table, the CSV and the recording), not against a copy
 of an earlier run.
@@ -14,6 +15,9 @@ from __future__ import annotations
 import csv
 import json
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -25,6 +29,8 @@ from support.rrd import Recording
 from support.shared import SHARED_DATAFLASH, SHARED_TLOGS, SHARED_ULOG
 
 SHARED_DIRS = (SHARED_TLOGS, SHARED_DATAFLASH, SHARED_ULOG)
+#: The importer the viewer runs for each file it opens (installed beside python).
+IMPORTER = Path(sys.executable).parent / "rerun-importer-mavframes"
 
 
 def _shared_logs() -> list[str]:
@@ -98,19 +104,24 @@ def test_every_file_command_on_the_log(name, sim_flight, tmp_path):
     _clean(mavframes("export", log, "--out", parquet, timeout=300), "export parquet")
     _clean(mavframes("export", log, "--out", table_csv, timeout=300), "export csv")
     _clean(mavframes("replay", log, "--rrd", rrd, timeout=300), "replay")
+    imported = tmp_path / "imported.rrd"
+    with imported.open("wb") as out:
+        r = subprocess.run([IMPORTER, log], stdout=out, stderr=subprocess.PIPE, text=True,
+                           timeout=300, check=False)  # fmt: skip
+    _clean(r, "the Rerun importer")
 
     table = pq.read_table(parquet)
     with table_csv.open(newline="") as f:
         rows = list(csv.reader(f))
     assert rows[0] == table.column_names
     assert len(rows) - 1 == table.num_rows
-    rec = Recording(rrd)
-    assert len(rec.recordings) == 1
-    if table.num_rows:
-        bodies = [p for p in rec.entities if p.endswith("/vehicle/v1/v2/body")]
-        assert bodies, sorted(rec.entities)[:20]
-        logged = sum(len(rec.column(p, "Transform3D:quaternion")) for p in bodies)
-        assert logged == table.num_rows
+    for rec in (Recording(rrd), Recording(imported, footer=False)):
+        assert len(rec.recordings) == 1
+        if table.num_rows:
+            bodies = [p for p in rec.entities if p.endswith("/vehicle/v1/v2/body")]
+            assert bodies, sorted(rec.entities)[:20]
+            logged = sum(len(rec.column(p, "Transform3D:quaternion")) for p in bodies)
+            assert logged == table.num_rows
 
 
 def test_all_logs_at_once(sim_flight, tmp_path):
